@@ -1,0 +1,36 @@
+// All energy terms of one step's incremental potential, stored flat by kind (no virtual
+// hierarchy): the Newton solver visits them with for_each.
+#pragma once
+
+#include <vector>
+
+#include "tumble/energy/force.hpp"
+#include "tumble/energy/gravity.hpp"
+#include "tumble/energy/inertia.hpp"
+#include "tumble/energy/spring.hpp"
+
+namespace tumble {
+
+struct EnergyTerms {
+  std::vector<InertiaTerm> inertia;
+  std::vector<GravityTerm> gravity;
+  std::vector<ForceTerm> forces;
+  std::vector<SpringTerm> springs;
+
+  template <class Visitor>
+  void for_each(Visitor&& visit) const {
+    for (const InertiaTerm& term : inertia) visit(term);
+    for (const GravityTerm& term : gravity) visit(term);
+    for (const ForceTerm& term : forces) visit(term);
+    for (const SpringTerm& term : springs) visit(term);
+  }
+
+  // The incremental potential E(q) that Newton minimises.
+  double value(const Poses& poses) const {
+    double total = 0.0;
+    for_each([&](const auto& term) { total += term.value(poses); });
+    return total;
+  }
+};
+
+}  // namespace tumble

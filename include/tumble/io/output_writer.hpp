@@ -1,0 +1,52 @@
+// Streams a run's results to a directory, row by row:
+//   trajectory.csv  step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz   (one row per body per output step)
+//   energy.csv      step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,
+//                   newton_iterations,gradient_norm,line_search_steps,step_seconds   (one row per step)
+//   run.json        scene, settings in force, version, status and totals
+// Each step's rows are written with one call and flushed, so a run that is stopped leaves complete
+// rows up to its last finished step. run.json is replaced atomically (write + rename).
+// Numbers are printed with 17 significant digits (round-trip exact), so identical runs give
+// byte-identical files (energy.csv differs only in step_seconds).
+#pragma once
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tumble/io/scene.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace tumble {
+
+struct RunTotals {
+  long steps = 0;
+  long newton_iterations = 0;
+  long line_search_steps = 0;
+  long nonconverged_steps = 0;
+  double wall_seconds = 0.0;
+};
+
+class OutputWriter {
+ public:
+  // Creates the directory and writes the CSV headers. Throws std::runtime_error on I/O failure.
+  OutputWriter(const std::filesystem::path& directory, const Scene& scene);
+  ~OutputWriter();
+  OutputWriter(const OutputWriter&) = delete;
+  OutputWriter& operator=(const OutputWriter&) = delete;
+
+  // Rows for the state after `report` (step 0: the initial state, with an empty report).
+  void write_step(const Simulation& simulation, const StepReport& report, bool trajectory_row);
+  // status: "running", "completed", "interrupted" or "failed".
+  void write_summary(const std::string& status, const RunTotals& totals, int symbolic_analyses,
+                     const std::string& message = "");
+
+ private:
+  std::filesystem::path directory_;
+  nlohmann::json scene_info_;
+  std::FILE* trajectory_ = nullptr;
+  std::FILE* energy_ = nullptr;
+  std::string buffer_;
+};
+
+}  // namespace tumble

@@ -1,0 +1,47 @@
+// Scene files: JSON (comments allowed), SI units, documented key by key in docs/scenes.md.
+//
+// Loading is all-or-nothing: the whole file is validated before anything is built, and the
+// first problem is reported as a SceneError whose one-line message names the file, the JSON
+// path and what was expected ("scene.json: bodies[0].mass: expected a positive number (kg), got
+// -1"). Unknown keys are errors, with the nearest valid key suggested.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "tumble/sim/world.hpp"
+
+namespace tumble {
+
+class SceneError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Command-line changes applied to the scene JSON before validation.
+struct SceneOverrides {
+  std::vector<std::string> assignments;  // "path=value", value parsed as JSON (else a string)
+  std::optional<long> steps;
+  std::optional<double> duration;
+  std::optional<double> time_step;
+};
+
+struct Scene {
+  std::string path;
+  std::string description;
+  World world;
+  long steps = 0;         // number of time steps to run
+  long output_every = 1;  // trajectory rows every this many steps
+  nlohmann::json settings;  // the scene as run: file + overrides + defaults filled in
+};
+
+Scene load_scene(const std::string& path, const SceneOverrides& overrides = {});
+
+// Applies one "path=value" assignment; the path uses dots and [i] or .i for array elements
+// (solver.tolerance, bodies[0].velocity, bodies.0.mass). Throws SceneError.
+void apply_assignment(nlohmann::json& scene, const std::string& assignment);
+
+}  // namespace tumble

@@ -1,0 +1,62 @@
+// Newton's method on the incremental potential E(q) of one time step, q = (δx, w) per body.
+//
+// One iteration: assemble the gradient and the (per-term PSD-projected) Hessian at the current
+// configuration, factorise with CHOLMOD, solve H d = -g, backtrack along d on the true energy
+// (rotations applied through exp), then
+//   - re-centred parametrization (default): R0 <- exp(w) R0, w <- 0, so that every derivative
+//     is taken at w = 0 with Panetta's Sec. 4 identity forms;
+//   - fixed-reference parametrization (Sec. 1 alternative): R0 stays for the whole step, w
+//     moves with the general Sec. 2/5 formulas, |w| is bounded by `rotation_bound` and R0 is
+//     re-centred only when the bound is active.
+//
+// Convergence (scale-aware): the Newton step is below `tolerance` in every DOF, measured as
+// max_b max(|δx_b| / length_scale, |δw_b|): a relative position change and an angle. Newton
+// converges quadratically, so the state after the final (applied) step is accurate to about
+// tolerance². A step that does not converge within `max_iterations` is reported in the result.
+#pragma once
+
+#include <vector>
+
+#include "tumble/energy/energy_terms.hpp"
+#include "tumble/solver/cholmod_solver.hpp"
+#include "tumble/solver/newton_system.hpp"
+
+namespace tumble {
+
+enum class Parametrization { recentered, fixed_reference };
+
+struct NewtonSettings {
+  Parametrization parametrization = Parametrization::recentered;
+  double tolerance = 1e-9;
+  int max_iterations = 50;
+  double length_scale = 1.0;  // m
+  double rotation_bound = 0.5 * 3.14159265358979323846;  // rad, fixed_reference only
+  int max_line_search_steps = 40;
+};
+
+struct NewtonTimings {
+  double assembly = 0.0;
+  double factorization = 0.0;
+  double solve = 0.0;
+  double line_search = 0.0;
+};
+
+struct NewtonResult {
+  bool converged = false;
+  int iterations = 0;           // factorisations
+  int line_search_steps = 0;    // backtracking halvings over all iterations
+  int recenterings = 0;         // fixed_reference: times the bound forced a re-centring
+  double gradient_norm = 0.0;   // |g| at the last assembled configuration
+  std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)
+  NewtonTimings timings;
+};
+
+// Minimises terms.value over the DOFs of the bodies with system.dof_block(b) >= 0, starting
+// from and updating `poses`. The system's pattern must cover every coupling of `terms`.
+NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
+                      NewtonSystem& system, CholmodSolver& solver);
+
+// Assembles the gradient and Hessian of `terms` at `poses` into `system`.
+void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system);
+
+}  // namespace tumble

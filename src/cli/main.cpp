@@ -1,0 +1,154 @@
+// The `tumble` command: run a scene headless, or check it.
+//
+// Exit codes: 0 success; 1 I/O or internal error; 2 bad input (scene, mesh, options);
+// 3 a step did not converge under solver.on_failure = "stop"; 128 + signal when stopped by
+// SIGINT (130) or SIGTERM (143), after finishing and writing the current step.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "tumble/io/output_writer.hpp"
+#include "tumble/io/scene.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace {
+
+constexpr int kExitIoError = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitNotConverged = 3;
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int signal) { g_stop_signal = signal; }
+
+struct RunOptions {
+  std::string scene;
+  std::string output;
+  tumble::SceneOverrides overrides;
+};
+
+void print_body_table(const tumble::Scene& scene) {
+  std::printf("%s: %zu bodies, %zu springs, %zu forces; h = %g s, %ld steps\n", scene.path.c_str(),
+              scene.world.bodies.size(), scene.world.terms.springs.size(),
+              scene.world.terms.forces.size(), scene.world.settings.time_step, scene.steps);
+  if (!scene.description.empty()) std::printf("  %s\n", scene.description.c_str());
+  for (const tumble::RigidBody& body : scene.world.bodies) {
+    const Eigen::Vector3d& c = body.center_of_mass;
+    const Eigen::Matrix3d& I = body.inertia;
+    std::printf("  %-16s %-6s mass %.6g kg  com (%.6g, %.6g, %.6g) m  inertia about com "
+                "[%.6g %.6g %.6g; %.6g %.6g %.6g; %.6g %.6g %.6g] kg m^2\n",
+                body.name.c_str(), body.fixed ? "fixed" : "free", body.mass, c.x(), c.y(), c.z(),
+                I(0, 0), I(0, 1), I(0, 2), I(1, 0), I(1, 1), I(1, 2), I(2, 0), I(2, 1), I(2, 2));
+  }
+}
+
+int run(const RunOptions& options) {
+  tumble::Scene scene = tumble::load_scene(options.scene, options.overrides);
+  const std::filesystem::path directory =
+      options.output.empty() ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
+                             : std::filesystem::path(options.output);
+  const long steps = scene.steps;
+  const long output_every = scene.output_every;
+  const tumble::FailurePolicy on_failure = scene.world.settings.on_failure;
+  tumble::OutputWriter writer(directory, scene);
+  tumble::Simulation simulation(std::move(scene.world));
+
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  const bool progress = isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  tumble::RunTotals totals;
+  auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+
+  writer.write_summary("running", totals, simulation.symbolic_analyses());
+  writer.write_step(simulation, tumble::StepReport{}, true);
+  for (long step = 1; step <= steps; ++step) {
+    const tumble::StepReport report = simulation.step();
+    totals.steps = step;
+    totals.newton_iterations += report.newton.iterations;
+    totals.line_search_steps += report.newton.line_search_steps;
+    writer.write_step(simulation, report, step % output_every == 0 || step == steps);
+    if (!report.newton.converged) {
+      ++totals.nonconverged_steps;
+      std::fprintf(stderr,
+                   "tumble: step %ld (t = %.6g s) did not converge: %d Newton iterations, "
+                   "|gradient| = %.3g, last scaled step %.3g\n",
+                   step, simulation.world().time, report.newton.iterations, report.newton.gradient_norm,
+                   report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back());
+      if (on_failure == tumble::FailurePolicy::stop) {
+        totals.wall_seconds = wall();
+        writer.write_summary("failed", totals, simulation.symbolic_analyses(),
+                             "step " + std::to_string(step) + " did not converge");
+        return kExitNotConverged;
+      }
+    }
+    if (g_stop_signal != 0) {
+      totals.wall_seconds = wall();
+      writer.write_summary("interrupted", totals, simulation.symbolic_analyses());
+      std::fprintf(stderr, "\ntumble: stopped by signal %d after step %ld; output in %s\n",
+                   static_cast<int>(g_stop_signal), step, directory.c_str());
+      return 128 + static_cast<int>(g_stop_signal);
+    }
+    if (progress && (step % 10 == 0 || step == steps))
+      std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", step, steps,
+                   simulation.world().time, static_cast<double>(step) / std::max(wall(), 1e-9));
+  }
+  if (progress) std::fprintf(stderr, "\n");
+  totals.wall_seconds = wall();
+  writer.write_summary("completed", totals, simulation.symbolic_analyses());
+  std::fprintf(stderr, "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged); output in %s\n",
+               totals.steps, totals.wall_seconds, totals.newton_iterations, totals.nonconverged_steps,
+               directory.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Tumble: rigid bodies by implicit Newton steps on SO(3)", "tumble"};
+  app.set_version_flag("--version", std::string("tumble ") + TUMBLE_VERSION);
+  app.require_subcommand(1);
+
+  RunOptions options;
+  CLI::App* run_command = app.add_subcommand("run", "Simulate a scene headless and write CSV output");
+  run_command->add_option("scene", options.scene, "Scene file (JSON)")->required();
+  run_command->add_option("-o,--output", options.output, "Output directory (default: out/<scene name>)");
+  auto* steps = run_command->add_option("--steps", options.overrides.steps, "Number of steps (overrides the scene)");
+  auto* duration = run_command->add_option("--duration", options.overrides.duration, "Simulated time in s (overrides the scene)");
+  steps->excludes(duration);
+  run_command->add_option("--dt", options.overrides.time_step, "Time step in s (overrides time_step)");
+  run_command->add_option("--set", options.overrides.assignments,
+                          "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2");
+
+  std::string check_scene;
+  std::vector<std::string> check_assignments;
+  CLI::App* check_command = app.add_subcommand("check", "Validate a scene and print its bodies with mass properties");
+  check_command->add_option("scene", check_scene, "Scene file (JSON)")->required();
+  check_command->add_option("--set", check_assignments, "Override a scene key: path=value");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kExitBadInput;
+  }
+
+  try {
+    if (run_command->parsed()) return run(options);
+    tumble::SceneOverrides overrides;
+    overrides.assignments = check_assignments;
+    print_body_table(tumble::load_scene(check_scene, overrides));
+    return 0;
+  } catch (const tumble::SceneError& e) {
+    std::fprintf(stderr, "tumble: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tumble: %s\n", e.what());
+    return kExitIoError;
+  }
+}

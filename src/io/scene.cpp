@@ -1,0 +1,580 @@
+#include "tumble/io/scene.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <cerrno>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "tumble/body/mass_properties.hpp"
+#include "tumble/so3.hpp"
+
+namespace tumble {
+
+using nlohmann::json;
+
+namespace {
+
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string describe(const json& value) {
+  std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  return text;
+}
+
+// A string in double quotes with JSON escapes, so that a message stays on one line.
+std::string in_quotes(const std::string& text) {
+  return json(text).dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string child_path(const std::string& parent, const std::string& key) {
+  return parent.empty() ? key : parent + "." + key;
+}
+std::string element_path(const std::string& parent, size_t index) {
+  return parent + "[" + std::to_string(index) + "]";
+}
+
+// Reads and validates one scene JSON document, writing the defaults it applies back into the
+// document so that the result records every setting in force.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw SceneError(file_ + ": " + (path.empty() ? std::string("(top level)") : path) + ": " + what);
+  }
+
+  void expect_object(const json& node, const std::string& path) const {
+    if (!node.is_object()) fail(path, "expected an object, got " + describe(node));
+  }
+
+  void check_keys(const json& node, const std::string& path, const std::vector<std::string>& allowed) const {
+    expect_object(node, path);
+    for (const auto& [key, value] : node.items()) {
+      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+      std::string best;
+      size_t best_distance = std::numeric_limits<size_t>::max();
+      for (const std::string& candidate : allowed) {
+        const size_t d = edit_distance(key, candidate);
+        if (d < best_distance) best_distance = d, best = candidate;
+      }
+      std::string message = "unknown key " + in_quotes(key);
+      if (!best.empty() && best_distance <= std::max<size_t>(2, key.size() / 3))
+        message += " (did you mean \"" + best + "\"?)";
+      else
+        message += " (valid keys: " + join(allowed) + ")";
+      fail(child_path(path, key), message);
+    }
+  }
+
+  double number(const json& node, const std::string& path, const std::string& unit) const {
+    if (!node.is_number()) fail(path, "expected a number" + unit_text(unit) + ", got " + describe(node));
+    const double value = node.get<double>();
+    if (!std::isfinite(value)) fail(path, "expected a finite number" + unit_text(unit));
+    return value;
+  }
+  double positive(const json& node, const std::string& path, const std::string& unit) const {
+    const double value = number(node, path, unit);
+    if (!(value > 0.0)) fail(path, "expected a positive number" + unit_text(unit) + ", got " + describe(node));
+    return value;
+  }
+  double non_negative(const json& node, const std::string& path, const std::string& unit) const {
+    const double value = number(node, path, unit);
+    if (value < 0.0) fail(path, "expected a non-negative number" + unit_text(unit) + ", got " + describe(node));
+    return value;
+  }
+  long integer(const json& node, const std::string& path, long minimum) const {
+    const bool integral = node.is_number_integer() ||
+                          (node.is_number_float() && std::isfinite(node.get<double>()) &&
+                           std::floor(node.get<double>()) == node.get<double>() &&
+                           std::abs(node.get<double>()) < 1e15);
+    if (!integral) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
+    const long value = node.is_number_integer() ? node.get<long>() : static_cast<long>(node.get<double>());
+    if (value < minimum) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
+    return value;
+  }
+  Eigen::Vector3d vector3(const json& node, const std::string& path, const std::string& unit) const {
+    if (!node.is_array() || node.size() != 3)
+      fail(path, "expected an array of 3 numbers" + unit_text(unit) + ", got " + describe(node));
+    Eigen::Vector3d v;
+    for (size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = number(node[i], element_path(path, i), unit);
+    return v;
+  }
+  Eigen::Vector3d positive_vector3(const json& node, const std::string& path, const std::string& unit) const {
+    const Eigen::Vector3d v = vector3(node, path, unit);
+    if (!(v.minCoeff() > 0.0)) fail(path, "expected 3 positive numbers" + unit_text(unit) + ", got " + describe(node));
+    return v;
+  }
+  std::string string(const json& node, const std::string& path) const {
+    if (!node.is_string()) fail(path, "expected a string, got " + describe(node));
+    return node.get<std::string>();
+  }
+  std::string choice(const json& node, const std::string& path, const std::vector<std::string>& options) const {
+    const std::string value = node.is_string() ? node.get<std::string>() : std::string();
+    if (!node.is_string() || std::find(options.begin(), options.end(), value) == options.end())
+      fail(path, "expected one of " + join(options) + ", got " + describe(node));
+    return value;
+  }
+  bool boolean(const json& node, const std::string& path) const {
+    if (!node.is_boolean()) fail(path, "expected true or false, got " + describe(node));
+    return node.get<bool>();
+  }
+  const json& array(const json& node, const std::string& path) const {
+    if (!node.is_array()) fail(path, "expected an array, got " + describe(node));
+    return node;
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  static std::string unit_text(const std::string& unit) { return unit.empty() ? "" : " (" + unit + ")"; }
+  static std::string join(const std::vector<std::string>& words) {
+    std::string text;
+    for (const std::string& w : words) text += (text.empty() ? "\"" : ", \"") + w + "\"";
+    return text;
+  }
+  std::string file_;
+};
+
+// Returns node[key], inserting `fallback` first when the key is absent (recording the default).
+json& with_default(json& node, const std::string& key, const json& fallback) {
+  if (!node.contains(key)) node[key] = fallback;
+  return node[key];
+}
+
+Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const std::string& path) {
+  reader.check_keys(node, path, {"quaternion", "axis", "angle", "rotation_vector"});
+  const bool quaternion = node.contains("quaternion");
+  const bool axis_angle = node.contains("axis") || node.contains("angle");
+  const bool rotation_vector = node.contains("rotation_vector");
+  if (int(quaternion) + int(axis_angle) + int(rotation_vector) != 1)
+    reader.fail(path, "expected exactly one of \"quaternion\", \"axis\"+\"angle\", \"rotation_vector\"");
+  if (quaternion) {
+    const json& q = node["quaternion"];
+    const std::string qpath = child_path(path, "quaternion");
+    if (!q.is_array() || q.size() != 4)
+      reader.fail(qpath, "expected an array of 4 numbers [w, x, y, z], got " + describe(q));
+    Eigen::Vector4d wxyz;
+    for (size_t i = 0; i < 4; ++i) wxyz[static_cast<Eigen::Index>(i)] = reader.number(q[i], element_path(qpath, i), "");
+    if (!(wxyz.stableNorm() > 1e-12)) reader.fail(qpath, "expected a non-zero quaternion");
+    wxyz.stableNormalize();
+    return Eigen::Quaterniond(wxyz[0], wxyz[1], wxyz[2], wxyz[3]).toRotationMatrix();
+  }
+  if (axis_angle) {
+    if (!node.contains("axis") || !node.contains("angle"))
+      reader.fail(path, "expected both \"axis\" and \"angle\" (rad)");
+    const Eigen::Vector3d axis = reader.vector3(node["axis"], child_path(path, "axis"), "");
+    if (!(axis.stableNorm() > 1e-12))
+      reader.fail(child_path(path, "axis"), "expected a non-zero axis");
+    const double angle = reader.number(node["angle"], child_path(path, "angle"), "rad");
+    return so3::exp(angle * axis.stableNormalized());
+  }
+  return so3::exp(reader.vector3(node["rotation_vector"], child_path(path, "rotation_vector"), "rad"));
+}
+
+struct ShapeMass {
+  Shape shape;
+  MassProperties unit;  // at density 1
+};
+
+ShapeMass read_shape(const Reader& reader, const json& node, const std::string& path,
+                     const std::filesystem::path& scene_directory) {
+  reader.expect_object(node, path);
+  if (!node.contains("type")) reader.fail(child_path(path, "type"), "missing (expected the shape type)");
+  const std::string type = reader.choice(node["type"], child_path(path, "type"),
+                                         {"sphere", "box", "capsule", "cylinder", "convex_hull", "mesh"});
+  auto required = [&](const std::string& key) -> const json& {
+    if (!node.contains(key)) reader.fail(child_path(path, key), "missing (required for a " + type + ")");
+    return node[key];
+  };
+  if (type == "sphere") {
+    reader.check_keys(node, path, {"type", "radius"});
+    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
+    return {SphereShape{r}, sphere_mass_properties(r, 1.0)};
+  }
+  if (type == "box") {
+    reader.check_keys(node, path, {"type", "size"});
+    const Eigen::Vector3d size = reader.positive_vector3(required("size"), child_path(path, "size"), "m");
+    return {BoxShape{size}, box_mass_properties(size, 1.0)};
+  }
+  if (type == "capsule") {
+    reader.check_keys(node, path, {"type", "radius", "length"});
+    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
+    const double l = reader.positive(required("length"), child_path(path, "length"), "m");
+    return {CapsuleShape{r, l}, capsule_mass_properties(r, l, 1.0)};
+  }
+  if (type == "cylinder") {
+    reader.check_keys(node, path, {"type", "radius", "height"});
+    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
+    const double h = reader.positive(required("height"), child_path(path, "height"), "m");
+    return {CylinderShape{r, h}, cylinder_mass_properties(r, h, 1.0)};
+  }
+  if (type == "convex_hull") {
+    reader.check_keys(node, path, {"type", "points"});
+    const std::string ppath = child_path(path, "points");
+    const json& points_node = reader.array(required("points"), ppath);
+    std::vector<Eigen::Vector3d> points;
+    for (size_t i = 0; i < points_node.size(); ++i)
+      points.push_back(reader.vector3(points_node[i], element_path(ppath, i), "m"));
+    try {
+      TriangleMesh hull = convex_hull(points);
+      MassProperties unit = mesh_mass_properties(hull, 1.0);
+      return {ConvexHullShape{std::move(hull)}, unit};
+    } catch (const MeshError& e) {
+      reader.fail(ppath, std::string("expected at least 4 points spanning a volume: ") + e.what());
+    }
+  }
+  reader.check_keys(node, path, {"type", "file"});
+  const std::string fpath = child_path(path, "file");
+  const std::string file = reader.string(required("file"), fpath);
+  const std::filesystem::path resolved = std::filesystem::path(file).is_absolute()
+                                             ? std::filesystem::path(file)
+                                             : scene_directory / file;
+  try {
+    TriangleMesh mesh = load_obj(resolved.string());
+    MassProperties unit = mesh_mass_properties(mesh, 1.0);
+    return {MeshShape{file, std::move(mesh)}, unit};
+  } catch (const MeshError& e) {
+    reader.fail(fpath, std::string("expected a closed triangle mesh (OBJ): ") + e.what());
+  }
+}
+
+RigidBody read_body(const Reader& reader, json& node, const std::string& path,
+                    const std::filesystem::path& scene_directory) {
+  reader.check_keys(node, path,
+                    {"name", "shape", "density", "mass", "position", "orientation", "velocity",
+                     "angular_velocity", "fixed"});
+  RigidBody body;
+  if (!node.contains("name")) reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
+  body.name = reader.string(node["name"], child_path(path, "name"));
+  if (body.name.empty() || body.name == "world")
+    reader.fail(child_path(path, "name"), "expected a non-empty name other than \"world\" (reserved)");
+  // The name is a field of trajectory.csv: no separators, quotes or control characters.
+  if (std::any_of(body.name.begin(), body.name.end(), [](char c) {
+        return c == ',' || c == '"' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+      }))
+    reader.fail(child_path(path, "name"),
+                "expected a name without commas, double quotes or control characters, got " +
+                    in_quotes(body.name));
+  if (!node.contains("shape")) reader.fail(child_path(path, "shape"), "missing (expected a shape object)");
+  ShapeMass shape = read_shape(reader, node["shape"], child_path(path, "shape"), scene_directory);
+  body.shape = std::move(shape.shape);
+
+  if (node.contains("density") && node.contains("mass"))
+    reader.fail(path, "expected either \"density\" or \"mass\", not both");
+  MassProperties props;
+  if (node.contains("mass")) {
+    props = with_mass(shape.unit, reader.positive(node["mass"], child_path(path, "mass"), "kg"));
+  } else {
+    const double density = reader.positive(with_default(node, "density", 1000.0), child_path(path, "density"), "kg/m^3");
+    props = with_mass(shape.unit, density * shape.unit.mass);
+  }
+  body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
+  body.mass = props.mass;
+  body.center_of_mass = props.center_of_mass;
+  body.second_moment = props.second_moment;
+  body.inertia = props.inertia;
+
+  const Eigen::Vector3d origin = reader.vector3(with_default(node, "position", json::array({0, 0, 0})),
+                                                child_path(path, "position"), "m");
+  body.R0 = node.contains("orientation")
+                ? read_orientation(reader, node["orientation"], child_path(path, "orientation"))
+                : Eigen::Matrix3d::Identity();
+  const Eigen::Vector3d origin_velocity = reader.vector3(
+      with_default(node, "velocity", json::array({0, 0, 0})), child_path(path, "velocity"), "m/s");
+  body.angular_velocity = reader.vector3(with_default(node, "angular_velocity", json::array({0, 0, 0})),
+                                         child_path(path, "angular_velocity"), "rad/s");
+  if (body.fixed && (!origin_velocity.isZero(0.0) || !body.angular_velocity.isZero(0.0)))
+    reader.fail(path, "a fixed body cannot have a velocity or angular_velocity");
+  // The scene gives the shape origin and its velocity; the state is the centre of mass.
+  const Eigen::Vector3d com_offset = body.R0 * body.center_of_mass;
+  body.position = origin + com_offset;
+  body.velocity = origin_velocity + body.angular_velocity.cross(com_offset);
+  return body;
+}
+
+PointAttachment read_attachment(const Reader& reader, json& node, const std::string& body_key,
+                                const std::string& point_key, const std::string& path,
+                                const World& world, bool body_required) {
+  std::string name = "world";
+  if (body_required && !node.contains(body_key))
+    reader.fail(child_path(path, body_key), "missing (expected a body name)");
+  name = reader.string(with_default(node, body_key, "world"), child_path(path, body_key));
+  PointAttachment attachment;
+  attachment.body = name == "world" ? kWorld : world.body_index(name);
+  if (name != "world" && attachment.body == kWorld)
+    reader.fail(child_path(path, body_key),
+                "expected the name of a body or \"world\", got " + in_quotes(name));
+  const Eigen::Vector3d point = reader.vector3(with_default(node, point_key, json::array({0, 0, 0})),
+                                               child_path(path, point_key), "m");
+  // Body points are given in the body frame from the shape origin; stored from the centre of mass.
+  attachment.point = attachment.body == kWorld
+                         ? point
+                         : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(attachment.body)].center_of_mass);
+  return attachment;
+}
+
+bool moves(const World& world, int body) {
+  return body != kWorld && !world.bodies[static_cast<size_t>(body)].fixed;
+}
+
+SpringTerm read_spring(const Reader& reader, json& node, const std::string& path, const World& world) {
+  reader.check_keys(node, path, {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
+  SpringTerm spring;
+  spring.a = read_attachment(reader, node, "body_a", "point_a", path, world, true);
+  spring.b = read_attachment(reader, node, "body_b", "point_b", path, world, false);
+  if (spring.a.body == spring.b.body)
+    reader.fail(path, "expected a spring between two different bodies (or a body and \"world\")");
+  if (!moves(world, spring.a.body) && !moves(world, spring.b.body))
+    reader.fail(path, "expected at least one non-fixed body");
+  if (!node.contains("stiffness")) reader.fail(child_path(path, "stiffness"), "missing (expected N/m)");
+  spring.stiffness = reader.positive(node["stiffness"], child_path(path, "stiffness"), "N/m");
+  const Poses poses = current_poses(world);
+  spring.rest_length = reader.non_negative(with_default(node, "rest_length", spring.length(poses)),
+                                           child_path(path, "rest_length"), "m");
+  spring.damping = reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"), "N s/m");
+  return spring;
+}
+
+ForceTerm read_force(const Reader& reader, json& node, const std::string& path, const World& world) {
+  reader.check_keys(node, path, {"body", "force", "point", "torque"});
+  if (!node.contains("body")) reader.fail(child_path(path, "body"), "missing (expected a body name)");
+  const std::string name = reader.string(node["body"], child_path(path, "body"));
+  ForceTerm force;
+  force.body = world.body_index(name);
+  if (force.body == kWorld)
+    reader.fail(child_path(path, "body"), "expected the name of a body, got " + in_quotes(name));
+  const RigidBody& body = world.bodies[static_cast<size_t>(force.body)];
+  if (body.fixed)
+    reader.fail(child_path(path, "body"),
+                "expected a non-fixed body, " + in_quotes(name) + " is fixed");
+  force.force = reader.vector3(with_default(node, "force", json::array({0, 0, 0})), child_path(path, "force"), "N");
+  force.torque = reader.vector3(with_default(node, "torque", json::array({0, 0, 0})), child_path(path, "torque"), "N m");
+  const Eigen::Vector3d com = body.center_of_mass;
+  const Eigen::Vector3d point =
+      reader.vector3(with_default(node, "point", json::array({com[0], com[1], com[2]})), child_path(path, "point"), "m");
+  force.point = point - com;
+  return force;
+}
+
+Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
+  reader.check_keys(root, "",
+                    {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver",
+                     "output", "bodies", "springs", "forces"});
+  Scene scene;
+  scene.description = reader.string(with_default(root, "description", ""), "description");
+  World& world = scene.world;
+  IntegrationSettings& settings = world.settings;
+  settings.time_step = reader.positive(with_default(root, "time_step", 0.01), "time_step", "s");
+  if (root.contains("duration") && root.contains("steps"))
+    reader.fail("", "expected either \"duration\" or \"steps\", not both");
+  if (root.contains("steps")) {
+    scene.steps = reader.integer(root["steps"], "steps", 0);
+  } else {
+    const double duration = reader.non_negative(with_default(root, "duration", 1.0), "duration", "s");
+    // A duration that is a whole number of steps up to rounding gives exactly that many.
+    const double ratio = duration / settings.time_step;
+    if (!(ratio < 1e15))
+      reader.fail("duration", "expected at most 1e15 time steps (duration / time_step), got " +
+                                  describe(root["duration"]) + " s / " +
+                                  describe(root["time_step"]) + " s");
+    scene.steps = std::abs(ratio - std::round(ratio)) < 1e-9 * std::max(1.0, ratio)
+                      ? static_cast<long>(std::llround(ratio))
+                      : static_cast<long>(std::ceil(ratio));
+  }
+  world.gravity = reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
+  reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator", {"implicit_euler"});
+
+  json& solver = with_default(root, "solver", json::object());
+  reader.check_keys(solver, "solver",
+                    {"parametrization", "tolerance", "max_iterations", "length_scale", "rotation_bound", "on_failure"});
+  NewtonSettings& newton = settings.newton;
+  newton.parametrization =
+      reader.choice(with_default(solver, "parametrization", "recentered"), "solver.parametrization",
+                    {"recentered", "fixed_reference"}) == "recentered"
+          ? Parametrization::recentered
+          : Parametrization::fixed_reference;
+  newton.tolerance = reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
+  newton.max_iterations = static_cast<int>(
+      std::min<long>(reader.integer(with_default(solver, "max_iterations", 50), "solver.max_iterations", 1), 100000));
+  newton.rotation_bound = reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi), "solver.rotation_bound", "rad");
+  if (newton.rotation_bound >= std::numbers::pi) reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
+  settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"), "solver.on_failure",
+                                      {"stop", "continue"}) == "stop"
+                            ? FailurePolicy::stop
+                            : FailurePolicy::continue_;
+
+  json& output = with_default(root, "output", json::object());
+  reader.check_keys(output, "output", {"every"});
+  scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
+
+  json& bodies = with_default(root, "bodies", json::array());
+  reader.array(bodies, "bodies");
+  std::set<std::string> names;
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const std::string path = element_path("bodies", i);
+    RigidBody body = read_body(reader, bodies[i], path, scene_directory);
+    if (!names.insert(body.name).second)
+      reader.fail(child_path(path, "name"), "duplicate body name " + in_quotes(body.name));
+    world.bodies.push_back(std::move(body));
+  }
+
+  json& springs = with_default(root, "springs", json::array());
+  reader.array(springs, "springs");
+  for (size_t i = 0; i < springs.size(); ++i)
+    world.terms.springs.push_back(read_spring(reader, springs[i], element_path("springs", i), world));
+  json& forces = with_default(root, "forces", json::array());
+  reader.array(forces, "forces");
+  for (size_t i = 0; i < forces.size(); ++i)
+    world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), world));
+  add_gravity_terms(world);
+
+  double length_scale = 0.0;
+  for (const RigidBody& body : world.bodies)
+    if (!body.fixed) length_scale = std::max(length_scale, bounding_radius(body));
+  if (length_scale == 0.0) length_scale = 1.0;
+  newton.length_scale = reader.positive(with_default(solver, "length_scale", length_scale), "solver.length_scale", "m");
+  return scene;
+}
+
+// Splits "a.b[0].c" / "a.b.0.c" into keys.
+std::vector<std::string> split_path(const std::string& path) {
+  std::vector<std::string> keys;
+  std::string current;
+  for (char ch : path) {
+    if (ch == '.' || ch == '[' || ch == ']') {
+      if (!current.empty()) keys.push_back(current);
+      current.clear();
+    } else {
+      current += ch;
+    }
+  }
+  if (!current.empty()) keys.push_back(current);
+  return keys;
+}
+
+// Where the parser gave up, as "line L, column C" (nlohmann reports a number that overflows a
+// double, such as 1e999, as out_of_range.406 without a position; a SAX pass finds it).
+std::string error_position(const std::string& text) {
+  struct Locator : json::json_sax_t {
+    std::size_t position = 0;
+    bool null() override { return true; }
+    bool boolean(bool) override { return true; }
+    bool number_integer(json::number_integer_t) override { return true; }
+    bool number_unsigned(json::number_unsigned_t) override { return true; }
+    bool number_float(json::number_float_t, const json::string_t&) override { return true; }
+    bool string(json::string_t&) override { return true; }
+    bool binary(json::binary_t&) override { return true; }
+    bool start_object(std::size_t) override { return true; }
+    bool key(json::string_t&) override { return true; }
+    bool end_object() override { return true; }
+    bool start_array(std::size_t) override { return true; }
+    bool end_array() override { return true; }
+    bool parse_error(std::size_t at, const std::string&, const json::exception&) override {
+      position = at;
+      return false;
+    }
+  } locator;
+  json::sax_parse(text, &locator, json::input_format_t::json, /*strict=*/true,
+                  /*ignore_comments=*/true);
+  const std::size_t end = std::min(locator.position, text.size());
+  const auto before = text.begin() + static_cast<std::ptrdiff_t>(end);
+  const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), before, '\n'));
+  const auto line_start = std::find(std::make_reverse_iterator(before), text.rend(), '\n');
+  const std::size_t column = static_cast<std::size_t>(std::distance(line_start.base(), before));
+  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+}
+
+bool is_index(const std::string& key) {
+  return !key.empty() && std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+}  // namespace
+
+void apply_assignment(json& scene, const std::string& assignment) {
+  const size_t equals = assignment.find('=');
+  if (equals == std::string::npos || equals == 0)
+    throw SceneError("--set " + assignment + ": expected path=value (e.g. solver.tolerance=1e-8)");
+  const std::string path = assignment.substr(0, equals);
+  const std::string text = assignment.substr(equals + 1);
+  json value = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (value.is_discarded()) value = text;  // a bare word is a string: integrator=implicit_euler
+  const std::vector<std::string> keys = split_path(path);
+  if (keys.empty()) throw SceneError("--set " + assignment + ": empty path");
+  json* node = &scene;
+  for (size_t k = 0; k < keys.size(); ++k) {
+    const std::string& key = keys[k];
+    const bool last = k + 1 == keys.size();
+    if (node->is_array()) {
+      if (!is_index(key) || key.size() > 9 || std::stoul(key) >= node->size())
+        throw SceneError("--set " + assignment + ": \"" + key + "\" is not an index of an array of " +
+                         std::to_string(node->size()));
+      node = &(*node)[std::stoul(key)];
+    } else {
+      if (node->is_null()) *node = json::object();
+      if (!node->is_object())
+        throw SceneError("--set " + assignment + ": \"" + key + "\" is inside a value that is not an object");
+      node = &(*node)[key];
+    }
+    if (last) *node = value;
+  }
+}
+
+Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SceneError(path + ": cannot read the file (" + std::string(std::strerror(errno)) + ")");
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error))
+    throw SceneError(path + ": cannot read the file (it is a directory)");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  json root;
+  try {
+    root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+  } catch (const json::parse_error& e) {
+    throw SceneError(path + ": invalid JSON: " + e.what());
+  } catch (const json::exception& e) {  // out_of_range.406: a number beyond the range of a double
+    throw SceneError(path + ": invalid JSON at " + error_position(text) + ": " + e.what() +
+                     " (expected a finite number)");
+  }
+  if (!root.is_object()) throw SceneError(path + ": (top level): expected an object, got " + describe(root));
+  for (const std::string& assignment : overrides.assignments) apply_assignment(root, assignment);
+  if (overrides.time_step) root["time_step"] = *overrides.time_step;
+  if (overrides.steps) {
+    root.erase("duration");
+    root["steps"] = *overrides.steps;
+  }
+  if (overrides.duration) {
+    root.erase("steps");
+    root["duration"] = *overrides.duration;
+  }
+
+  const Reader reader(path);
+  Scene scene = build_scene(reader, root, std::filesystem::path(path).parent_path());
+  scene.path = path;
+  scene.settings = root;
+  return scene;
+}
+
+}  // namespace tumble

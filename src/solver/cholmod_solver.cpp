@@ -1,0 +1,91 @@
+#include "tumble/solver/cholmod_solver.hpp"
+
+#include <cholmod.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace tumble {
+
+struct CholmodSolver::Impl {
+  cholmod_common common;
+  cholmod_sparse* matrix = nullptr;
+  cholmod_factor* factor = nullptr;
+  cholmod_dense* rhs = nullptr;
+  cholmod_dense* solution = nullptr;
+  cholmod_dense* workspace_y = nullptr;
+  cholmod_dense* workspace_e = nullptr;
+  SparsePattern pattern;
+  bool has_pattern = false;
+
+  Impl() {
+    cholmod_start(&common);
+    // Supernodal LLᵀ always: it fails on indefinite matrices instead of producing an LDLᵀ with
+    // negative pivots. Errors are reported through `status`, not printed.
+    common.supernodal = CHOLMOD_SUPERNODAL;
+    common.final_ll = 1;
+    common.print = 0;
+    common.error_handler = nullptr;
+  }
+  ~Impl() {
+    release();
+    cholmod_finish(&common);
+  }
+  void release() {
+    cholmod_free_sparse(&matrix, &common);
+    cholmod_free_factor(&factor, &common);
+    cholmod_free_dense(&rhs, &common);
+    cholmod_free_dense(&solution, &common);
+    cholmod_free_dense(&workspace_y, &common);
+    cholmod_free_dense(&workspace_e, &common);
+  }
+};
+
+CholmodSolver::CholmodSolver() : impl_(std::make_unique<Impl>()) {}
+CholmodSolver::~CholmodSolver() = default;
+
+void CholmodSolver::set_pattern(const SparsePattern& pattern) {
+  if (impl_->has_pattern && impl_->pattern == pattern) return;
+  impl_->release();
+  cholmod_common* c = &impl_->common;
+  const size_t n = static_cast<size_t>(pattern.size);
+  const size_t nnz = pattern.row_indices.size();
+  // stype = -1: symmetric, lower triangle stored.
+  impl_->matrix = cholmod_allocate_sparse(n, n, nnz, /*sorted=*/1, /*packed=*/1, /*stype=*/-1,
+                                          CHOLMOD_REAL, c);
+  if (impl_->matrix == nullptr) throw std::runtime_error("CHOLMOD: cannot allocate the matrix");
+  std::copy(pattern.column_starts.begin(), pattern.column_starts.end(),
+            static_cast<int*>(impl_->matrix->p));
+  std::copy(pattern.row_indices.begin(), pattern.row_indices.end(),
+            static_cast<int*>(impl_->matrix->i));
+  std::fill_n(static_cast<double*>(impl_->matrix->x), nnz, 0.0);
+  impl_->factor = cholmod_analyze(impl_->matrix, c);
+  if (impl_->factor == nullptr || c->status < CHOLMOD_OK)
+    throw std::runtime_error("CHOLMOD: symbolic analysis failed");
+  impl_->rhs = cholmod_zeros(n, 1, CHOLMOD_REAL, c);
+  impl_->pattern = pattern;
+  impl_->has_pattern = true;
+  ++symbolic_analyses_;
+}
+
+bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
+  if (!impl_->has_pattern) throw std::logic_error("CholmodSolver::factorize before set_pattern");
+  cholmod_common* c = &impl_->common;
+  std::copy(values.begin(), values.end(), static_cast<double*>(impl_->matrix->x));
+  double beta[2] = {shift, 0.0};
+  cholmod_factorize_p(impl_->matrix, beta, nullptr, 0, impl_->factor, c);
+  return c->status == CHOLMOD_OK && impl_->factor->minor == impl_->factor->n;
+}
+
+Eigen::VectorXd CholmodSolver::solve(const Eigen::VectorXd& b) {
+  cholmod_common* c = &impl_->common;
+  std::copy(b.data(), b.data() + b.size(), static_cast<double*>(impl_->rhs->x));
+  // cholmod_solve2 reuses its solution and workspace arrays between calls.
+  if (!cholmod_solve2(CHOLMOD_A, impl_->factor, impl_->rhs, nullptr, &impl_->solution, nullptr,
+                      &impl_->workspace_y, &impl_->workspace_e, c))
+    throw std::runtime_error("CHOLMOD: solve failed");
+  const double* x = static_cast<const double*>(impl_->solution->x);
+  return Eigen::Map<const Eigen::VectorXd>(x, b.size());
+}
+
+}  // namespace tumble

@@ -1,0 +1,145 @@
+#include "tumble/solver/newton.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "tumble/so3.hpp"
+
+namespace tumble {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Configuration after a step of length alpha along d from `base`.
+void step_poses(const Poses& base, const NewtonSystem& system, const Eigen::VectorXd& d,
+                double alpha, Poses& out) {
+  for (size_t b = 0; b < base.size(); ++b) {
+    out[b] = base[b];
+    const int block = system.dof_block(static_cast<int>(b));
+    if (block < 0) continue;
+    out[b].x += alpha * d.segment<3>(6 * block);
+    out[b].omega += alpha * d.segment<3>(6 * block + 3);
+  }
+}
+
+// R0 <- exp(w) R0, w <- 0 (the rotation is unchanged; only its parametrization moves).
+void recenter(BodyPose& pose) {
+  if (pose.at_identity()) return;
+  pose.R0 = so3::exp(pose.omega) * pose.R0;
+  pose.omega.setZero();
+}
+
+// Largest alpha in [0, 1] with |w + alpha d| <= bound (|w| <= bound holds on entry).
+double rotation_bound_step(const Eigen::Vector3d& w, const Eigen::Vector3d& d, double bound) {
+  const double a = d.squaredNorm();
+  if ((w + d).norm() <= bound || a == 0.0) return 1.0;
+  const double b = 2.0 * w.dot(d);
+  const double c = w.squaredNorm() - bound * bound;  // <= 0
+  return (-b + std::sqrt(std::max(0.0, b * b - 4.0 * a * c))) / (2.0 * a);
+}
+
+}  // namespace
+
+void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system) {
+  system.clear();
+  terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); });
+}
+
+NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
+                      NewtonSystem& system, CholmodSolver& solver) {
+  NewtonResult result;
+  if (system.blocks() == 0) {
+    result.converged = true;
+    return result;
+  }
+  solver.set_pattern(system.pattern());
+  const bool fixed_reference = settings.parametrization == Parametrization::fixed_reference;
+  Poses trial = poses;
+  double energy = terms.value(poses);
+
+  for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
+    auto start = Clock::now();
+    assemble(terms, poses, HessianKind::projected, system);
+    result.gradient_norm = system.gradient().norm();
+    result.timings.assembly += seconds_since(start);
+
+    // Every term's Hessian is PSD and the inertia blocks are positive definite, so the
+    // factorisation succeeds; should rounding make it fail, a growing diagonal shift (relative
+    // to the largest diagonal entry) turns the step towards gradient descent.
+    start = Clock::now();
+    double shift = 0.0;
+    while (!solver.factorize(system.hessian_values(), shift)) {
+      double max_diagonal = 0.0;
+      const SparsePattern& p = system.pattern();
+      for (int c = 0; c < p.size; ++c)
+        max_diagonal = std::max(max_diagonal, system.hessian_values()[static_cast<size_t>(
+                                                  p.column_starts[static_cast<size_t>(c)])]);
+      shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
+    }
+    result.timings.factorization += seconds_since(start);
+    ++result.iterations;
+
+    start = Clock::now();
+    const Eigen::VectorXd d = solver.solve(-system.gradient());
+    result.timings.solve += seconds_since(start);
+
+    double step_size = 0.0;
+    for (int b = 0; b < system.blocks(); ++b)
+      step_size = std::max({step_size, d.segment<3>(6 * b).norm() / settings.length_scale,
+                            d.segment<3>(6 * b + 3).norm()});
+    result.step_sizes.push_back(step_size);
+
+    // Backtracking (Armijo) on the true energy. Near the solution the energy decrease is at the
+    // level of rounding in E itself, so increases within a few ulps of |E| are accepted.
+    start = Clock::now();
+    double alpha = 1.0;
+    if (fixed_reference) {
+      for (size_t b = 0; b < poses.size(); ++b) {
+        const int block = system.dof_block(static_cast<int>(b));
+        if (block < 0) continue;
+        alpha = std::min(alpha, rotation_bound_step(poses[b].omega, d.segment<3>(6 * block + 3),
+                                                    settings.rotation_bound));
+      }
+    }
+    const double slope = system.gradient().dot(d);  // < 0 for a descent direction
+    const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
+    double trial_energy = 0.0;
+    int halvings = 0;
+    for (;; ++halvings) {
+      step_poses(poses, system, d, alpha, trial);
+      trial_energy = terms.value(trial);
+      if (trial_energy <= energy + 1e-4 * alpha * slope + rounding) break;
+      if (halvings == settings.max_line_search_steps) break;
+      alpha *= 0.5;
+    }
+    result.line_search_steps += halvings;
+    result.timings.line_search += seconds_since(start);
+
+    const bool accepted = halvings < settings.max_line_search_steps ||
+                          trial_energy <= energy + rounding;
+    if (accepted) {
+      poses.swap(trial);
+      energy = trial_energy;
+    }
+    for (BodyPose& pose : poses) {
+      // Fixed reference: re-centre only a body whose rotation reached the bound.
+      if (fixed_reference && pose.omega.norm() < (1.0 - 1e-9) * settings.rotation_bound) continue;
+      if (fixed_reference && !pose.at_identity()) ++result.recenterings;
+      recenter(pose);
+    }
+    if (step_size <= settings.tolerance) {
+      result.converged = true;
+      return result;
+    }
+    if (!accepted) return result;  // no descent possible along the Newton direction
+  }
+  return result;
+}
+
+}  // namespace tumble

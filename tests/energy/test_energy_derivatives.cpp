@@ -1,0 +1,144 @@
+// Central finite-difference checks of every energy term's gradient and exact Hessian over the
+// six DOFs (δx, w) of each body, at w = 0 (re-centred Newton) and at random w (fixed reference).
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "tumble/energy/energy_terms.hpp"
+#include "tumble/so3.hpp"
+
+namespace tumble {
+namespace {
+
+std::mt19937 rng(12345);
+double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
+Eigen::Vector3d random_vector(double scale) {
+  return Eigen::Vector3d(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)) * scale;
+}
+Eigen::Matrix3d random_rotation() { return so3::exp(random_vector(2.0)); }
+
+Poses random_poses(int count, bool at_identity) {
+  Poses poses(static_cast<size_t>(count));
+  for (BodyPose& pose : poses) {
+    pose.x = random_vector(1.0);
+    pose.R0 = random_rotation();
+    pose.omega = at_identity ? Eigen::Vector3d::Zero() : random_vector(1.2);
+  }
+  return poses;
+}
+
+void perturb(Poses& poses, int body, int dof, double delta) {
+  BodyPose& pose = poses[static_cast<size_t>(body)];
+  if (dof < 3)
+    pose.x[dof] += delta;
+  else
+    pose.omega[dof - 3] += delta;
+}
+
+// Checks gradient and exact Hessian of `term` against central differences of value / gradient.
+template <class Term>
+void check_derivatives(const Term& term, const Poses& poses, double tolerance = 2e-6) {
+  const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+  const double h = 1e-5;
+  double scale = 1.0;
+  for (int s = 0; s < 2; ++s) {
+    if (d.bodies[static_cast<size_t>(s)] == kWorld) continue;
+    scale = std::max(scale, d.gradient.segment<6>(6 * s).cwiseAbs().maxCoeff());
+  }
+  double hessian_scale = std::max(1.0, d.hessian.cwiseAbs().maxCoeff());
+  EXPECT_LT((d.hessian - d.hessian.transpose()).cwiseAbs().maxCoeff(), 1e-12 * hessian_scale);
+  for (int s = 0; s < 2; ++s) {
+    const int body = d.bodies[static_cast<size_t>(s)];
+    if (body == kWorld) continue;
+    for (int k = 0; k < 6; ++k) {
+      Poses plus = poses, minus = poses;
+      perturb(plus, body, k, h);
+      perturb(minus, body, k, -h);
+      const double fd_gradient = (term.value(plus) - term.value(minus)) / (2 * h);
+      EXPECT_NEAR(d.gradient[6 * s + k], fd_gradient, tolerance * scale) << "gradient slot " << s << " dof " << k;
+      const TermDerivatives dp = term.derivatives(plus, HessianKind::exact);
+      const TermDerivatives dm = term.derivatives(minus, HessianKind::exact);
+      const Eigen::Matrix<double, 12, 1> fd_column = (dp.gradient - dm.gradient) / (2 * h);
+      for (int r = 0; r < 12; ++r) {
+        if (d.bodies[static_cast<size_t>(r / 6)] == kWorld) continue;
+        EXPECT_NEAR(d.hessian(r, 6 * s + k), fd_column[r], tolerance * hessian_scale)
+            << "hessian row " << r << " column " << 6 * s + k;
+      }
+    }
+  }
+}
+
+class EnergyDerivatives : public ::testing::TestWithParam<bool> {};  // param: at identity
+
+TEST_P(EnergyDerivatives, Inertia) {
+  for (int trial = 0; trial < 5; ++trial) {
+    const Poses poses = random_poses(1, GetParam());
+    const Eigen::Matrix3d B = Eigen::Matrix3d::Random();
+    InertiaTerm term{0, uniform(0.5, 2.0), B * B.transpose() + 0.1 * Eigen::Matrix3d::Identity(),
+                     random_vector(1.0), random_rotation() + 0.1 * Eigen::Matrix3d::Random(), 0.1};
+    check_derivatives(term, poses);
+  }
+}
+
+TEST_P(EnergyDerivatives, Gravity) {
+  const Poses poses = random_poses(1, GetParam());
+  check_derivatives(GravityTerm{0, 2.0, Eigen::Vector3d(0.1, -0.3, -9.81)}, poses);
+}
+
+TEST_P(EnergyDerivatives, ForceAndTorque) {
+  for (int trial = 0; trial < 5; ++trial) {
+    const Poses poses = random_poses(1, GetParam());
+    ForceTerm term{0, random_vector(0.5), random_vector(3.0), random_vector(2.0), random_rotation()};
+    check_derivatives(term, poses);
+  }
+}
+
+TEST_P(EnergyDerivatives, SpringBetweenBodies) {
+  for (int trial = 0; trial < 5; ++trial) {
+    const Poses poses = random_poses(2, GetParam());
+    SpringTerm term{{0, random_vector(0.3)}, {1, random_vector(0.3)}, 50.0, 0.0, 0.0, 0.0, 0.01};
+    const double length = term.length(poses);
+    // Stretched, compressed, and damped.
+    for (double rest : {0.5 * length, 1.5 * length}) {
+      term.rest_length = rest;
+      term.damping = 0.0;
+      check_derivatives(term, poses);
+      term.damping = 3.0;
+      term.start_length = 0.8 * length;
+      check_derivatives(term, poses);
+    }
+  }
+}
+
+TEST_P(EnergyDerivatives, SpringToWorldPointAndZeroRestLength) {
+  const Poses poses = random_poses(1, GetParam());
+  SpringTerm to_world{{kWorld, Eigen::Vector3d(0.2, 0.1, 2.0)}, {0, random_vector(0.3)}, 20.0, 0.7, 1.5, 0.4, 0.01};
+  check_derivatives(to_world, poses);
+  SpringTerm zero_length{{0, random_vector(0.3)}, {kWorld, Eigen::Vector3d(1, 2, 3)}, 20.0, 0.0, 0.0, 0.0, 0.01};
+  check_derivatives(zero_length, poses);
+}
+
+INSTANTIATE_TEST_SUITE_P(AtIdentityAndAway, EnergyDerivatives, ::testing::Values(true, false),
+                         [](const ::testing::TestParamInfo<bool>& param) { return param.param ? "AtIdentity" : "RandomOmega"; });
+
+// The projected Hessian is PSD and equals the exact one where the exact one is PSD.
+TEST(EnergyProjection, ProjectedHessianIsPositiveSemiDefinite) {
+  const Poses poses = random_poses(2, true);
+  SpringTerm term{{0, random_vector(0.3)}, {1, random_vector(0.3)}, 50.0, 0.0, 0.0, 0.0, 0.01};
+  term.rest_length = 2.0 * term.length(poses);  // compressed: the exact Hessian is indefinite
+  const TermDerivatives exact = term.derivatives(poses, HessianKind::exact);
+  const TermDerivatives projected = term.derivatives(poses, HessianKind::projected);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> exact_eigen(exact.hessian);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> projected_eigen(projected.hessian);
+  EXPECT_LT(exact_eigen.eigenvalues().minCoeff(), -1e-3);
+  EXPECT_GT(projected_eigen.eigenvalues().minCoeff(), -1e-9);
+  EXPECT_EQ(exact.gradient, projected.gradient);
+
+  GravityTerm gravity{0, 1.0, Eigen::Vector3d(0, 0, -9.81)};
+  EXPECT_EQ(gravity.derivatives(poses, HessianKind::exact).hessian,
+            gravity.derivatives(poses, HessianKind::projected).hessian);
+}
+
+}  // namespace
+}  // namespace tumble

@@ -7,18 +7,21 @@
 
 Two outputs, both reproducible from this script alone (python3 with sympy and mpmath):
 
-  --cpp   the Taylor coefficients (in t^2) of each function, derived with sympy, truncated where the
-          first omitted term is below 2^-56 of the function's value at the branch switch, printed as
-          correctly rounded C++ literals for src/math/so3_coefficients.cpp.
-  --csv   tests/data/so3_coefficients_reference.csv: the six functions at ~3000 values of t in
-          [0, 2 pi] (t = 0, log-spaced from 1e-8 to 1, uniform, a few ulps around every branch switch,
-          around the roots), computed with mpmath at 200 digits and written with 21 significant digits.
+  --cpp   the Taylor coefficients (in t^2) of each function, derived with sympy, truncated where
+          the first omitted term is below 2^-56 of the function's value at the branch switch,
+          printed as correctly rounded C++ literals for src/math/so3_coefficients.cpp.
+  --csv   tests/data/so3_coefficients_reference.csv: the six functions at ~3200 values of t in
+          [0, 2 pi] (t = 0, log-spaced from 1e-8 to 1, uniform, a few ulps around every branch
+          switch, around the roots), computed with mpmath at 200 digits, written with 21
+          significant digits.
 
-The switch points below are the ones src/math/so3_coefficients.cpp uses; they were chosen by measuring
-the error of both branches of every function (docs/so3.md). The tests do not need python.
+The switch points below are the ones src/math/so3_coefficients.cpp uses; they were chosen by
+measuring the error of both branches of every function (docs/so3.md). The tests do not need
+python.
 """
 
 import argparse
+import functools
 import math
 import sys
 
@@ -29,8 +32,8 @@ import sympy as sp
 SWITCH = {"A": 1.0, "B": 2.0, "C": 2.5, "D": 3.0, "E": 3.5, "F": 2.5}
 # The closed forms of B and D change form where cos t changes sign (t = 3 pi / 2 on [2, 2 pi]).
 SUB_SWITCHES = [1.5 * math.pi]
-# Roots of A, C and F in (0, 2 pi]; B and D vanish at 2 pi (not a double). E has none.
-ROOTS = {"A": [mp.pi], "C": None, "F": None}
+# The sweep is dense around the roots of A (pi), C and F (roots(), below). B and D vanish at
+# 2 pi, the end of the sweep; E has no root in [0, 2 pi].
 
 T = sp.Symbol("t")
 EXPRESSIONS = {
@@ -44,6 +47,7 @@ EXPRESSIONS = {
 MAX_TERMS = 24
 
 
+@functools.cache
 def taylor_coefficients(name):
     """Exact rational coefficients c_n of X(t) = sum_n c_n t^(2n), n < MAX_TERMS (sympy)."""
     poly = sp.Poly(sp.series(EXPRESSIONS[name], T, 0, 2 * MAX_TERMS).removeO(), T)
@@ -59,7 +63,8 @@ def value(name, t):
     with mp.workdps(200):
         t = mp.mpf(t)
         if t == 0:
-            return mp.mpf(taylor_coefficients_cache[name][0].p) / taylor_coefficients_cache[name][0].q
+            c0 = taylor_coefficients(name)[0]
+            return mp.mpf(c0.p) / c0.q
         s, c = mp.sin(t), mp.cos(t)
         return {
             "A": s / t,
@@ -74,14 +79,14 @@ def value(name, t):
 def series_value(name, t):
     with mp.workdps(200):
         return sum(mp.mpf(c.p) / c.q * mp.mpf(t) ** (2 * n)
-                   for n, c in enumerate(taylor_coefficients_cache[name]))
+                   for n, c in enumerate(taylor_coefficients(name)))
 
 
 def term_count(name):
     """Smallest N such that the first omitted term at the switch is below 2^-56 |X(switch)|."""
     t = mp.mpf(SWITCH[name])
     target = abs(value(name, t)) * mp.mpf(2) ** -56
-    for n, c in enumerate(taylor_coefficients_cache[name]):
+    for n, c in enumerate(taylor_coefficients(name)):
         if abs(mp.mpf(c.p) / c.q) * t ** (2 * n) < target:
             return n
     raise RuntimeError(f"{name}: more than {MAX_TERMS} terms needed")
@@ -97,11 +102,19 @@ def double_literal(x):
 def print_cpp():
     for name in "ABCDEF":
         n = term_count(name)
-        coefficients = taylor_coefficients_cache[name][:n]
-        print(f"// {name}: t < {SWITCH[name]}, {n} terms: "
-              + ", ".join(str(c) for c in coefficients[:4]) + ", ...")
+        print(f"constexpr double kSwitch{name} = {SWITCH[name]};")
         print(f"constexpr std::array<double, {n}> kSeries{name} = {{")
-        print("    " + ", ".join(double_literal(c) for c in coefficients) + "};")
+        for c in taylor_coefficients(name)[:n]:
+            print(f"    {double_literal(c)},  // {c}")
+        print("};")
+
+
+@functools.cache
+def roots():
+    """Roots of A, C and F in (0, 2 pi), at 200 digits."""
+    with mp.workdps(200):
+        return {name: mp.findroot(lambda t: value(name, t), mp.mpf(guess))
+                for name, guess in (("A", "3.14"), ("C", "4.49"), ("F", "5.76"))}
 
 
 def ulp_neighbours(x, count):
@@ -120,11 +133,10 @@ def sweep_points():
     for switch in list(SWITCH.values()) + SUB_SWITCHES:
         points.update(ulp_neighbours(switch, 4))
         points.update(switch + d for d in (-1e-6, -1e-9, -1e-12, 1e-12, 1e-9, 1e-6))
-    for name in ROOTS:
-        for root in ROOTS[name]:
-            r = float(root)
-            points.update(ulp_neighbours(r, 2))
-            points.update(r + sign * 10.0 ** -k for k in range(1, 13) for sign in (-1, 1))
+    for root in roots().values():
+        r = float(root)
+        points.update(ulp_neighbours(r, 2))
+        points.update(r + sign * 10.0 ** -k for k in range(1, 13) for sign in (-1, 1))
     return sorted(p for p in points if 0 <= p <= 2 * math.pi)
 
 
@@ -132,8 +144,8 @@ def write_csv(path):
     with open(path, "w") as out:
         out.write("# SO(3) coefficient functions A..F of t (docs/so3.md), generated by "
                   "tools/gen_so3_coefficients.py --csv;\n")
-        out.write("# t is exact (shortest round-trip decimal of a double); the values are the exact "
-                  "function values at that t to 21 significant digits.\n")
+        out.write("# t is exact (shortest round-trip decimal of a double); the values are the "
+                  "exact function values at that t to 21 significant digits.\n")
         out.write("t,A,B,C,D,E,F\n")
         for t in sweep_points():
             row = [repr(t)] + [mp.nstr(value(name, t), 21, min_fixed=1, max_fixed=0)
@@ -143,23 +155,21 @@ def write_csv(path):
 
 def self_check():
     """The closed forms of the Taylor coefficients and series vs closed forms at a few points."""
-    from math import factorial
+    f = math.factorial
     closed = {
-        "A": lambda n: sp.Rational((-1) ** n, factorial(2 * n + 1)),
-        "B": lambda n: sp.Rational((-1) ** n, factorial(2 * n + 2)),
-        "C": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 2), factorial(2 * n + 3)),
-        "D": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 2), factorial(2 * n + 4)),
-        "E": lambda n: sp.Rational((-1) ** n * (2 * n + 4) * (2 * n + 2), factorial(2 * n + 6)),
-        "F": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 4) * (2 * n + 2), factorial(2 * n + 5)),
+        "A": lambda n: sp.Rational((-1) ** n, f(2 * n + 1)),
+        "B": lambda n: sp.Rational((-1) ** n, f(2 * n + 2)),
+        "C": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 2), f(2 * n + 3)),
+        "D": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 2), f(2 * n + 4)),
+        "E": lambda n: sp.Rational((-1) ** n * (2 * n + 4) * (2 * n + 2), f(2 * n + 6)),
+        "F": lambda n: sp.Rational((-1) ** (n + 1) * (2 * n + 4) * (2 * n + 2), f(2 * n + 5)),
     }
     for name in "ABCDEF":
-        assert all(c == closed[name](n) for n, c in enumerate(taylor_coefficients_cache[name])), name
+        assert all(c == closed[name](n) for n, c in enumerate(taylor_coefficients(name))), name
         for t in (1e-8, 1e-3, 0.5):
             with mp.workdps(200):
-                assert abs(series_value(name, t) / value(name, t) - 1) < mp.mpf(10) ** -60, (name, t)
-
-
-taylor_coefficients_cache = {}
+                relative = abs(series_value(name, t) / value(name, t) - 1)
+                assert relative < mp.mpf(10) ** -60, (name, t)
 
 
 def main():
@@ -170,18 +180,11 @@ def main():
     if not args.cpp and not args.csv:
         parser.error("nothing to do: give --cpp and/or --csv PATH")
     mp.mp.dps = 60
-    for name in "ABCDEF":
-        taylor_coefficients_cache[name] = taylor_coefficients(name)
-    with mp.workdps(200):
-        f_c = lambda t: (t * mp.cos(t) - mp.sin(t)) / t**3
-        f_f = lambda t: (3 * t * mp.cos(t) + (t**2 - 3) * mp.sin(t)) / t**5
-        ROOTS["C"] = [mp.findroot(f_c, mp.mpf("4.49"))]
-        ROOTS["F"] = [mp.findroot(f_f, mp.mpf("5.76"))]
     self_check()
     if args.cpp:
         print_cpp()
-        for name in ROOTS:
-            print(f"// root of {name}: " + ", ".join(mp.nstr(r, 20) for r in ROOTS[name]))
+        for name, root in roots().items():
+            print(f"// root of {name}: {mp.nstr(root, 20)}")
     if args.csv:
         write_csv(args.csv)
         print(f"wrote {len(sweep_points())} rows to {args.csv}", file=sys.stderr)

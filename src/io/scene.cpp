@@ -83,7 +83,8 @@ class Reader {
         message += " (did you mean \"" + best + "\"?)";
       else
         message += " (valid keys: " + join(allowed) + ")";
-      fail(child_path(path, key), message);
+      const std::string shown = in_quotes(key);  // control characters escaped: one line
+      fail(child_path(path, shown.substr(1, shown.size() - 2)), message);
     }
   }
 

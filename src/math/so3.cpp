@@ -14,17 +14,6 @@
 namespace tumble::so3 {
 namespace {
 
-// The coefficients at t = |w|, and t^2 = w·w, which the formulas need as well.
-struct Setup {
-  double t2;
-  Coefficients k;
-};
-
-Setup setup(const Vec3& w) {
-  const double t2 = w.squaredNorm();
-  return {t2, coefficients(std::sqrt(t2))};
-}
-
 // Copies the upper triangle of m into its lower triangle: the Hessians below are built on the
 // upper triangle only, so that they are symmetric in (j, k) to the last bit.
 void mirror_upper(Mat3& m) {
@@ -45,7 +34,8 @@ Mat3 cross(const Vec3& v) {
 
 // Sec. 5: R = I cos t + (w ⊗ w) B + [w]x A.
 Mat3 exp(const Vec3& w) {
-  const auto [t2, cf] = setup(w);
+  const double t2 = w.squaredNorm();
+  const Coefficients cf = coefficients(std::sqrt(t2));
   Mat3 r = cf.b * w * w.transpose() + cf.a * cross(w);
   r.diagonal().array() += 1.0 - t2 * cf.b;
   return r;
@@ -55,7 +45,7 @@ Mat3 exp(const Vec3& w) {
 // t = atan2(|s n|, cos t) is accurate over all of [0, pi] (unlike acos near 0 and pi, asin near
 // pi/2). The axis:
 //   t <= pi/2: w = (sin t n) / A(t), A = sin t / t on its series branch near 0, so no division by
-//              a vanishing sin t; the error of w is at most ~(t / sin t) eps <= 1.6 eps.
+//              a vanishing sin t; the absolute error of w is ~(t / sin t) eps <= 1.6 eps.
 //   t >  pi/2: sin t n loses relative accuracy as t -> pi (it vanishes at pi), so the axis comes
 //              from the symmetric part: (R + Rᵀ)/2 - cos t I = (1 - cos t) n ⊗ n with
 //              1 - cos t >= 1; its column with the largest diagonal entry is parallel to n. The
@@ -77,14 +67,15 @@ Vec3 log(const Mat3& r) {
 
 // Sec. 1: R v = v cos t + w (w·v) B + (w × v) A.
 Vec3 rotate(const Vec3& w, const Vec3& v) {
-  const auto [t2, cf] = setup(w);
+  const double t2 = w.squaredNorm();
+  const Coefficients cf = coefficients(std::sqrt(t2));
   return (1.0 - t2 * cf.b) * v + (cf.b * w.dot(v)) * w + cf.a * w.cross(v);
 }
 
 // Sec. 2, second form:
 //   d(Rv)/dw = -(v ⊗ w + [v]x) A + ((w·v) I + w ⊗ v) B + (w ⊗ w)(w·v) D + ((w × v) ⊗ w) C.
 Mat3 rotate_gradient(const Vec3& w, const Vec3& v) {
-  const auto [t2, cf] = setup(w);
+  const Coefficients cf = coefficients(w.norm());
   const double wv = w.dot(v);
   Mat3 g = (cf.c * w.cross(v) + (cf.d * wv) * w - cf.a * v) * w.transpose() +
            cf.b * w * v.transpose() - cf.a * cross(v);
@@ -100,7 +91,7 @@ Mat3 rotate_gradient(const Vec3& w, const Vec3& v) {
 //   alpha_a = -C v_a + E (w·v) w_a + F (v × w)_a,   beta_a = -A v_a - C (v × w)_a + D (w·v) w_a,
 //   x_a = -C r_a + D ((w·v) e_a + w_a v).
 Mat3Array rotate_hessian(const Vec3& w, const Vec3& v) {
-  const auto [t2, cf] = setup(w);
+  const Coefficients cf = coefficients(w.norm());
   const double wv = w.dot(v);
   const Vec3 vxw = v.cross(w);
   const Mat3 vx = cross(v);
@@ -124,7 +115,7 @@ Mat3Array rotate_hessian(const Vec3& w, const Vec3& v) {
 // Sec. 5: dR/dw_j = ([e_j]x - w_j I) A + (e_j ⊗ w + w ⊗ e_j) B + w_j (w ⊗ w) D + w_j [w]x C
 //                 = w_j M + A [e_j]x + B (e_j ⊗ w + w ⊗ e_j),   M = D w ⊗ w + C [w]x - A I.
 Mat3Array exp_gradient(const Vec3& w) {
-  const auto [t2, cf] = setup(w);
+  const Coefficients cf = coefficients(w.norm());
   Mat3 m = cf.d * w * w.transpose() + cf.c * cross(w);
   m.diagonal().array() -= cf.a;
   Mat3Array g;
@@ -148,7 +139,7 @@ Mat3Array exp_gradient(const Vec3& w) {
 // with M0 = E w ⊗ w - F [w]x - C I and M1 = D w ⊗ w + C [w]x - A I. Built for j <= k and copied to
 // (k, j).
 Mat3Grid exp_hessian(const Vec3& w) {
-  const auto [t2, cf] = setup(w);
+  const Coefficients cf = coefficients(w.norm());
   const Mat3 ww = w * w.transpose();
   const Mat3 wx = cross(w);
   Mat3 m0 = cf.e * ww - cf.f * wx;

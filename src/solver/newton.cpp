@@ -64,25 +64,36 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   double energy = terms.value(poses);
 
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
+    // The exact Hessian first: where it is positive definite (always near a minimum, since the
+    // inertia blocks are) Newton converges quadratically. Where the Cholesky factorisation
+    // reports it indefinite, the per-term PSD-projected Hessian replaces it; should rounding make
+    // even that fail, a growing diagonal shift (relative to the largest diagonal entry) turns the
+    // step towards gradient descent.
     auto start = Clock::now();
-    assemble(terms, poses, HessianKind::projected, system);
+    assemble(terms, poses, HessianKind::exact, system);
     result.gradient_norm = system.gradient().norm();
     result.timings.assembly += seconds_since(start);
 
-    // Every term's Hessian is PSD and the inertia blocks are positive definite, so the
-    // factorisation succeeds; should rounding make it fail, a growing diagonal shift (relative
-    // to the largest diagonal entry) turns the step towards gradient descent.
     start = Clock::now();
-    double shift = 0.0;
-    while (!solver.factorize(system.hessian_values(), shift)) {
-      double max_diagonal = 0.0;
-      const SparsePattern& p = system.pattern();
-      for (int c = 0; c < p.size; ++c)
-        max_diagonal = std::max(max_diagonal, system.hessian_values()[static_cast<size_t>(
-                                                  p.column_starts[static_cast<size_t>(c)])]);
-      shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
-    }
+    bool factorized = solver.factorize(system.hessian_values());
     result.timings.factorization += seconds_since(start);
+    if (!factorized) {
+      ++result.projected_iterations;
+      start = Clock::now();
+      assemble(terms, poses, HessianKind::projected, system);
+      result.timings.assembly += seconds_since(start);
+      start = Clock::now();
+      double shift = 0.0;
+      while (!solver.factorize(system.hessian_values(), shift)) {
+        double max_diagonal = 0.0;
+        const SparsePattern& p = system.pattern();
+        for (int c = 0; c < p.size; ++c)
+          max_diagonal = std::max(max_diagonal, system.hessian_values()[static_cast<size_t>(
+                                                    p.column_starts[static_cast<size_t>(c)])]);
+        shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
+      }
+      result.timings.factorization += seconds_since(start);
+    }
     ++result.iterations;
 
     start = Clock::now();

@@ -11,8 +11,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -130,8 +132,8 @@ struct Process {
 };
 
 struct Result {
-  int exit_code = -1;    // WEXITSTATUS, or -1 if the process did not exit normally
-  int term_signal = 0;   // the signal that killed it, if any
+  int exit_code = -1;   // WEXITSTATUS, or -1 if the process did not exit normally
+  int term_signal = 0;  // the signal that killed it, if any
   bool timed_out = false;
   std::string out;
   std::string err;

@@ -8,11 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tumble/so3.hpp"
@@ -136,20 +136,30 @@ auto central_difference(const F& f, const Vec3& w, int j) {
   return ((f(w + step) - f(w - step)) / (2 * kStep)).eval();
 }
 
-void expect_close(double computed, double approximation, const std::string& what) {
-  EXPECT_LE(std::abs(computed - approximation), kFdTolerance * (1.0 + std::abs(computed))) << what;
-}
-
 class So3FiniteDifference : public ::testing::Test {
  protected:
   // |w| log-uniform in [1e-9, 3]: every series branch, every switch and the closed forms.
-  std::vector<std::pair<Vec3, Vec3>> samples() {
+  static std::vector<std::pair<Vec3, Vec3>> samples() {
     std::mt19937_64 rng(20181105);
     std::vector<std::pair<Vec3, Vec3>> out;
-    for (int n = 0; n < 200; ++n)
+    for (int n = 0; n < 200; ++n) {
       out.emplace_back(random_omega(rng, 1e-9, 3.0), random_vector(rng));
+    }
     return out;
   }
+
+  void expect_close(double computed, double approximation, const Vec3& w) {
+    const double error = std::abs(computed - approximation) / (1.0 + std::abs(computed));
+    worst_ = std::max(worst_, error);
+    EXPECT_LE(error, kFdTolerance) << "|w| = " << w.norm();
+  }
+
+  void TearDown() override {
+    std::printf("[ So3 ] worst |analytic - central difference| / (1 + |analytic|): %.3g\n", worst_);
+  }
+
+ private:
+  double worst_ = 0;
 };
 
 TEST_F(So3FiniteDifference, RotateGradient) {
@@ -157,7 +167,7 @@ TEST_F(So3FiniteDifference, RotateGradient) {
     const Mat3 g = so3::rotate_gradient(w, v);
     for (int j = 0; j < 3; ++j) {
       const Vec3 fd = central_difference([&](const Vec3& x) { return so3::rotate(x, v); }, w, j);
-      for (int a = 0; a < 3; ++a) expect_close(g(a, j), fd[a], "|w| = " + std::to_string(w.norm()));
+      for (int a = 0; a < 3; ++a) expect_close(g(a, j), fd[a], w);
     }
   }
 }
@@ -170,7 +180,7 @@ TEST_F(So3FiniteDifference, RotateHessian) {
           central_difference([&](const Vec3& x) { return so3::rotate_gradient(x, v); }, w, k);
       for (int a = 0; a < 3; ++a) {
         for (int j = 0; j < 3; ++j) {
-          expect_close(h[a](j, k), fd(a, j), "|w| = " + std::to_string(w.norm()));
+          expect_close(h[a](j, k), fd(a, j), w);
         }
       }
     }
@@ -183,8 +193,7 @@ TEST_F(So3FiniteDifference, ExpGradient) {
     for (int j = 0; j < 3; ++j) {
       const Mat3 fd = central_difference([](const Vec3& x) { return so3::exp(x); }, w, j);
       for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b)
-          expect_close(g[j](a, b), fd(a, b), "|w| = " + std::to_string(w.norm()));
+        for (int b = 0; b < 3; ++b) expect_close(g[j](a, b), fd(a, b), w);
       }
     }
   }
@@ -201,7 +210,7 @@ TEST_F(So3FiniteDifference, ExpHessian) {
         const Mat3 fd = (plus[j] - minus[j]) / (2 * kStep);
         for (int a = 0; a < 3; ++a) {
           for (int b = 0; b < 3; ++b) {
-            expect_close(h[j][k](a, b), fd(a, b), "|w| = " + std::to_string(w.norm()));
+            expect_close(h[j][k](a, b), fd(a, b), w);
           }
         }
       }
@@ -213,8 +222,9 @@ TEST_F(So3FiniteDifference, ExpHessian) {
 std::vector<std::pair<Vec3, Vec3>> wide_samples() {
   std::mt19937_64 rng(7);
   std::vector<std::pair<Vec3, Vec3>> out = {{Vec3::Zero(), Vec3(0.3, -1.2, 0.7)}};
-  for (int n = 0; n < 300; ++n)
+  for (int n = 0; n < 300; ++n) {
     out.emplace_back(random_omega(rng, 1e-9, 2 * kPi), random_vector(rng));
+  }
   return out;
 }
 

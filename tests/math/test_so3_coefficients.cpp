@@ -112,6 +112,7 @@ TEST(So3Coefficients, SweepAgainstExactValues) {
       }
     }
     Worst relative, near_root, near_root_relative;
+    std::array<Worst, 2> by_branch;  // relative error, series branch / closed form
     for (const Row& row : rows) {
       const long double exact = row.exact[index];
       const long double error = std::abs(kFunctions[index](row.t) - exact);
@@ -123,11 +124,17 @@ TEST(So3Coefficients, SweepAgainstExactValues) {
           near_root_relative.update(error / std::abs(exact), row.t);
         }
       }
-      if (!near) relative.update(error / std::abs(exact), row.t);
+      if (!near) {
+        relative.update(error / std::abs(exact), row.t);
+        by_branch[row.t < kSwitches[index].front() ? 0 : 1].update(error / std::abs(exact), row.t);
+      }
     }
     constexpr long double kEps = std::numeric_limits<double>::epsilon();
-    std::printf("[ So3 ] %c: worst relative error %.3Lg (%.2Lf eps) at t = %.17g\n", kNames[i],
-                relative.error, relative.error / kEps, relative.t);
+    std::printf(
+        "[ So3 ] %c: worst relative error %.3Lg (%.2Lf eps) at t = %.17g; series branch %.2Lf eps "
+        "at t = %.6g, closed form %.2Lf eps at t = %.6g\n",
+        kNames[i], relative.error, relative.error / kEps, relative.t, by_branch[0].error / kEps,
+        by_branch[0].t, by_branch[1].error / kEps, by_branch[1].t);
     if (!roots.empty()) {
       std::printf(
           "[ So3 ] %c: within %.1f of its root: worst error / local magnitude %.3Lg (%.2Lf eps) "
@@ -159,6 +166,7 @@ TEST(So3Coefficients, ExactAtZero) {
 
 // coefficients(t) shares one sin/cos pair but must take the same branches as the functions.
 TEST(So3Coefficients, AllAtOnceEqualsSingleFunctions) {
+  ASSERT_FALSE(reference().empty());
   for (const Row& row : reference()) {
     for (const double t : {row.t, -row.t}) {
       const Coefficients c = tumble::so3::coefficients(t);
@@ -171,6 +179,7 @@ TEST(So3Coefficients, AllAtOnceEqualsSingleFunctions) {
 }
 
 TEST(So3Coefficients, EvenInT) {
+  ASSERT_FALSE(reference().empty());
   for (const Row& row : reference()) {
     for (int i = 0; i < kCount; ++i) {
       const auto& f = kFunctions[static_cast<std::size_t>(i)];

@@ -4,8 +4,8 @@
 // bodies' DOFs:
 //   ∇_q f  = Jᵀ g,                      J = [J_a, -J_b]
 //   ∇²_q f = Jᵀ H J + Σ_a g_a (∂²p_a,a/∂w_a² - ∂²p_b,a/∂w_b²)   (second-order kinematics)
-// With HessianKind::projected the result is projected to PSD (the second-order kinematics term
-// is indefinite in general).
+// With HessianKind::projected, H and each body's second-order (geometric stiffness) block are
+// projected to PSD separately, which keeps the result PSD and exact wherever both are already PSD.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,7 +1,8 @@
 // Newton's method on the incremental potential E(q) of one time step, q = (δx, w) per body.
 //
-// One iteration: assemble the gradient and the (per-term PSD-projected) Hessian at the current
-// configuration, factorise with CHOLMOD, solve H d = -g, backtrack along d on the true energy
+// One iteration: assemble the gradient and the exact Hessian at the current configuration and
+// factorise it with CHOLMOD (supernodal LLᵀ); if it is not positive definite, assemble the
+// Hessian again with every non-convex term projected to PSD and factorise that; solve H d = -g, backtrack along d on the true energy
 // (rotations applied through exp), then
 //   - re-centred parametrization (default): R0 <- exp(w) R0, w <- 0, so that every derivative
 //     is taken at w = 0 with Panetta's Sec. 4 identity forms;
@@ -43,7 +44,8 @@ struct NewtonTimings {
 
 struct NewtonResult {
   bool converged = false;
-  int iterations = 0;           // factorisations
+  int iterations = 0;           // Newton iterations (linear solves)
+  int projected_iterations = 0;  // iterations whose exact Hessian was indefinite
   int line_search_steps = 0;    // backtracking halvings over all iterations
   int recenterings = 0;         // fixed_reference: times the bound forced a re-centring
   double gradient_norm = 0.0;   // |g| at the last assembled configuration

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -260,11 +261,37 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   }
 }
 
+using Materials = std::map<std::string, double>;  // name -> friction coefficient
+
+double read_material(const Reader& reader, json& node, const std::string& key, const std::string& path,
+                     const Materials& materials) {
+  const std::string name = reader.string(with_default(node, key, "default"), child_path(path, key));
+  const auto found = materials.find(name);
+  if (found == materials.end()) {
+    std::string known;
+    for (const auto& [material, friction] : materials) known += (known.empty() ? "" : ", ") + material;
+    reader.fail(child_path(path, key), "expected the name of a material (" + known + "), got " + in_quotes(name));
+  }
+  return found->second;
+}
+
+Materials read_materials(const Reader& reader, json& root) {
+  Materials materials{{"default", 0.5}};
+  json& node = with_default(root, "materials", json::object());
+  reader.expect_object(node, "materials");
+  for (auto& [name, material] : node.items()) {
+    const std::string path = child_path("materials", name);
+    reader.check_keys(material, path, {"friction"});
+    materials[name] = reader.non_negative(with_default(material, "friction", 0.5), child_path(path, "friction"), "");
+  }
+  return materials;
+}
+
 RigidBody read_body(const Reader& reader, json& node, const std::string& path,
-                    const std::filesystem::path& scene_directory) {
+                    const std::filesystem::path& scene_directory, const Materials& materials) {
   reader.check_keys(node, path,
                     {"name", "shape", "density", "mass", "position", "orientation", "velocity",
-                     "angular_velocity", "fixed"});
+                     "angular_velocity", "fixed", "material"});
   RigidBody body;
   if (!node.contains("name")) reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
   body.name = reader.string(node["name"], child_path(path, "name"));
@@ -291,6 +318,7 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
     props = with_mass(shape.unit, density * shape.unit.mass);
   }
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
+  body.friction = read_material(reader, node, "material", path, materials);
   body.mass = props.mass;
   body.center_of_mass = props.center_of_mass;
   body.second_moment = props.second_moment;
@@ -381,7 +409,7 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path, 
 Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
   reader.check_keys(root, "",
                     {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver",
-                     "output", "bodies", "springs", "forces"});
+                     "output", "materials", "ground", "contact", "bodies", "springs", "forces"});
   Scene scene;
   scene.description = reader.string(with_default(root, "description", ""), "description");
   World& world = scene.world;
@@ -429,12 +457,35 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   reader.check_keys(output, "output", {"every"});
   scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
 
+  const Materials materials = read_materials(reader, root);
+  if (root.contains("ground")) {
+    json& ground = root["ground"];
+    reader.check_keys(ground, "ground", {"height", "normal", "material"});
+    GroundPlane plane;
+    plane.height = reader.number(with_default(ground, "height", 0.0), "ground.height", "m");
+    plane.normal = reader.vector3(with_default(ground, "normal", json::array({0, 0, 1})), "ground.normal", "");
+    if (!(plane.normal.norm() > 1e-12)) reader.fail("ground.normal", "expected a non-zero vector");
+    plane.normal.normalize();
+    world.ground = plane;
+    world.ground_friction = read_material(reader, ground, "material", "ground", materials);
+  }
+  json& contact = with_default(root, "contact", json::object());
+  reader.check_keys(contact, "contact", {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves"});
+  world.contact.activation_distance =
+      reader.positive(with_default(contact, "activation_distance", 1e-3), "contact.activation_distance", "m");
+  const json& stiffness = with_default(contact, "barrier_stiffness", "auto");
+  if (!(stiffness.is_string() && stiffness.get<std::string>() == "auto"))
+    world.contact.barrier_stiffness = reader.positive(stiffness, "contact.barrier_stiffness", "N/m, or \"auto\"");
+  world.contact.slip_speed = reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
+  world.contact.max_solves = static_cast<int>(
+      std::min<long>(reader.integer(with_default(contact, "max_solves", 30), "contact.max_solves", 1), 10000));
+
   json& bodies = with_default(root, "bodies", json::array());
   reader.array(bodies, "bodies");
   std::set<std::string> names;
   for (size_t i = 0; i < bodies.size(); ++i) {
     const std::string path = element_path("bodies", i);
-    RigidBody body = read_body(reader, bodies[i], path, scene_directory);
+    RigidBody body = read_body(reader, bodies[i], path, scene_directory, materials);
     if (!names.insert(body.name).second)
       reader.fail(child_path(path, "name"), "duplicate body name " + in_quotes(body.name));
     world.bodies.push_back(std::move(body));
@@ -555,7 +606,7 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
     root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
     throw SceneError(path + ": invalid JSON: " + e.what());
-  } catch (const json::exception& e) {  // out_of_range.406: a number beyond the range of a double
+  } catch (const json::out_of_range& e) {  // 406: a number beyond the range of a double
     throw SceneError(path + ": invalid JSON at " + error_position(text) + ": " + e.what() +
                      " (expected a finite number)");
   }

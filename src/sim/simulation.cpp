@@ -1,39 +1,140 @@
 #include "tumble/sim/simulation.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <utility>
 
 #include "tumble/so3.hpp"
 
 namespace tumble {
 
-Simulation::Simulation(World world) : world_(std::move(world)) {
-  std::vector<int> dof_block(world_.bodies.size(), -1);
+Simulation::Simulation(World world)
+    : world_(std::move(world)), collision_(world_.bodies, world_.ground) {
+  dof_block_.assign(world_.bodies.size(), -1);
   int blocks = 0;
   for (size_t i = 0; i < world_.bodies.size(); ++i)
-    if (!world_.bodies[i].fixed) dof_block[i] = blocks++;
+    if (!world_.bodies[i].fixed) dof_block_[i] = blocks++;
   std::vector<std::pair<int, int>> couplings;
   for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
-  system_.build(dof_block, couplings);
+  system_.build(dof_block_, couplings);
 }
 
 StepReport Simulation::step() {
-  const auto start_time = std::chrono::steady_clock::now();
+  using Clock = std::chrono::steady_clock;
+  const auto start_time = Clock::now();
   const Poses start = current_poses(world_);
+  StepReport report;
 
   predict(start);
-  // Contacts: none yet (the contact stage joins here, before Newton).
   Poses poses = start;
-  StepReport report;
-  report.newton = minimize(world_.terms, world_.settings.newton, poses, system_, solver_);
+  auto collision_start = Clock::now();
+  gather_contacts(poses, start);
+  report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
+  const double min_separation = 1e-3 * world_.contact.activation_distance;
+  const CollisionFilter filter = [&](const Poses& from, const Poses& to) {
+    const auto t0 = Clock::now();
+    const double t = collision_.time_of_impact(from, to, min_separation);
+    report.collision_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    return t;
+  };
+  // Newton on the frozen contact set, then the contact set of the solution; the step is done when
+  // a solve with the updated set starts at its own solution (one iteration, step below
+  // tolerance), or when there is no contact before and after.
+  for (report.solves = 1;; ++report.solves) {
+    const bool had_contacts = !world_.terms.contacts.empty();
+    const NewtonResult solve = minimize(world_.terms, world_.settings.newton, poses, system_, solver_, filter);
+    report.newton.iterations += solve.iterations;
+    report.newton.projected_iterations += solve.projected_iterations;
+    report.newton.line_search_steps += solve.line_search_steps;
+    report.newton.recenterings += solve.recenterings;
+    report.newton.gradient_norm = solve.gradient_norm;
+    report.newton.step_sizes.insert(report.newton.step_sizes.end(), solve.step_sizes.begin(), solve.step_sizes.end());
+    report.newton.timings.assembly += solve.timings.assembly;
+    report.newton.timings.factorization += solve.timings.factorization;
+    report.newton.timings.solve += solve.timings.solve;
+    report.newton.timings.line_search += solve.timings.line_search;
+    if (!solve.converged && !solve.collision_limited) break;
+    collision_start = Clock::now();
+    gather_contacts(poses, start);
+    report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
+    if (solve.converged && (solve.iterations <= 1 || (!had_contacts && world_.terms.contacts.empty()))) {
+      report.newton.converged = true;
+      break;
+    }
+    if (report.solves == world_.contact.max_solves) break;
+  }
   update_velocities(start, poses);
 
   for (const ForceTerm& force : world_.terms.forces) world_.torque_work += force.torque_work_potential(poses);
   ++world_.step;
   world_.time = static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
   return report;
+}
+
+namespace {
+// Radius of the rounded part of a shape (sphere, capsule): the material contact point lies this
+// far from the feature point along the contact normal.
+double rounding_radius(const RigidBody& body) {
+  if (const auto* sphere = std::get_if<SphereShape>(&body.shape)) return sphere->radius;
+  if (const auto* capsule = std::get_if<CapsuleShape>(&body.shape)) return capsule->radius;
+  return 0.0;
+}
+}  // namespace
+
+// Contact terms for the contact set at `poses`: barrier stiffness by the documented rule,
+// friction lagged at this configuration (normal force -b'(d), tangent basis of n), slip measured
+// from the material contact points' positions at the start of the step.
+void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
+  const ContactSettings& settings = world_.contact;
+  const double h = world_.settings.time_step;
+  const double g_ref = std::max(world_.gravity.norm(), 1.0);
+  std::vector<ContactTerm>& terms = world_.terms.contacts;
+  terms.clear();
+  std::vector<std::pair<int, int>> couplings;
+  for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
+  auto dynamic_mass = [&](int body) {
+    return body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed ? 0.0
+                                                                           : world_.bodies[static_cast<size_t>(body)].mass;
+  };
+  auto friction_of = [&](int body) {
+    return body == kWorld ? world_.ground_friction : world_.bodies[static_cast<size_t>(body)].friction;
+  };
+  for (const Contact& contact : collision_.contacts(poses, settings.activation_distance)) {
+    ContactTerm term;
+    term.a = {contact.body_a, contact.point_a};
+    term.b = {contact.body_b, contact.point_b};
+    term.normal = contact.normal;
+    term.radius = contact.radius;
+    term.barrier.activation_distance = settings.activation_distance;
+    term.barrier.stiffness = settings.barrier_stiffness > 0.0
+                                 ? settings.barrier_stiffness
+                                 : 2.5e-3 * (dynamic_mass(contact.body_a) + dynamic_mass(contact.body_b)) * g_ref /
+                                       settings.activation_distance;
+    // Material contact points: the feature points moved onto the surfaces (body frame).
+    term.friction_a = term.a;
+    term.friction_b = term.b;
+    double radius_a = 0.0;
+    if (contact.body_a != kWorld) {
+      radius_a = std::min(rounding_radius(world_.bodies[static_cast<size_t>(contact.body_a)]), contact.radius);
+      term.friction_a.point -= radius_a * (poses[static_cast<size_t>(contact.body_a)].rotation().transpose() * contact.normal);
+    }
+    const double radius_b = contact.radius - radius_a;
+    if (contact.body_b != kWorld)
+      term.friction_b.point += radius_b * (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
+    else
+      term.friction_b.point += radius_b * contact.normal;
+    term.start_separation = attachment_position(start, term.friction_a) - attachment_position(start, term.friction_b);
+    term.tangent = tangent_basis(contact.normal);
+    term.friction_coefficient = std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
+    term.normal_force = -log_barrier_derivative(term.gap(poses), term.barrier);
+    term.slip_distance = settings.slip_speed * h;
+    terms.push_back(term);
+    couplings.emplace_back(contact.body_a, contact.body_b);
+  }
+  system_.build(dof_block_, couplings);
 }
 
 // x̃ = x_t + h v_t and Q̃ = R_t + h [ω_t]x R_t for the inertia terms; the start-of-step values
@@ -92,6 +193,13 @@ EnergyReport Simulation::energies() const {
   for (const SpringTerm& term : world_.terms.springs) e.spring += term.potential(poses);
   for (const ForceTerm& term : world_.terms.forces) e.force += term.force_potential(poses);
   e.force += world_.torque_work;
+  for (const ContactTerm& term : world_.terms.contacts) {
+    const double barrier = term.barrier_energy(poses);
+    e.contact += barrier;
+    if (term.gap(poses) < term.barrier.activation_distance) ++e.contacts;
+  }
+  e.min_gap = collision_.min_distance(poses, std::max(10.0 * world_.contact.activation_distance,
+                                                      world_.settings.newton.length_scale));
   return e;
 }
 

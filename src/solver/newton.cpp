@@ -52,7 +52,8 @@ void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, Ne
 }
 
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
-                      NewtonSystem& system, CholmodSolver& solver) {
+                      NewtonSystem& system, CholmodSolver& solver,
+                      const CollisionFilter& collision_filter) {
   NewtonResult result;
   if (system.blocks() == 0) {
     result.converged = true;
@@ -118,6 +119,15 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
                                                     settings.rotation_bound));
       }
     }
+    bool cut_by_collision = false;
+    if (collision_filter) {
+      step_poses(poses, system, d, alpha, trial);
+      const double impact = collision_filter(poses, trial);
+      if (impact < 1.0) {
+        alpha *= 0.8 * impact;
+        cut_by_collision = true;
+      }
+    }
     const double slope = system.gradient().dot(d);  // < 0 for a descent direction
     const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
     double trial_energy = 0.0;
@@ -143,6 +153,10 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       if (fixed_reference && pose.omega.norm() < (1.0 - 1e-9) * settings.rotation_bound) continue;
       if (fixed_reference && !pose.at_identity()) ++result.recenterings;
       recenter(pose);
+    }
+    if (cut_by_collision && accepted) {
+      result.collision_limited = true;
+      return result;
     }
     if (step_size <= settings.tolerance) {
       result.converged = true;

@@ -153,8 +153,13 @@ std::vector<long> steps_of(const Csv& csv) {
   return steps;
 }
 
-std::string drop_last_field(const std::string& line) {
-  return line.substr(0, line.rfind(','));
+// The line without its field number `column` (0-based).
+std::string drop_field(const std::string& line, size_t column) {
+  std::vector<std::string> fields = split_fields(line);
+  if (column < fields.size()) fields.erase(fields.begin() + static_cast<std::ptrdiff_t>(column));
+  std::string joined;
+  for (size_t i = 0; i < fields.size(); ++i) joined += (i == 0 ? "" : ",") + fields[i];
+  return joined;
 }
 
 // ---- --version, --help, usage errors -------------------------------------------------------
@@ -313,7 +318,6 @@ TEST_F(Cli, RunWritesTrajectoryAndEnergyWithDocumentedHeadersAndRows) {
   for (const std::string& column : kEnergyColumns)
     EXPECT_NE(std::find(energy.columns.begin(), energy.columns.end(), column), energy.columns.end())
         << column << " missing from " << energy.header;
-  EXPECT_EQ(energy.columns.back(), "step_seconds");
   ASSERT_EQ(energy.rows.size(), 11u);
   for (size_t r = 0; r < energy.rows.size(); ++r) {
     EXPECT_EQ(energy.rows[r][0], std::to_string(r));
@@ -326,7 +330,7 @@ TEST_F(Cli, RunWritesTrajectoryAndEnergyWithDocumentedHeadersAndRows) {
   // The fixed ground does not move; the crate starts at its scene position.
   EXPECT_EQ(trajectory.rows[30][3] + "," + trajectory.rows[30][4] + "," + trajectory.rows[30][5],
             "0,0,0");
-  EXPECT_EQ(trajectory.rows[2][3], "1");
+  EXPECT_EQ(trajectory.rows[2][3], "3");
 }
 
 TEST_F(Cli, OutputEveryWritesEveryNthStepAndTheLast) {
@@ -381,7 +385,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_EQ(bodies[1]["fixed"], false);
   EXPECT_EQ(bodies[1]["velocity"], json::parse("[0, 0, 0]"));
   EXPECT_EQ(bodies[1]["angular_velocity"], json::parse("[0, 0, 0]"));
-  EXPECT_EQ(bodies[2]["position"], json::parse("[1, 0, 0]"));
+  EXPECT_EQ(bodies[2]["position"], json::parse("[3, 0, 0]"));
 
   const json& spring = s["springs"].at(0);
   EXPECT_EQ(spring["point_a"], json::parse("[0, 0, 0]"));
@@ -442,8 +446,10 @@ TEST_F(Cli, TwoRunsGiveIdenticalOutputExceptStepSeconds) {
   ASSERT_EQ(ea.size(), eb.size());
   ASSERT_EQ(ea.size(), 12u);
   EXPECT_EQ(ea[0], eb[0]);
+  const size_t seconds = column_index(read_csv(a / "energy.csv"), "step_seconds");
   for (size_t i = 1; i < ea.size(); ++i)
-    EXPECT_EQ(drop_last_field(ea[i]), drop_last_field(eb[i])) << "energy.csv line " << i + 1;
+    EXPECT_EQ(drop_field(ea[i], seconds), drop_field(eb[i], seconds))
+        << "energy.csv line " << i + 1;
 }
 
 // ---- overrides: --steps, --duration, --dt, --set --------------------------------------------

@@ -47,6 +47,7 @@ struct RigidBody {
   std::string name;
   Shape shape;
   bool fixed = false;
+  double friction = 0.5;  // Coulomb coefficient of the body's material
 
   double mass = 0.0;
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();  // in the shape frame

@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "tumble/energy/contact.hpp"
 #include "tumble/energy/force.hpp"
 #include "tumble/energy/gravity.hpp"
 #include "tumble/energy/inertia.hpp"
@@ -16,6 +17,7 @@ struct EnergyTerms {
   std::vector<GravityTerm> gravity;
   std::vector<ForceTerm> forces;
   std::vector<SpringTerm> springs;
+  std::vector<ContactTerm> contacts;  // rebuilt from the contact set of every Newton solve
 
   template <class Visitor>
   void for_each(Visitor&& visit) const {
@@ -23,6 +25,7 @@ struct EnergyTerms {
     for (const GravityTerm& term : gravity) visit(term);
     for (const ForceTerm& term : forces) visit(term);
     for (const SpringTerm& term : springs) visit(term);
+    for (const ContactTerm& term : contacts) visit(term);
   }
 
   // The incremental potential E(q) that Newton minimises.

@@ -1,6 +1,6 @@
 // One time step as a readable sequence of stages (MuJoCo-style flat data flow):
-//   predict -> gather contacts (none yet) -> Newton (assemble, factorise, solve, line search,
-//   re-centre) -> update velocities
+//   predict -> [gather contacts -> Newton (assemble, factorise, solve, line search, re-centre)]
+//   repeated while the contact set changes -> update velocities
 // Writing output is the caller's stage (io/output_writer), after each step.
 #pragma once
 
@@ -14,8 +14,10 @@
 namespace tumble {
 
 struct StepReport {
-  NewtonResult newton;
+  NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
+  int solves = 0;       // Newton solves (contact-set updates) in the step
   double seconds = 0.0;
+  double collision_seconds = 0.0;  // contact queries and time of impact
 };
 
 struct EnergyReport {
@@ -23,10 +25,13 @@ struct EnergyReport {
   double gravity = 0.0;
   double spring = 0.0;
   double force = 0.0;  // -F·p of constant forces plus the accumulated work of constant torques
+  double contact = 0.0;  // barrier energy of the active contacts
+  int contacts = 0;      // active contacts (gap below the activation distance)
+  double min_gap = 0.0;  // smallest signed distance between bodies/ground (inf: none nearby)
   Eigen::Vector3d linear_momentum = Eigen::Vector3d::Zero();
   Eigen::Vector3d angular_momentum = Eigen::Vector3d::Zero();  // about the world origin
 
-  double potential() const { return gravity + spring + force; }
+  double potential() const { return gravity + spring + force + contact; }
   double total() const { return kinetic + potential(); }
 };
 
@@ -41,9 +46,12 @@ class Simulation {
 
  private:
   void predict(const Poses& start);
+  void gather_contacts(const Poses& poses, const Poses& start);
   void update_velocities(const Poses& start, const Poses& end);
 
   World world_;
+  CollisionWorld collision_;
+  std::vector<int> dof_block_;
   NewtonSystem system_;
   CholmodSolver solver_;
 };

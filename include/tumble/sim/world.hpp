@@ -3,10 +3,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "tumble/body/rigid_body.hpp"
+#include "tumble/collision/collision_world.hpp"
 #include "tumble/energy/energy_terms.hpp"
 #include "tumble/solver/newton.hpp"
 
@@ -23,9 +25,23 @@ struct IntegrationSettings {
   FailurePolicy on_failure = FailurePolicy::stop;
 };
 
+// Contact model (energy/contact.hpp): barrier activation distance, stiffness rule, friction.
+struct ContactSettings {
+  double activation_distance = 1e-3;  // d̂, m
+  // κ in N/m; 0 selects the automatic rule: κ = 2.5e-3 (m_a + m_b) max(|g|, 1 m/s²) / d̂ over
+  // the pair's dynamic masses, which lets a body resting on four points sit at a gap of about
+  // 1e-2 d̂ whatever its mass (docs/contact.md).
+  double barrier_stiffness = 0.0;
+  double slip_speed = 1e-5;  // ε_v, m/s: friction is static below this relative speed
+  int max_solves = 30;       // Newton solves per step while the contact set changes
+};
+
 struct World {
   std::vector<RigidBody> bodies;
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();
+  std::optional<GroundPlane> ground;
+  double ground_friction = 0.5;
+  ContactSettings contact;
   // Persistent potential terms (gravity, forces, springs); the inertia terms are rebuilt by the
   // prediction stage of every step.
   EnergyTerms terms;

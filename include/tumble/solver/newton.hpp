@@ -16,6 +16,7 @@
 // tolerance². A step that does not converge within `max_iterations` is reported in the result.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "tumble/energy/energy_terms.hpp"
@@ -48,15 +49,24 @@ struct NewtonResult {
   int projected_iterations = 0;  // iterations whose exact Hessian was indefinite
   int line_search_steps = 0;    // backtracking halvings over all iterations
   int recenterings = 0;         // fixed_reference: times the bound forced a re-centring
+  bool collision_limited = false;  // a step was cut short by the collision filter (see minimize)
   double gradient_norm = 0.0;   // |g| at the last assembled configuration
   std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)
   NewtonTimings timings;
 };
 
+// Largest fraction t in (0, 1] of the straight step from one configuration to another that is
+// free of collisions (time of impact); 1 when nothing is hit.
+using CollisionFilter = std::function<double(const Poses& from, const Poses& to)>;
+
 // Minimises terms.value over the DOFs of the bodies with system.dof_block(b) >= 0, starting
 // from and updating `poses`. The system's pattern must cover every coupling of `terms`.
+// With a collision filter, every Newton step is first cut to 0.8 of its time of impact (IPC's
+// CCD-filtered line search); a cut step ends the solve with collision_limited set, so that the
+// caller can gather the contacts of the new configuration and solve again.
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
-                      NewtonSystem& system, CholmodSolver& solver);
+                      NewtonSystem& system, CholmodSolver& solver,
+                      const CollisionFilter& collision_filter = {});
 
 // Assembles the gradient and Hessian of `terms` at `poses` into `system`.
 void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system);

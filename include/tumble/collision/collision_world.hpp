@@ -1,0 +1,93 @@
+// The collision world: candidate pairs (Bullet broadphase), exact distances, multi-point contact
+// sets, and a conservative time of impact, all as functions of the poses only.
+//
+// Why not Bullet's manifolds: they merge points across calls and hold at most 4, so cached
+// contacts go stale between Newton iterations; and at a positive gap Bullet reports one point per
+// pair, which cannot hold a resting face (note, "History", "Measured"). So Bullet supplies the
+// pairs (btDbvtBroadphase), the separating direction and closest points (GJK, EPA) and the
+// margin-free cores; contact sets are built from the shapes' own features (convex_pair.hpp).
+//
+// What each pair gives (A, B as in Contact; the normal points from B to A):
+//   ground    every core point within the activation distance: box / hull vertices, the sphere
+//             centre, the capsule segment ends, cylinder: both caps' 32 body-fixed rim points and
+//             each cap's exact lowest rim point (exact gaps at points of the true cylinder; a cap
+//             flat on the ground is held by its inscribed 32-gon).
+//   sphere    one contact, the exact closest pair, with everything.
+//   capsule   its segment ends over faces, crossings of the segment with face edges, ends over
+//             the other capsule's segment, and the closest pair; radius = sum of radii.
+//   polytope  the corners of the overlap of the two facing faces: vertex-face both ways and
+//             edge-edge crossings, and the closest pair if none of those is as close.
+//   cylinder  as a polytope whose facing feature is its cap (inscribed 32-gon plus the exact
+//             support rim point) or its support generator segment; closest pair from GJK.
+//   mesh      the union over nearby triangles (static meshes only; see static_mesh.hpp).
+// Pairs: ground contacts first (by body index), then body pairs in ascending (i, j); in a convex
+// pair A is the lower index, in a mesh pair A is the convex body. Pairs of two non-moving things
+// (fixed bodies, the ground) are skipped.
+//
+// Not thread-safe: queries reuse the broadphase's tree (mutable state that does not affect the
+// results).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "tumble/body/rigid_body.hpp"
+#include "tumble/collision/ground_plane.hpp"
+#include "tumble/energy/term_derivatives.hpp"
+
+namespace tumble {
+
+// A contact between a feature of body A and one of body B (or the ground when body_b == kWorld).
+// While the contact set is frozen the Newton solver uses
+//     gap(q) = normal · (p_a(q) - p_b(q)) - radius
+// with p_a, p_b moving rigidly with their bodies and the world normal fixed (from B to A).
+// point_a / point_b are in the body's shape frame relative to the centre of mass (world
+// coordinates on a kWorld side); radius is the sum of the rounding radii (sphere, capsule), so a
+// sphere is its centre point plus its radius.
+struct Contact {
+  int body_a = kWorld;
+  int body_b = kWorld;
+  Eigen::Vector3d point_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d point_b = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double radius = 0.0;
+  double gap = 0.0;  // exact signed distance of the two features at the query configuration
+};
+
+class CollisionWorld {
+ public:
+  // Bodies keep their index. Fixed bodies are static; a fixed MeshShape is a static triangle
+  // mesh, a dynamic one collides as its convex hull. Throws MeshError for a degenerate hull.
+  CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground);
+  ~CollisionWorld();
+  CollisionWorld(CollisionWorld&&) noexcept;
+  CollisionWorld& operator=(CollisionWorld&&) noexcept;
+
+  // Every contact with gap < activation_distance; stateless and deterministic (same poses ->
+  // same contacts in the same order). poses.size() must equal the number of bodies.
+  std::vector<Contact> contacts(const Poses& poses, double activation_distance) const;
+
+  // Smallest exact signed distance over the candidate pairs (at least one moving body, the
+  // ground included) whose boxes come within max_distance; +infinity if there are none.
+  double min_distance(const Poses& poses, double max_distance) const;
+
+  // Conservative time of impact along x(s) = (1 - s) x_from + s x_to,
+  // R(s) = exp(s log(R_to R_fromᵀ)) R_from: a t in [0, 1] such that every pair keeps distance
+  // >= min_separation for all s in [0, t]; 1 if none comes that close, 0 if one already is.
+  // Conservative advancement on exact distances (Mirtich): from s, no pair can close its distance
+  // faster than |n · Δx_rel| + |θ_a| ρ_a + |θ_b| ρ_b (n the separating normal, θ the rotation
+  // vector of the step, ρ the bounding radius about the centre of mass), so s may advance by
+  // (distance - min_separation) / that bound; it stops within 1e-3 of the first distance (or
+  // after 200 advances) below the true time of impact. Bullet's casts are not used: their
+  // hard-coded 0.001 tolerance includes margins, they give up silently after 64 iterations and
+  // clamp the rotation per sub-step to pi/4 (note, "Distances and time of impact").
+  double time_of_impact(const Poses& from, const Poses& to, double min_separation) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tumble

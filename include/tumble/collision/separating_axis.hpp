@@ -1,0 +1,32 @@
+// Exact signed distance of two overlapping convex polytopes by the separating-axis test.
+//
+// For polytopes the penetration depth is the smallest overlap over the face normals of both and
+// the cross products of their edge directions, so SAT is exact, whereas EPA stops at a tolerance.
+// Used when GJK reports overlap. Edge pairs of two solid polytopes are pruned to those that form
+// a face of the Minkowski difference (their Gauss-map arcs cross: D. Gregorius, "The Separating
+// Axis Test between Convex Polyhedra", GDC 2013); with a point, segment or flat triangle every
+// edge pair is tried, with full support functions.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "tumble/collision/collision_shape.hpp"
+
+namespace tumble {
+
+// Signed core distance (no rounding) with its normal and witnesses: distance = normal · (pa - pb)
+// where pa is on (or, for penetration, is the deepest point of) A and pb likewise for B.
+struct Separation {
+  double distance = 0.0;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // from B to A
+  Eigen::Vector3d pa = Eigen::Vector3d::Zero();
+  Eigen::Vector3d pb = Eigen::Vector3d::Zero();
+  bool b_active = true;  // pb lies on an active feature of B (see convex_polytope.hpp)
+};
+
+// The axis of largest separation (the least overlap). Positive when the polytopes are apart
+// (then only a lower bound of the distance).
+Separation separating_axis(const ConvexPolytope& a, const Placement& pa, const ConvexPolytope& b,
+                           const Placement& pb);
+
+}  // namespace tumble

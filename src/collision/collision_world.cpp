@@ -1,0 +1,271 @@
+#include "tumble/collision/collision_world.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "tumble/collision/broad_phase.hpp"
+#include "tumble/collision/collision_body.hpp"
+#include "tumble/collision/conservative_advancement.hpp"
+
+namespace tumble {
+namespace {
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+Eigen::AlignedBox3d padded(Eigen::AlignedBox3d box, double pad) {
+  box.min().array() -= pad;
+  box.max().array() += pad;
+  return box;
+}
+
+Contact to_contact(const WorldContact& w, int body_a, const BodyPose* pose_a, int body_b,
+                   const BodyPose* pose_b, double radius) {
+  Contact c;
+  c.body_a = body_a;
+  c.body_b = body_b;
+  c.point_a = pose_a != nullptr ? Eigen::Vector3d(pose_a->rotation().transpose() * (w.pa - pose_a->x))
+                                : w.pa;
+  c.point_b = pose_b != nullptr ? Eigen::Vector3d(pose_b->rotation().transpose() * (w.pb - pose_b->x))
+                                : w.pb;
+  c.normal = w.normal;
+  c.radius = radius;
+  c.gap = w.gap;
+  return c;
+}
+
+}  // namespace
+
+struct CollisionWorld::Impl {
+  std::vector<CollisionBody> bodies;
+  std::optional<GroundPlane> ground;
+  mutable BroadPhase broad_phase;
+
+  Impl(std::vector<CollisionBody> b, std::optional<GroundPlane> g, const std::vector<bool>& is_static)
+      : bodies(std::move(b)), ground(g), broad_phase(is_static) {}
+
+  void check(const Poses& poses) const {
+    if (poses.size() != bodies.size())
+      throw std::invalid_argument("collision world: " + std::to_string(poses.size()) +
+                                  " poses for " + std::to_string(bodies.size()) + " bodies");
+  }
+
+  std::vector<Placement> placements(const Poses& poses) const {
+    std::vector<Placement> out;
+    out.reserve(bodies.size());
+    for (size_t i = 0; i < bodies.size(); ++i)
+      out.push_back(placement_of(poses[i], bodies[i].center_of_mass));
+    return out;
+  }
+
+  // Candidate body pairs whose boxes come within `reach` of each other.
+  std::vector<std::pair<int, int>> pairs(const std::vector<Eigen::AlignedBox3d>& boxes,
+                                         double reach) const {
+    std::vector<Eigen::AlignedBox3d> grown;
+    grown.reserve(boxes.size());
+    for (const Eigen::AlignedBox3d& b : boxes) grown.push_back(padded(b, 0.5 * std::max(reach, 0.0)));
+    return broad_phase.overlapping_pairs(grown);
+  }
+
+  std::vector<Eigen::AlignedBox3d> boxes(const std::vector<Placement>& placements) const {
+    std::vector<Eigen::AlignedBox3d> out;
+    out.reserve(bodies.size());
+    for (size_t i = 0; i < bodies.size(); ++i) out.push_back(world_bounds(bodies[i], placements[i]));
+    return out;
+  }
+
+  // A pair as (convex A, other B): in a mesh pair the mesh is B.
+  std::pair<int, int> oriented(std::pair<int, int> p) const {
+    if (bodies[static_cast<size_t>(p.first)].mesh() != nullptr) std::swap(p.first, p.second);
+    return p;
+  }
+};
+
+CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground) {
+  if (ground && std::abs(ground->normal.norm() - 1.0) > 1e-12)
+    throw std::invalid_argument("collision world: the ground normal must be a unit vector");
+  std::vector<CollisionBody> collision_bodies;
+  std::vector<bool> is_static;
+  collision_bodies.reserve(bodies.size());
+  for (const RigidBody& body : bodies) {
+    collision_bodies.push_back(make_collision_body(body));
+    is_static.push_back(body.fixed);
+  }
+  impl_ = std::make_unique<Impl>(std::move(collision_bodies), ground, is_static);
+}
+
+CollisionWorld::~CollisionWorld() = default;
+CollisionWorld::CollisionWorld(CollisionWorld&&) noexcept = default;
+CollisionWorld& CollisionWorld::operator=(CollisionWorld&&) noexcept = default;
+
+std::vector<Contact> CollisionWorld::contacts(const Poses& poses, double activation_distance) const {
+  const Impl& w = *impl_;
+  w.check(poses);
+  const std::vector<Placement> placements = w.placements(poses);
+  std::vector<Contact> out;
+  std::vector<WorldContact> found;
+  if (w.ground) {
+    for (size_t i = 0; i < w.bodies.size(); ++i) {
+      const CollisionBody& body = w.bodies[i];
+      if (body.is_static) continue;
+      const ConvexCollisionShape& shape = *body.convex();
+      // Cheap rejection before visiting the candidate points.
+      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >= activation_distance)
+        continue;
+      found.clear();
+      ground_contacts(shape, placements[i], *w.ground, activation_distance, found);
+      for (const WorldContact& c : found)
+        out.push_back(to_contact(c, static_cast<int>(i), &poses[i], kWorld, nullptr, shape.radius));
+    }
+  }
+  const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
+  for (auto pair : w.pairs(boxes, activation_distance)) {
+    const auto [a, b] = w.oriented(pair);
+    const CollisionBody& A = w.bodies[static_cast<size_t>(a)];
+    const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
+    const Placement& pa = placements[static_cast<size_t>(a)];
+    const Placement& pb = placements[static_cast<size_t>(b)];
+    found.clear();
+    double radius = A.convex()->radius;
+    if (const StaticMesh* mesh = B.mesh()) {
+      mesh_contacts(*A.convex(), pa, *mesh, pb, activation_distance, found);
+    } else {
+      convex_contacts(*A.convex(), pa, *B.convex(), pb, activation_distance, found);
+      radius += B.convex()->radius;
+    }
+    for (const WorldContact& c : found)
+      out.push_back(to_contact(c, a, &poses[static_cast<size_t>(a)], b, &poses[static_cast<size_t>(b)], radius));
+  }
+  return out;
+}
+
+double CollisionWorld::min_distance(const Poses& poses, double max_distance) const {
+  const Impl& w = *impl_;
+  w.check(poses);
+  const std::vector<Placement> placements = w.placements(poses);
+  double best = kInfinity;
+  if (w.ground) {
+    for (size_t i = 0; i < w.bodies.size(); ++i) {
+      const CollisionBody& body = w.bodies[i];
+      if (body.is_static) continue;
+      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius > max_distance)
+        continue;
+      best = std::min(best, ground_distance(*body.convex(), placements[i], *w.ground));
+    }
+  }
+  const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
+  for (auto pair : w.pairs(boxes, max_distance)) {
+    const auto [a, b] = w.oriented(pair);
+    const CollisionBody& A = w.bodies[static_cast<size_t>(a)];
+    const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
+    const Placement& pa = placements[static_cast<size_t>(a)];
+    const Placement& pb = placements[static_cast<size_t>(b)];
+    const double d = B.mesh() != nullptr
+                         ? mesh_separation(*A.convex(), pa, *B.mesh(), pb, max_distance).distance
+                         : convex_separation(*A.convex(), pa, *B.convex(), pb).distance;
+    best = std::min(best, d);
+  }
+  return best;
+}
+
+double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double min_separation) const {
+  const Impl& w = *impl_;
+  w.check(from);
+  w.check(to);
+  const size_t n = w.bodies.size();
+  std::vector<BodyMotion> motions;
+  std::vector<bool> moves(n);
+  motions.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    motions.push_back(body_motion(from[i], to[i]));
+    moves[i] = !(motions[i].dx.isZero(0.0) && motions[i].theta.isZero(0.0));
+  }
+  auto placement_at = [&](size_t i, double s) {
+    return placement_of(motions[i].at(s), w.bodies[i].center_of_mass);
+  };
+  auto motion_of = [&](size_t i) { return moves[i] ? &motions[i] : nullptr; };
+
+  double t = 1.0;
+  if (w.ground) {
+    const GroundPlane& g = *w.ground;
+    for (size_t i = 0; i < n && t > 0.0; ++i) {
+      const CollisionBody& body = w.bodies[i];
+      if (body.is_static || !moves[i]) {
+        if (!body.is_static && ground_distance(*body.convex(), placement_at(i, 0.0), g) < min_separation)
+          t = 0.0;
+        continue;
+      }
+      // Lower bound over the step: the centre of mass's lowest height minus the lever arm.
+      const double low = std::min(g.normal.dot(from[i].x), g.normal.dot(to[i].x)) - g.height -
+                         body.bounding_radius;
+      if (low > min_separation) continue;
+      const ConvexCollisionShape& shape = *body.convex();
+      auto separation = [&](double s) {
+        Separation sep;
+        sep.distance = ground_distance(shape, placement_at(i, s), g);
+        sep.normal = g.normal;
+        return sep;
+      };
+      t = std::min(t, conservative_advancement(separation, motion_of(i), body.bounding_radius,
+                                               nullptr, 0.0, min_separation, t));
+    }
+  }
+
+  std::vector<Eigen::AlignedBox3d> swept;
+  swept.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::AlignedBox3d box_from = world_bounds(w.bodies[i], placement_at(i, 0.0));
+    swept.push_back(moves[i] ? swept_bounds(box_from, world_bounds(w.bodies[i], placement_at(i, 1.0)),
+                                            motions[i], w.bodies[i].bounding_radius)
+                             : box_from);
+  }
+  std::vector<int> triangles;
+  for (auto pair : w.pairs(swept, min_separation)) {
+    if (t <= 0.0) break;
+    const auto [a, b] = w.oriented(pair);
+    const size_t ia = static_cast<size_t>(a);
+    const size_t ib = static_cast<size_t>(b);
+    if (!moves[ia] && !moves[ib]) {
+      // Neither moves: the pair only matters if it is already too close.
+      const Placement pa = placement_at(ia, 0.0);
+      const Placement pb = placement_at(ib, 0.0);
+      const double d = w.bodies[ib].mesh() != nullptr
+                           ? mesh_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].mesh(), pb,
+                                             min_separation)
+                                 .distance
+                           : convex_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].convex(), pb)
+                                 .distance;
+      if (d < min_separation) t = 0.0;
+      continue;
+    }
+    const ConvexCollisionShape& A = *w.bodies[ia].convex();
+    const double rho_a = w.bodies[ia].bounding_radius;
+    const double rho_b = w.bodies[ib].bounding_radius;
+    if (const StaticMesh* mesh = w.bodies[ib].mesh()) {
+      // Per triangle, so that each advance uses the normal of that triangle's closest pair.
+      const Placement mesh_from = placement_at(ib, 0.0);
+      triangles.clear();
+      mesh->overlapping_triangles(box_in_frame(padded(swept[ia], min_separation), mesh_from),
+                                  triangles);
+      for (int tri : triangles) {
+        if (t <= 0.0) break;
+        auto separation = [&](double s) {
+          return convex_separation(A, placement_at(ia, s), mesh->triangle(tri), placement_at(ib, s));
+        };
+        t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
+                                                 rho_b, min_separation, t));
+      }
+    } else {
+      const ConvexCollisionShape& B = *w.bodies[ib].convex();
+      auto separation = [&](double s) {
+        return convex_separation(A, placement_at(ia, s), B, placement_at(ib, s));
+      };
+      t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
+                                               rho_b, min_separation, t));
+    }
+  }
+  return t;
+}
+
+}  // namespace tumble

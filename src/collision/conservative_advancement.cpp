@@ -1,0 +1,70 @@
+#include "tumble/collision/conservative_advancement.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "tumble/so3.hpp"
+
+namespace tumble {
+
+BodyPose BodyMotion::at(double s) const {
+  BodyPose pose;
+  pose.x = x_from + s * dx;
+  pose.R0 = R_from;
+  pose.omega = s * theta;
+  return pose;
+}
+
+BodyMotion body_motion(const BodyPose& from, const BodyPose& to) {
+  BodyMotion m;
+  m.x_from = from.x;
+  m.dx = to.x - from.x;
+  m.R_from = from.rotation();
+  m.theta = so3::log(to.rotation() * m.R_from.transpose());
+  return m;
+}
+
+Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from, const Eigen::AlignedBox3d& box_to,
+                                 const BodyMotion& motion, double rho) {
+  Eigen::AlignedBox3d ends = box_from.merged(box_to);
+  const double stray = motion.theta.norm() * rho;
+  ends.min().array() -= stray;
+  ends.max().array() += stray;
+  Eigen::AlignedBox3d centre;
+  centre.extend(motion.x_from);
+  centre.extend(motion.x_from + motion.dx);
+  centre.min().array() -= rho;
+  centre.max().array() += rho;
+  return ends.intersection(centre);
+}
+
+double conservative_advancement(const std::function<Separation(double)>& separation,
+                                const BodyMotion* a, double rho_a, const BodyMotion* b,
+                                double rho_b, double min_separation, double t_max) {
+  constexpr int kMaxAdvances = 200;
+  constexpr double kStopFraction = 1e-3;
+  const Eigen::Vector3d dx_a = a != nullptr ? a->dx : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d dx_b = b != nullptr ? b->dx : Eigen::Vector3d::Zero();
+  const double spin = (a != nullptr ? a->theta.norm() * rho_a : 0.0) +
+                      (b != nullptr ? b->theta.norm() * rho_b : 0.0);
+  double s = 0.0;
+  double stop = 0.0;
+  for (int k = 0; k < kMaxAdvances; ++k) {
+    const Separation sep = separation(s);
+    const double margin = sep.distance - min_separation;
+    if (k == 0) {
+      if (!(margin > 0.0)) return 0.0;
+      stop = kStopFraction * margin;
+    }
+    // The previous advance guaranteed margin >= 0 on its whole interval; a negative value here
+    // is rounding, and s is still the safe end of that interval.
+    if (margin <= stop) return s;
+    const double rate = std::abs(sep.normal.dot(dx_a - dx_b)) + spin;
+    if (rate <= 0.0) return t_max;
+    s += margin / rate;
+    if (s >= t_max) return t_max;
+  }
+  return s;
+}
+
+}  // namespace tumble

@@ -1,0 +1,146 @@
+#include "tumble/collision/convex_pair.hpp"
+
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpa2.h>
+#include <btBulletCollisionCommon.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "tumble/collision/contact_feature.hpp"
+#include "tumble/collision/feature_distance.hpp"
+
+namespace tumble {
+namespace {
+
+btTransform to_bt(const Placement& p) {
+  const Eigen::Matrix3d& R = p.rotation;
+  const btMatrix3x3 basis(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
+                          R(2, 2));
+  return btTransform(basis, btVector3(p.translation.x(), p.translation.y(), p.translation.z()));
+}
+
+Eigen::Vector3d from_bt(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+
+bool is_rounded_core(const ConvexCollisionShape& s) {
+  return s.kind == CoreKind::point || s.kind == CoreKind::segment;
+}
+
+// Ends of a point (twice the same) or segment core, world.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> core_segment(const ConvexCollisionShape& s,
+                                                         const Placement& p) {
+  const auto& v = s.polytope.vertices;
+  return {p.to_world(v.front()), p.to_world(v.back())};
+}
+
+// Closed form for two point/segment cores.
+Separation rounded_core_separation(const ConvexCollisionShape& a, const Placement& pa,
+                                   const ConvexCollisionShape& b, const Placement& pb) {
+  const auto [a0, a1] = core_segment(a, pa);
+  const auto [b0, b1] = core_segment(b, pb);
+  const SegmentClosest c = closest_segments(a0, a1, b0, b1);
+  Separation s;
+  s.pa = c.p;
+  s.pb = c.q;
+  const Eigen::Vector3d offset = c.p - c.q;
+  s.distance = offset.norm();
+  if (s.distance > 0.0) {
+    s.normal = offset / s.distance;
+  } else {
+    // Cores intersect: any normal is as good as another; prefer the common perpendicular.
+    const Eigen::Vector3d perpendicular = (a1 - a0).cross(b1 - b0);
+    const Eigen::Vector3d axis = (a1 - a0).squaredNorm() > 0.0 ? Eigen::Vector3d(a1 - a0)
+                                                               : Eigen::Vector3d(b1 - b0);
+    s.normal = perpendicular.norm() > 0.0   ? Eigen::Vector3d(perpendicular.normalized())
+               : axis.squaredNorm() > 0.0 ? axis.unitOrthogonal()
+                                          : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+    if (s.normal.dot((a0 + a1) - (b0 + b1)) < 0.0) s.normal = -s.normal;
+  }
+  return s;
+}
+
+double pair_tolerance(const ConvexCollisionShape& a, const ConvexCollisionShape& b) {
+  return kRelativeTolerance * std::max(a.extent, b.extent);
+}
+
+}  // namespace
+
+Separation convex_separation(const ConvexCollisionShape& a, const Placement& pa,
+                             const ConvexCollisionShape& b, const Placement& pb) {
+  const double radius = a.radius + b.radius;
+  Separation s;
+  if (is_rounded_core(a) && is_rounded_core(b)) {
+    s = rounded_core_separation(a, pa, b, pb);
+    s.distance -= radius;
+    return s;
+  }
+  const bool has_cylinder = a.kind == CoreKind::cylinder || b.kind == CoreKind::cylinder;
+  const btTransform ta = to_bt(pa);
+  const btTransform tb = to_bt(pb);
+  Eigen::Vector3d guess = pa.translation - pb.translation;
+  if (guess.squaredNorm() == 0.0) guess = Eigen::Vector3d::UnitZ();
+  btGjkEpaSolver2::sResults r;
+  const btVector3 bt_guess(guess.x(), guess.y(), guess.z());
+  bool separated =
+      btGjkEpaSolver2::Distance(a.bullet_core.get(), ta, b.bullet_core.get(), tb, bt_guess, r);
+  if (separated) {
+    s.pa = from_bt(r.witnesses[0]);
+    s.pb = from_bt(r.witnesses[1]);
+    s.distance = (s.pa - s.pb).norm();
+    separated = s.distance > 0.0;
+    if (separated) s.normal = (s.pa - s.pb) / s.distance;
+  }
+  if (separated && !has_cylinder) {
+    // Exact distance from the features facing each other along GJK's direction; kept unless GJK
+    // found a closer pair (then the features were not the closest ones and GJK's pair stands).
+    const double tol = pair_tolerance(a, b);
+    const Feature fa = support_feature(a, pa, -s.normal);
+    const Feature fb = support_feature(b, pb, s.normal);
+    const FeatureClosest c = closest_features(fa, fb, tol);
+    if (c.distance <= s.distance + tol) {
+      s.pa = c.pa;
+      s.pb = c.pb;
+      s.b_active = c.b_active;
+      s.distance = c.distance;
+      if (c.distance > 0.0) s.normal = (c.pa - c.pb) / c.distance;
+    }
+  } else if (!separated && !has_cylinder) {
+    s = separating_axis(a.polytope, pa, b.polytope, pb);
+  } else if (!separated) {
+    if (btGjkEpaSolver2::Penetration(a.bullet_core.get(), ta, b.bullet_core.get(), tb, bt_guess, r)) {
+      s.pa = from_bt(r.witnesses[0]);
+      s.pb = from_bt(r.witnesses[1]);
+      s.normal = from_bt(r.normal).normalized();
+      s.distance = s.normal.dot(s.pa - s.pb);
+    } else {
+      // EPA failed (degenerate touching): report contact at zero distance.
+      s.pa = s.pb = 0.5 * (pa.translation + pb.translation);
+      s.normal = guess.normalized();
+      s.distance = 0.0;
+    }
+  }
+  s.distance -= radius;
+  return s;
+}
+
+Separation convex_contacts(const ConvexCollisionShape& a, const Placement& pa,
+                           const ConvexCollisionShape& b, const Placement& pb, double activation,
+                           std::vector<WorldContact>& out) {
+  const Separation s = convex_separation(a, pa, b, pb);
+  if (s.distance >= activation) return s;
+  const double radius = a.radius + b.radius;
+  const double tol = pair_tolerance(a, b);
+  const size_t begin = out.size();
+  if (a.kind != CoreKind::point && b.kind != CoreKind::point) {
+    const Feature fa = support_feature(a, pa, -s.normal);
+    const Feature fb = support_feature(b, pb, s.normal);
+    feature_contacts(fa, fb, s.normal, radius, activation, tol, out);
+  }
+  bool covered = false;
+  for (size_t i = begin; i < out.size(); ++i) covered = covered || out[i].gap <= s.distance + tol;
+  if (!covered && s.b_active)
+    out.push_back({s.pa, s.pb, s.normal, s.normal.dot(s.pa - s.pb) - radius});
+  remove_duplicate_contacts(out, begin, tol);
+  return s;
+}
+
+}  // namespace tumble

@@ -1,0 +1,173 @@
+// Contact scenes, each a physical assertion: resting, sticking and sliding friction, rolling,
+// stacks, mass ratios and tunnelling. In every one, min_gap stays positive at every step and,
+// where the scene is passive, the total energy never rises.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <memory>
+
+#include "tumble/io/scene.hpp"
+#include "tumble/sim/simulation.hpp"
+#include "tumble/so3.hpp"
+
+namespace tumble {
+namespace {
+
+Scene shipped(const std::string& name, const SceneOverrides& overrides = {}) {
+  return load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides);
+}
+
+struct RunChecks {
+  bool passive = true;  // no energy input: the total energy must never rise
+  std::function<void(const Simulation&, long)> each_step;
+};
+
+// Runs the scene to its end, asserting convergence, min_gap > 0 and (passive) no energy gain.
+std::unique_ptr<Simulation> run(Scene scene, const RunChecks& checks = {}) {
+  auto simulation = std::make_unique<Simulation>(std::move(scene.world));
+  Simulation& sim = *simulation;
+  double previous = sim.energies().total();
+  const double scale = std::abs(previous) + 1.0;
+  for (long n = 1; n <= scene.steps; ++n) {
+    const StepReport report = sim.step();
+    EXPECT_TRUE(report.newton.converged) << "step " << n;
+    const EnergyReport e = sim.energies();
+    EXPECT_GT(e.min_gap, 0.0) << "step " << n;
+    if (checks.passive) {
+      EXPECT_LE(e.total(), previous + 1e-8 * scale) << "step " << n;
+    }
+    previous = e.total();
+    if (checks.each_step) checks.each_step(sim, n);
+    if (::testing::Test::HasFailure()) break;
+  }
+  return simulation;
+}
+
+TEST(Contact, BoxRestsFlatOnTheGround) {
+  const Scene scene = shipped("box_on_ground.json");
+  const Eigen::Matrix3d R_start = scene.world.bodies[0].R0;
+  double lowest = 1e9, highest = -1e9, worst_tilt = 0.0;
+  RunChecks checks;
+  checks.each_step = [&](const Simulation& sim_now, long n) {
+    const RigidBody& box = sim_now.world().bodies[0];
+    if (n > 100) {  // after settling from the 2e-4 m initial gap
+      lowest = std::min(lowest, box.position.z());
+      highest = std::max(highest, box.position.z());
+    }
+    worst_tilt = std::max(worst_tilt, so3::log(box.R0 * R_start.transpose()).norm());
+    EXPECT_EQ(sim_now.energies().contacts, 4) << "step " << n;
+  };
+  const auto sim = run(scene, checks);
+  EXPECT_NEAR(lowest, 0.1, 1e-4);
+  EXPECT_NEAR(highest, 0.1, 1e-4);
+  EXPECT_LT(highest - lowest, 1e-6) << "no drift";
+  EXPECT_LT(worst_tilt, 1e-6) << "no rocking";
+  EXPECT_LT(std::abs(sim->world().bodies[0].position.x()) + std::abs(sim->world().bodies[0].position.y()), 1e-7);
+}
+
+// Incline with tan θ = 0.5. Down-slope direction s = -(cos θ, 0, sin θ).
+const double kTheta = std::atan(0.5);
+const Eigen::Vector3d kDownSlope = -Eigen::Vector3d(std::cos(kTheta), 0, std::sin(kTheta));
+
+std::unique_ptr<Simulation> incline(double friction, long steps) {
+  SceneOverrides overrides;
+  overrides.assignments = {"materials.block.friction=" + std::to_string(friction),
+                           "materials.slope.friction=" + std::to_string(friction)};
+  overrides.steps = steps;
+  RunChecks checks;
+  return run(shipped("incline_block.json", overrides), checks);
+}
+
+TEST(Contact, BlockSticksOnInclineAboveTanTheta) {
+  const Scene scene = shipped("incline_block.json");
+  const Eigen::Vector3d start = scene.world.bodies[0].position;
+  const auto sim = incline(0.51, 200);
+  const double slid = (sim->world().bodies[0].position - start).dot(kDownSlope);
+  std::printf("mu = 0.51: slid %.3e m in 2 s\n", slid);
+  EXPECT_LT(std::abs(slid), 1e-4);
+}
+
+TEST(Contact, BlockSlidesOnInclineBelowTanTheta) {
+  const Scene scene = shipped("incline_block.json");
+  const Eigen::Vector3d start = scene.world.bodies[0].position;
+  const auto sim = incline(0.49, 200);
+  const double slid = (sim->world().bodies[0].position - start).dot(kDownSlope);
+  // a = g (sin θ - 0.49 cos θ) = 0.0877 m/s²: about 0.175 m in 2 s.
+  std::printf("mu = 0.49: slid %.4f m in 2 s\n", slid);
+  EXPECT_GT(slid, 0.1);
+}
+
+TEST(Contact, SlidingBlockAccelerationMatchesCoulomb) {
+  const double mu = 0.2, g = 9.81;
+  const double expected = g * (std::sin(kTheta) - mu * std::cos(kTheta));
+  const auto sim = incline(mu, 100);
+  // The velocity after 1 s of sliding from rest (the block starts 2e-4 m above the slope).
+  const double speed = sim->world().bodies[0].velocity.dot(kDownSlope);
+  const double acceleration = speed / sim->world().time;
+  std::printf("mu = 0.2: acceleration %.5f, expected %.5f (error %.3f%%)\n", acceleration, expected,
+              100 * (acceleration / expected - 1));
+  EXPECT_NEAR(acceleration, expected, 0.01 * expected);
+}
+
+TEST(Contact, SphereRollsWithoutSlipping) {
+  const double expected = 5.0 / 7.0 * 9.81 * std::sin(kTheta);
+  const Scene scene = shipped("rolling_sphere.json");
+  const double radius = std::get<SphereShape>(scene.world.bodies[0].shape).radius;
+  double worst_slip = 0.0;
+  RunChecks checks;
+  checks.each_step = [&](const Simulation& s, long n) {
+    const RigidBody& ball = s.world().bodies[0];
+    const Eigen::Vector3d normal(-std::sin(kTheta), 0, std::cos(kTheta));
+    const Eigen::Vector3d contact_velocity = ball.velocity + ball.angular_velocity.cross(-radius * normal);
+    if (n > 5) worst_slip = std::max(worst_slip, contact_velocity.norm());
+  };
+  const auto sim = run(scene, checks);
+  const double acceleration = sim->world().bodies[0].velocity.dot(kDownSlope) / sim->world().time;
+  std::printf("rolling: acceleration %.5f, expected %.5f (error %.3f%%), worst slip speed %.2e m/s\n",
+              acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
+  EXPECT_NEAR(acceleration, expected, 0.01 * expected);
+  EXPECT_LT(worst_slip, 1e-3);
+}
+
+TEST(Contact, TowerOfTenBoxesStands) {
+  const Scene scene = shipped("tower_10.json");
+  const Eigen::Vector3d top_start = scene.world.bodies.back().position;
+  const auto sim = run(scene);
+  const double moved = (sim->world().bodies.back().position - top_start).norm();
+  std::printf("tower: top box moved %.3e m in 10 s\n", moved);
+  EXPECT_LT(moved, 1e-3);
+}
+
+TEST(Contact, PyramidOfFiftyFiveBoxesStands) {
+  const Scene scene = shipped("pyramid_55.json");
+  std::vector<Eigen::Vector3d> start;
+  for (const RigidBody& body : scene.world.bodies) start.push_back(body.position);
+  const auto sim = run(scene);
+  double worst = 0.0;
+  for (size_t i = 0; i < start.size(); ++i)
+    worst = std::max(worst, (sim->world().bodies[i].position - start[i]).norm());
+  std::printf("pyramid: largest displacement %.3e m in %.3g s\n", worst, sim->world().time);
+  EXPECT_LT(worst, 1e-3);
+}
+
+TEST(Contact, ThousandToOneMassRatioStackHolds) {
+  const Scene scene = shipped("mass_ratio_stack.json");
+  const Eigen::Vector3d heavy_start = scene.world.bodies[1].position;
+  const auto sim = run(scene);
+  const double moved = (sim->world().bodies[1].position - heavy_start).norm();
+  std::printf("mass ratio: heavy box moved %.3e m\n", moved);
+  EXPECT_LT(moved, 1e-3);
+  EXPECT_GT(sim->world().bodies[0].position.z(), 0.1 - 1e-4);  // the light box is not crushed
+}
+
+TEST(Contact, FastSphereDoesNotTunnelThroughThinWall) {
+  const Scene scene = shipped("bullet_wall.json");
+  const auto sim = run(scene);
+  const RigidBody& bullet = sim->world().bodies[1];
+  std::printf("bullet: x = %.5f m, v = %.3f m/s\n", bullet.position.x(), bullet.velocity.x());
+  EXPECT_LT(bullet.position.x(), 1.0 - 0.005 - 0.01);  // still on the near side of the wall
+}
+
+}  // namespace
+}  // namespace tumble

@@ -89,23 +89,28 @@ Separation convex_separation(const ConvexCollisionShape& a, const Placement& pa,
     separated = s.distance > 0.0;
     if (separated) s.normal = (s.pa - s.pb) / s.distance;
   }
-  if (separated && !has_cylinder) {
-    // Exact distance from the features facing each other along GJK's direction; kept unless GJK
-    // found a closer pair (then the features were not the closest ones and GJK's pair stands).
+  if (separated) {
+    // Exact distance from the features facing each other along GJK's direction. GJK's
+    // witnesses and the features' closest points are both points of the shapes, so both
+    // distances are upper bounds of the true one. For polytopes the features hold the closest
+    // pair and give it exactly; for a cylinder they do when the closest point is on its side or
+    // inside a cap's polygon, otherwise (near the rim) they are farther and GJK's pair stands.
+    // The features win ties up to rounding (1e-12 of the size), so that their activity flags
+    // (static meshes) decide whether the pair is reported.
     const double tol = pair_tolerance(a, b);
     const Feature fa = support_feature(a, pa, -s.normal);
     const Feature fb = support_feature(b, pb, s.normal);
     const FeatureClosest c = closest_features(fa, fb, tol);
-    if (c.distance <= s.distance + tol) {
+    if (c.distance <= s.distance + 1e-3 * tol) {
       s.pa = c.pa;
       s.pb = c.pb;
       s.b_active = c.b_active;
       s.distance = c.distance;
       if (c.distance > 0.0) s.normal = (c.pa - c.pb) / c.distance;
     }
-  } else if (!separated && !has_cylinder) {
+  } else if (!has_cylinder) {
     s = separating_axis(a.polytope, pa, b.polytope, pb);
-  } else if (!separated) {
+  } else {
     if (btGjkEpaSolver2::Penetration(a.bullet_core.get(), ta, b.bullet_core.get(), tb, bt_guess, r)) {
       s.pa = from_bt(r.witnesses[0]);
       s.pb = from_bt(r.witnesses[1]);

@@ -80,9 +80,10 @@ Separation separating_axis(const ConvexPolytope& a, const Placement& pa, const C
   // Faces of A: B's deepest vertex below the face plane; the normal from B to A is -n.
   for (int f = 0; f < static_cast<int>(a.faces.size()); ++f) {
     const Eigen::Vector3d n = A.face_normal(f);
-    const Eigen::Vector3d& w = B.vertices[static_cast<size_t>(B.lowest(n))];
+    const int iw = B.lowest(n);
+    const Eigen::Vector3d& w = B.vertices[static_cast<size_t>(iw)];
     const double s = n.dot(w - A.face_point(f));
-    if (s > best.distance) best = {s, -n, w - s * n, w, true};
+    if (s > best.distance) best = {s, -n, w - s * n, w, b.vertex_active[static_cast<size_t>(iw)]};
   }
   // Edge pairs.
   const bool prune = A.solid() && B.solid();
@@ -110,7 +111,7 @@ Separation separating_axis(const ConvexPolytope& a, const Placement& pa, const C
         s = m.dot(a0 - b0);
         if (s > best.distance) {
           const SegmentClosest cl = closest_segments(a0, a1, b0, b1);
-          best = {s, m, cl.p, cl.q, true};
+          best = {s, m, cl.p, cl.q, b.edge_active[j]};
         }
       } else {
         for (int sign = 0; sign < 2; ++sign) {
@@ -118,7 +119,7 @@ Separation separating_axis(const ConvexPolytope& a, const Placement& pa, const C
           const Eigen::Vector3d& v = A.vertices[static_cast<size_t>(A.lowest(axis))];
           const Eigen::Vector3d& w = B.vertices[static_cast<size_t>(B.lowest(-axis))];
           s = axis.dot(v - w);
-          if (s > best.distance) best = {s, axis, v, v - s * axis, true};
+          if (s > best.distance) best = {s, axis, v, v - s * axis, b.edge_active[j]};
         }
       }
     }

@@ -19,6 +19,9 @@ Simulation::Simulation(World world)
   std::vector<std::pair<int, int>> couplings;
   for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
   system_.build(dof_block_, couplings);
+  // The initial contact set, so that the energy report of the initial state has its barrier energy.
+  const Poses start = current_poses(world_);
+  gather_contacts(start, start);
 }
 
 StepReport Simulation::step() {
@@ -32,10 +35,14 @@ StepReport Simulation::step() {
   auto collision_start = Clock::now();
   gather_contacts(poses, start);
   report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
-  const double min_separation = 1e-3 * world_.contact.activation_distance;
+  // CCD filter: a Newton step may close every gap to at most a tenth of the smallest gap (within
+  // d̂) at its start, as IPC's CCD line search does; an absolute floor would stop a fast body
+  // short of the equilibrium gap of its barrier, which can be far below any fixed floor.
+  const double activation = world_.contact.activation_distance;
   const CollisionFilter filter = [&](const Poses& from, const Poses& to) {
     const auto t0 = Clock::now();
-    const double t = collision_.time_of_impact(from, to, min_separation);
+    const double nearest = std::min(activation, collision_.min_distance(from, activation));
+    const double t = collision_.time_of_impact(from, to, 0.1 * std::max(nearest, 0.0));
     report.collision_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     return t;
   };

@@ -77,13 +77,14 @@ inline std::vector<std::string> split_fields(const std::string& line) {
   return fields;
 }
 
-// The whole field is a number (strtod syntax, finite).
+// The whole field is a number in strtod syntax, not NaN ("inf" is accepted: energy.csv writes
+// min_gap = inf when there is no contact pair).
 inline std::optional<double> parse_number(const std::string& field) {
   if (field.empty() || std::isspace(static_cast<unsigned char>(field.front()))) return std::nullopt;
   char* end = nullptr;
   errno = 0;
   const double value = std::strtod(field.c_str(), &end);
-  if (end != field.c_str() + field.size() || errno == ERANGE || !std::isfinite(value))
+  if (end != field.c_str() + field.size() || errno == ERANGE || std::isnan(value))
     return std::nullopt;
   return value;
 }

@@ -122,6 +122,18 @@ inline double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vec
                    point_segment_distance(p, c, a)});
 }
 
+// Signed distance from p to the solid bounded by convex triangles (negative inside).
+inline double point_convex_signed_distance(const Eigen::Vector3d& p,
+                                           const std::vector<std::array<Eigen::Vector3d, 3>>& tris) {
+  double outside = std::numeric_limits<double>::infinity();
+  double inside = -std::numeric_limits<double>::infinity();
+  for (const auto& t : tris) {
+    outside = std::min(outside, point_triangle_distance(p, t[0], t[1], t[2]));
+    inside = std::max(inside, (t[1] - t[0]).cross(t[2] - t[0]).normalized().dot(p - t[0]));
+  }
+  return inside < 0 ? inside : outside;
+}
+
 inline std::vector<std::array<Eigen::Vector3d, 3>> world_triangles(const TriangleMesh& m, const BodyPose& pose) {
   std::vector<std::array<Eigen::Vector3d, 3>> out;
   for (const auto& t : m.triangles) {
@@ -133,14 +145,31 @@ inline std::vector<std::array<Eigen::Vector3d, 3>> world_triangles(const Triangl
   return out;
 }
 
-// Distance between two disjoint closed triangle meshes (their surfaces): minimum over triangle
-// pairs of vertex-triangle and edge-edge distances.
+// Whether segment [p, q] crosses triangle (a, b, c) (signed volumes change sign).
+inline bool segment_crosses_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q,
+                                     const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                     const Eigen::Vector3d& c) {
+  auto vol = [](const Eigen::Vector3d& w, const Eigen::Vector3d& x, const Eigen::Vector3d& y,
+                const Eigen::Vector3d& z) { return (x - w).cross(y - w).dot(z - w); };
+  const double sp = vol(a, b, c, p), sq = vol(a, b, c, q);
+  if (sp * sq > 0) return false;
+  const double s1 = vol(p, q, a, b), s2 = vol(p, q, b, c), s3 = vol(p, q, c, a);
+  return (s1 >= 0 && s2 >= 0 && s3 >= 0) || (s1 <= 0 && s2 <= 0 && s3 <= 0);
+}
+
+// Distance between two closed triangle meshes' surfaces: 0 if an edge of one crosses a triangle
+// of the other, else the minimum over triangle pairs of vertex-triangle and edge-edge distances.
+// For convex solids neither inside the other this is the distance of the solids.
 inline double mesh_mesh_distance(const std::vector<std::array<Eigen::Vector3d, 3>>& A,
                                  const std::vector<std::array<Eigen::Vector3d, 3>>& B) {
   double best = std::numeric_limits<double>::infinity();
   for (const auto& ta : A)
     for (const auto& tb : B) {
       for (int k = 0; k < 3; ++k) {
+        const size_t k0 = static_cast<size_t>(k), k1 = static_cast<size_t>((k + 1) % 3);
+        if (segment_crosses_triangle(ta[k0], ta[k1], tb[0], tb[1], tb[2]) ||
+            segment_crosses_triangle(tb[k0], tb[k1], ta[0], ta[1], ta[2]))
+          return 0.0;
         best = std::min(best, point_triangle_distance(ta[static_cast<size_t>(k)], tb[0], tb[1], tb[2]));
         best = std::min(best, point_triangle_distance(tb[static_cast<size_t>(k)], ta[0], ta[1], ta[2]));
         for (int l = 0; l < 3; ++l)

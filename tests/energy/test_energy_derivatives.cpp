@@ -141,7 +141,7 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
     const Eigen::Vector3d separation =
         attachment_position(poses, term.friction_a) - attachment_position(poses, term.friction_b);
     for (double slip : {0.3, 5.0}) {  // in units of ε
-      term.slip_distance = 1e-2;
+      term.slip_distance = 5e-2;  // several FD steps across the smoothing scale
       term.start_separation = separation - slip * term.slip_distance * term.tangent.col(0);
       check_derivatives(term, poses, 5e-6);
     }

@@ -21,7 +21,9 @@ struct Separation {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // from B to A
   Eigen::Vector3d pa = Eigen::Vector3d::Zero();
   Eigen::Vector3d pb = Eigen::Vector3d::Zero();
-  bool b_active = true;  // pb lies on an active feature of B (see convex_polytope.hpp)
+  // The feature of B that pb is on (the face, vertex or edge that defines the axis) is active
+  // (see convex_polytope.hpp).
+  bool b_active = true;
 };
 
 // The axis of largest separation (the least overlap). Positive when the polytopes are apart

@@ -1,0 +1,214 @@
+// Sphere, capsule and cylinder pairs: gaps against distances computed here (clamping into a
+// box, point-triangle distances over a hull, point-segment distances).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "collision_test_helpers.hpp"
+
+namespace tumble {
+namespace {
+
+using namespace collision_test;
+
+constexpr double kActivation = 1e-3;
+
+TEST(SphereContacts, SphereSphere) {
+  const CollisionWorld world({body_with(SphereShape{0.1}), body_with(SphereShape{0.05})}, std::nullopt);
+  const Eigen::Vector3d ca(0.1, 0.2, 0.3);
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, -2, 0.5).normalized();
+  for (double gap : {4e-4, -4e-4}) {
+    const Eigen::Vector3d cb = ca + dir * (0.15 + gap);
+    const Poses poses{pose_at(ca, rot_z(0.2)), pose_at(cb, rot(Eigen::Vector3d(1, 1, 1), 0.4))};
+    const auto contacts = world.contacts(poses, kActivation);
+    ASSERT_EQ(contacts.size(), 1u);
+    EXPECT_NEAR(contacts[0].gap, (cb - ca).norm() - 0.15, 1e-15);
+    EXPECT_DOUBLE_EQ(contacts[0].radius, 0.15);
+    EXPECT_TRUE(contacts[0].normal.isApprox(-dir, 1e-12));  // from B to A
+    EXPECT_TRUE(contacts[0].point_a.isZero(1e-15));
+    EXPECT_TRUE(contacts[0].point_b.isZero(1e-15));
+    expect_consistent(poses, contacts);
+  }
+}
+
+// Distance from p to an oriented box, by clamping into it.
+double point_box_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& size, const BodyPose& box) {
+  const Eigen::Vector3d local = box.rotation().transpose() * (p - box.x);
+  const Eigen::Vector3d clamped = local.cwiseMax(-size / 2).cwiseMin(size / 2);
+  return (local - clamped).norm();
+}
+
+TEST(SphereContacts, SphereNearBoxFaceEdgeAndCorner) {
+  const Eigen::Vector3d size(0.4, 0.3, 0.2);
+  const double r = 0.05;
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(SphereShape{r})}, std::nullopt);
+  const BodyPose box = pose_at(Eigen::Vector3d(0.1, -0.1, 0.2), rot(Eigen::Vector3d(1, 2, 3), 0.7));
+  // Points of a face, an edge and a corner of the box (its frame), and directions away from them.
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cases{
+      {Eigen::Vector3d(0.05, -0.04, 0.1), Eigen::Vector3d(0, 0, 1)},
+      {Eigen::Vector3d(0.2, 0.03, 0.1), Eigen::Vector3d(1, 0, 1).normalized()},
+      {Eigen::Vector3d(0.2, 0.15, 0.1), Eigen::Vector3d(1, 1, 1).normalized()},
+      {Eigen::Vector3d(0.05, -0.04, 0.1), Eigen::Vector3d(0.3, -0.2, 1).normalized()}};
+  for (const auto& [anchor, local_dir] : cases) {
+    const Eigen::Vector3d centre_local = anchor + local_dir * (r + 3e-4);
+    const Eigen::Vector3d centre = box.x + box.rotation() * centre_local;
+    const Poses poses{box, pose_at(centre)};
+    const auto contacts = world.contacts(poses, kActivation);
+    ASSERT_EQ(contacts.size(), 1u);
+    const double expected = point_box_distance(centre, size, box) - r;
+    EXPECT_NEAR(contacts[0].gap, expected, 1e-15);
+    EXPECT_NEAR(world.min_distance(poses, 1.0), expected, 1e-15);
+    expect_consistent(poses, contacts);
+  }
+}
+
+TEST(SphereContacts, SphereInsideBoxGetsTheNearestFace) {
+  const Eigen::Vector3d size(0.4, 0.3, 0.2);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(SphereShape{0.05})}, std::nullopt);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.05, 0.02, 0.09))};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_EQ(contacts.size(), 1u);
+  EXPECT_NEAR(contacts[0].gap, -0.01 - 0.05, 1e-15);  // centre 0.01 below the top face
+  EXPECT_TRUE(contacts[0].normal.isApprox(-Eigen::Vector3d::UnitZ(), 1e-15));
+  expect_consistent(poses, contacts);
+}
+
+TEST(SphereContacts, SphereNearHull) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 20; ++i) points.emplace_back(0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng));
+  const TriangleMesh hull = convex_hull(points);
+  const double r = 0.03;
+  const CollisionWorld world({body_with(ConvexHullShape{hull}), body_with(SphereShape{r})}, std::nullopt);
+  const BodyPose hull_pose = pose_at(Eigen::Vector3d(0.5, 0, 0), rot(Eigen::Vector3d(0, 1, 1), 0.3));
+  const auto tris = world_triangles(hull, hull_pose);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    auto distance = [&](double t) { return point_convex_signed_distance(hull_pose.x + t * dir, tris); };
+    double lo = 0.0, hi = 1.0;
+    for (int it = 0; it < 80; ++it) ((distance(0.5 * (lo + hi)) < r + 2e-4) ? lo : hi) = 0.5 * (lo + hi);
+    const Poses poses{hull_pose, pose_at(hull_pose.x + hi * dir)};
+    const auto contacts = world.contacts(poses, kActivation);
+    ASSERT_EQ(contacts.size(), 1u);
+    EXPECT_NEAR(contacts[0].gap, distance(hi) - r, 1e-14) << trial;
+    expect_consistent(poses, contacts);
+  }
+}
+
+TEST(CapsuleContacts, CapsuleSphere) {
+  const double rc = 0.04, L = 0.3, rs = 0.06;
+  const CollisionWorld world({body_with(CapsuleShape{rc, L}), body_with(SphereShape{rs})}, std::nullopt);
+  const BodyPose cap = pose_at(Eigen::Vector3d(0.1, 0.1, 0.1), rot(Eigen::Vector3d(1, 0, 1), 0.8));
+  const Eigen::Vector3d e0 = cap.x + cap.rotation() * Eigen::Vector3d(0, 0, -L / 2);
+  const Eigen::Vector3d e1 = cap.x + cap.rotation() * Eigen::Vector3d(0, 0, L / 2);
+  for (const Eigen::Vector3d& target : {Eigen::Vector3d(0.1, 0.3, 0.1), Eigen::Vector3d(0.4, 0.2, 0.4),
+                                        Eigen::Vector3d(-0.3, 0.1, -0.2)}) {
+    // Put the sphere 2e-4 from the capsule surface along the line to `target`.
+    const Eigen::Vector3d dir = (target - cap.x).normalized();
+    double lo = 0, hi = 1;
+    for (int it = 0; it < 80; ++it)
+      ((point_segment_distance(cap.x + 0.5 * (lo + hi) * dir, e0, e1) < rc + rs + 2e-4) ? lo : hi) = 0.5 * (lo + hi);
+    const Eigen::Vector3d c = cap.x + hi * dir;
+    const Poses poses{cap, pose_at(c)};
+    const auto contacts = world.contacts(poses, kActivation);
+    ASSERT_EQ(contacts.size(), 1u);
+    EXPECT_NEAR(contacts[0].gap, point_segment_distance(c, e0, e1) - rc - rs, 1e-15);
+    EXPECT_DOUBLE_EQ(contacts[0].radius, rc + rs);
+    expect_consistent(poses, contacts);
+  }
+}
+
+TEST(CapsuleContacts, CapsuleLyingOnABoxFace) {
+  const double r = 0.03, L = 0.2;
+  const Eigen::Vector3d size(0.4, 0.3, 0.1);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const Eigen::Matrix3d R = rot_z(0.5) * rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2 + 1e-3);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.02, 0.01, 0.05 + r + 2e-4), R)};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_EQ(contacts.size(), 2u);
+  for (const Contact& c : contacts) {
+    EXPECT_NEAR(std::abs(c.point_b.z()), L / 2, 1e-15);  // the segment ends
+    EXPECT_NEAR(c.gap, world_b(poses, c).z() - 0.05 - r, 1e-15);
+    EXPECT_DOUBLE_EQ(c.radius, r);
+  }
+  expect_consistent(poses, contacts);
+}
+
+TEST(CapsuleContacts, CapsuleAcrossANarrowBox) {
+  // The segment overhangs the top face on both sides: contacts where it crosses the face edges.
+  const double r = 0.02, L = 0.6;
+  const Eigen::Vector3d size(0.1, 0.1, 0.1);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2 + 2e-3);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0, 0.01, 0.05 + r + 3e-4), R)};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_EQ(contacts.size(), 2u);
+  const Eigen::Vector3d axis = R.col(2);
+  for (const Contact& c : contacts) {
+    const Eigen::Vector3d pa = world_a(poses, c);
+    EXPECT_NEAR(std::abs(pa.x()), 0.05, 1e-15);  // on the top face's edges x = ±0.05
+    EXPECT_NEAR(pa.z(), 0.05, 1e-15);
+    // Line-line distance of the edge (along y) and the capsule axis, minus the radius.
+    const Eigen::Vector3d m = Eigen::Vector3d::UnitY().cross(axis).normalized();
+    EXPECT_NEAR(c.gap, std::abs(m.dot(poses[1].x - pa)) - r, 1e-15);
+  }
+  expect_consistent(poses, contacts);
+}
+
+TEST(CapsuleContacts, ParallelCapsulesGiveTwoContacts) {
+  const double r = 0.03, L = 0.3;
+  const CollisionWorld world({body_with(CapsuleShape{r, L}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero(), R), pose_at(Eigen::Vector3d(0.1, 0, 2 * r + 5e-4), R)};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_EQ(contacts.size(), 2u);
+  for (const Contact& c : contacts) EXPECT_NEAR(c.gap, 5e-4, 1e-15);
+  expect_consistent(poses, contacts);
+}
+
+TEST(CylinderContacts, CylinderStandingOnABox) {
+  const double r = 0.05, h = 0.2;
+  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}), body_with(CylinderShape{r, h})},
+                             std::nullopt);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.02, 0.03, 0.05 + h / 2 + 3e-4), rot_z(0.3))};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_GE(contacts.size(), 3u);
+  for (const Contact& c : contacts) {
+    EXPECT_NEAR(c.gap, 3e-4, 1e-14);
+    EXPECT_NEAR(c.point_b.head<2>().norm(), r, 1e-14);
+  }
+  EXPECT_NEAR(world.min_distance(poses, 1.0), 3e-4, 1e-12);
+  expect_consistent(poses, contacts);
+}
+
+TEST(CylinderContacts, CylinderLyingOnABoxAndNearASphere) {
+  const double r = 0.05, h = 0.2;
+  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}), body_with(CylinderShape{r, h}),
+                              body_with(SphereShape{0.04})},
+                             std::nullopt);
+  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) * rot_z(0.2);
+  const Eigen::Vector3d cyl(0.0, 0.0, 0.05 + r + 2e-4);
+  const Eigen::Vector3d sphere = cyl + Eigen::Vector3d(0, 0, r + 0.04 + 5e-4);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(cyl, R), pose_at(sphere)};
+  const auto contacts = world.contacts(poses, kActivation);
+  int box_cylinder = 0, cylinder_sphere = 0;
+  for (const Contact& c : contacts) {
+    if (c.body_a == 0 && c.body_b == 1) {
+      ++box_cylinder;
+      EXPECT_NEAR(c.gap, 2e-4, 1e-12);
+    }
+    if (c.body_a == 1 && c.body_b == 2) {
+      ++cylinder_sphere;
+      EXPECT_NEAR(c.gap, 5e-4, 1e-12);
+    }
+  }
+  EXPECT_EQ(box_cylinder, 2);
+  EXPECT_EQ(cylinder_sphere, 1);
+  expect_consistent(poses, contacts);
+}
+
+}  // namespace
+}  // namespace tumble

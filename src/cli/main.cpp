@@ -68,11 +68,22 @@ int run(const RunOptions& options) {
   writer.write_summary("running", totals, simulation.symbolic_analyses());
   writer.write_step(simulation, tumble::StepReport{}, true);
   for (long step = 1; step <= steps; ++step) {
-    const tumble::StepReport report = simulation.step();
+    tumble::StepReport report;
+    try {
+      report = simulation.step();
+    } catch (const std::exception& e) {
+      totals.wall_seconds = wall();
+      writer.write_summary("failed", totals, simulation.symbolic_analyses(),
+                           "step " + std::to_string(step) + ": " + e.what());
+      throw;
+    }
     totals.steps = step;
     totals.newton_iterations += report.newton.iterations;
     totals.line_search_steps += report.newton.line_search_steps;
-    writer.write_step(simulation, report, step % output_every == 0 || step == steps);
+    // The last step, and a step after which the run stops, always gets its trajectory rows.
+    const bool stopping = g_stop_signal != 0 ||
+                          (!report.newton.converged && on_failure == tumble::FailurePolicy::stop);
+    writer.write_step(simulation, report, step % output_every == 0 || step == steps || stopping);
     if (!report.newton.converged) {
       ++totals.nonconverged_steps;
       std::fprintf(stderr,
@@ -122,14 +133,18 @@ int main(int argc, char** argv) {
   auto* duration = run_command->add_option("--duration", options.overrides.duration, "Simulated time in s (overrides the scene)");
   steps->excludes(duration);
   run_command->add_option("--dt", options.overrides.time_step, "Time step in s (overrides time_step)");
-  run_command->add_option("--set", options.overrides.assignments,
-                          "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2");
+  // One value per --set (repeat the option for more), so `--set k=v SCENE` keeps SCENE positional.
+  run_command
+      ->add_option("--set", options.overrides.assignments,
+                   "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2")
+      ->allow_extra_args(false);
 
   std::string check_scene;
   std::vector<std::string> check_assignments;
   CLI::App* check_command = app.add_subcommand("check", "Validate a scene and print its bodies with mass properties");
   check_command->add_option("scene", check_scene, "Scene file (JSON)")->required();
-  check_command->add_option("--set", check_assignments, "Override a scene key: path=value");
+  check_command->add_option("--set", check_assignments, "Override a scene key: path=value")
+      ->allow_extra_args(false);
 
   try {
     app.parse(argc, argv);

@@ -112,9 +112,11 @@ Separation convex_separation(const ConvexCollisionShape& a, const Placement& pa,
     s = separating_axis(a.polytope, pa, b.polytope, pb);
   } else {
     if (btGjkEpaSolver2::Penetration(a.bullet_core.get(), ta, b.bullet_core.get(), tb, bt_guess, r)) {
+      // Bullet returns this normal in A's frame (unlike the witnesses, which are in the world),
+      // pointing from B to A; pb = pa + normal * depth.
       s.pa = from_bt(r.witnesses[0]);
       s.pb = from_bt(r.witnesses[1]);
-      s.normal = from_bt(r.normal).normalized();
+      s.normal = (pa.rotation * from_bt(r.normal)).normalized();
       s.distance = s.normal.dot(s.pa - s.pb);
     } else {
       // EPA failed (degenerate touching): report contact at zero distance.

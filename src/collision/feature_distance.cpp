@@ -2,6 +2,9 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
 
 namespace tumble {
 namespace {
@@ -106,6 +109,70 @@ FeatureClosest closest_features(const Feature& a, const Feature& b, double tol) 
         best2 = d2;
         best = {c.p, c.q, 0.0, edge_point_active(b, j, c.t)};
       }
+    }
+  }
+  best.distance = std::sqrt(best2);
+  return best;
+}
+
+FeatureClosest closest_polytopes(const ConvexPolytope& a, const Placement& pa,
+                                 const ConvexPolytope& b, const Placement& pb, double tol) {
+  auto world_faces = [](const ConvexPolytope& p, const Placement& placement) {
+    std::vector<Feature> faces;
+    for (const PolytopeFace& f : p.faces) {
+      Feature face;
+      for (int v : f.vertices) face.vertices.push_back({placement.to_world(p.vertices[static_cast<size_t>(v)])});
+      face.normal = placement.rotation * f.normal;
+      faces.push_back(std::move(face));
+    }
+    return faces;
+  };
+  auto world_vertices = [](const ConvexPolytope& p, const Placement& placement) {
+    std::vector<Eigen::Vector3d> out;
+    for (const Eigen::Vector3d& v : p.vertices) out.push_back(placement.to_world(v));
+    return out;
+  };
+  const std::vector<Feature> fa = world_faces(a, pa);
+  const std::vector<Feature> fb = world_faces(b, pb);
+  const std::vector<Eigen::Vector3d> va = world_vertices(a, pa);
+  const std::vector<Eigen::Vector3d> vb = world_vertices(b, pb);
+
+  FeatureClosest best;
+  double best2 = std::numeric_limits<double>::infinity();
+  auto consider = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& q, bool b_active) {
+    const double d2 = (p - q).squaredNorm();
+    if (d2 < best2) {
+      best2 = d2;
+      best = {p, q, 0.0, b_active};
+    }
+  };
+  for (const Eigen::Vector3d& v : va)
+    for (const Feature& f : fb)
+      if (projects_into_polygon(f, v, tol)) consider(v, v - f.normal * f.normal.dot(v - f.point(0)), true);
+  for (size_t i = 0; i < vb.size(); ++i)
+    for (const Feature& f : fa)
+      if (projects_into_polygon(f, vb[i], tol))
+        consider(vb[i] - f.normal * f.normal.dot(vb[i] - f.point(0)), vb[i], b.vertex_active[i]);
+  // Vertex-vertex and vertex-edge pairs, also for points and segments.
+  for (const Eigen::Vector3d& v : va)
+    for (size_t j = 0; j < vb.size(); ++j) consider(v, vb[j], b.vertex_active[j]);
+  for (const Eigen::Vector3d& v : va)
+    for (size_t j = 0; j < b.edges.size(); ++j) {
+      const SegmentClosest c = closest_segments(v, v, vb[static_cast<size_t>(b.edges[j][0])],
+                                                vb[static_cast<size_t>(b.edges[j][1])]);
+      consider(c.p, c.q, b.edge_active[j]);
+    }
+  for (size_t i = 0; i < a.edges.size(); ++i) {
+    const Eigen::Vector3d& a0 = va[static_cast<size_t>(a.edges[i][0])];
+    const Eigen::Vector3d& a1 = va[static_cast<size_t>(a.edges[i][1])];
+    for (size_t j = 0; j < vb.size(); ++j) {
+      const SegmentClosest c = closest_segments(a0, a1, vb[j], vb[j]);
+      consider(c.p, c.q, b.vertex_active[j]);
+    }
+    for (size_t j = 0; j < b.edges.size(); ++j) {
+      const SegmentClosest c = closest_segments(a0, a1, vb[static_cast<size_t>(b.edges[j][0])],
+                                                vb[static_cast<size_t>(b.edges[j][1])]);
+      consider(c.p, c.q, b.edge_active[j]);
     }
   }
   best.distance = std::sqrt(best2);

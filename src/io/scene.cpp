@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/collision/collision_world.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble {
@@ -406,6 +407,25 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path, 
   return force;
 }
 
+// The contact barrier is infinite at zero gap: a scene whose bodies touch or interpenetrate at
+// the start has no finite energy, so it is rejected here rather than failing in the first step.
+void check_initial_separation(const Reader& reader, const World& world) {
+  const CollisionWorld collision(world.bodies, world.ground);
+  for (const Contact& contact : collision.contacts(current_poses(world), world.contact.activation_distance)) {
+    if (contact.gap > 0.0) continue;
+    auto describe_side = [&](int body) {
+      return body == kWorld ? std::string("the ground")
+                            : element_path("bodies", static_cast<size_t>(body)) + " (" +
+                                  in_quotes(world.bodies[static_cast<size_t>(body)].name) + ")";
+    };
+    char gap[32];
+    std::snprintf(gap, sizeof gap, "%.3g", contact.gap);
+    reader.fail(element_path("bodies", static_cast<size_t>(contact.body_a)),
+                "expected bodies apart at the start, but it overlaps " + describe_side(contact.body_b) +
+                    " (gap " + gap + " m)");
+  }
+}
+
 Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
   reader.check_keys(root, "",
                     {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver",
@@ -506,6 +526,7 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     if (!body.fixed) length_scale = std::max(length_scale, bounding_radius(body));
   if (length_scale == 0.0) length_scale = 1.0;
   newton.length_scale = reader.positive(with_default(solver, "length_scale", length_scale), "solver.length_scale", "m");
+  check_initial_separation(reader, world);
   return scene;
 }
 

@@ -556,9 +556,8 @@ TEST_F(Cli, BadSetExitsTwoWithoutOutput) {
   EXPECT_TRUE(work_is_empty());
 }
 
-// CLI11 lets a --set option take several values, so `run --set k=v SCENE` reads SCENE as a
-// second assignment and fails with "scene is required". Enable when --set takes one value.
-TEST_F(Cli, DISABLED_SetBeforeTheSceneTakesOneValue) {
+// --set takes exactly one value, so `run --set k=v SCENE` keeps SCENE as the positional argument.
+TEST_F(Cli, SetBeforeTheSceneTakesOneValue) {
   const fs::path out = work_ / "out";
   const Result r =
       cli({"run", "--set", "time_step=0.02", scene("free_ball.json"), "-o", out.string()});

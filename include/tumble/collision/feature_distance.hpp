@@ -39,4 +39,10 @@ struct FeatureClosest {
 // vertices of a, vertices of b, edge pairs.
 FeatureClosest closest_features(const Feature& a, const Feature& b, double tol);
 
+// Closest points of two disjoint convex polytopes (points, segments and triangles included) by
+// trying every vertex-face, vertex-edge and edge-edge pair: O(V F + E²), exact, and independent
+// of GJK, which is what it is for: the fallback when GJK's answer fails its check.
+FeatureClosest closest_polytopes(const ConvexPolytope& a, const Placement& pa,
+                                 const ConvexPolytope& b, const Placement& pb, double tol);
+
 }  // namespace tumble

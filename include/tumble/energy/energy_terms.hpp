@@ -8,6 +8,7 @@
 #include "tumble/energy/force.hpp"
 #include "tumble/energy/gravity.hpp"
 #include "tumble/energy/inertia.hpp"
+#include "tumble/energy/joint.hpp"
 #include "tumble/energy/spring.hpp"
 
 namespace tumble {
@@ -18,6 +19,10 @@ struct EnergyTerms {
   std::vector<ForceTerm> forces;
   std::vector<SpringTerm> springs;
   std::vector<ContactTerm> contacts;  // rebuilt from the contact set of every Newton solve
+  std::vector<JointConstraintTerm> joints;
+  std::vector<JointLimitTerm> joint_limits;
+  std::vector<JointMotorTerm> joint_motors;
+  std::vector<JointSpringTerm> joint_springs;  // PD drives and joint damping
 
   template <class Visitor>
   void for_each(Visitor&& visit) const {
@@ -26,6 +31,10 @@ struct EnergyTerms {
     for (const ForceTerm& term : forces) visit(term);
     for (const SpringTerm& term : springs) visit(term);
     for (const ContactTerm& term : contacts) visit(term);
+    for (const JointConstraintTerm& term : joints) visit(term);
+    for (const JointLimitTerm& term : joint_limits) visit(term);
+    for (const JointMotorTerm& term : joint_motors) visit(term);
+    for (const JointSpringTerm& term : joint_springs) visit(term);
   }
 
   // The incremental potential E(q) that Newton minimises.

@@ -8,7 +8,9 @@
 namespace tumble {
 namespace {
 
-btVector3 to_bt(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+btVector3 to_bt(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 }  // namespace
 
@@ -26,7 +28,8 @@ BroadPhase::BroadPhase(const std::vector<bool>& is_static) : impl_(std::make_uni
   impl_->proxies.resize(n);
   for (size_t i = 0; i < n; ++i) {
     impl_->ids[i] = static_cast<int>(i);
-    const int group = is_static[i] ? btBroadphaseProxy::StaticFilter : btBroadphaseProxy::DefaultFilter;
+    const int group =
+        is_static[i] ? btBroadphaseProxy::StaticFilter : btBroadphaseProxy::DefaultFilter;
     const int mask = is_static[i] ? btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter
                                   : btBroadphaseProxy::AllFilter;
     // No dispatcher: the tree is used for pairs only, no collision algorithms are ever created.
@@ -49,14 +52,16 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
   for (size_t i = 0; i < boxes.size(); ++i)
     impl_->tree.setAabb(impl_->proxies[i], to_bt(boxes[i].min()), to_bt(boxes[i].max()), nullptr);
   impl_->tree.calculateOverlappingPairs(nullptr);
-  const btBroadphasePairArray& found = impl_->tree.getOverlappingPairCache()->getOverlappingPairArray();
+  const btBroadphasePairArray& found =
+      impl_->tree.getOverlappingPairCache()->getOverlappingPairArray();
   std::vector<std::pair<int, int>> pairs;
   pairs.reserve(static_cast<size_t>(found.size()));
   for (int k = 0; k < found.size(); ++k) {
     int i = *static_cast<const int*>(found[k].m_pProxy0->m_clientObject);
     int j = *static_cast<const int*>(found[k].m_pProxy1->m_clientObject);
     if (i > j) std::swap(i, j);
-    if (impl_->is_static[static_cast<size_t>(i)] && impl_->is_static[static_cast<size_t>(j)]) continue;
+    if (impl_->is_static[static_cast<size_t>(i)] && impl_->is_static[static_cast<size_t>(j)])
+      continue;
     if (!boxes[static_cast<size_t>(i)].intersects(boxes[static_cast<size_t>(j)])) continue;
     pairs.emplace_back(i, j);
   }

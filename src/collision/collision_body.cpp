@@ -3,15 +3,7 @@
 #include <limits>
 
 namespace tumble {
-namespace {
-
-Eigen::AlignedBox3d padded(Eigen::AlignedBox3d box, double pad) {
-  box.min().array() -= pad;
-  box.max().array() += pad;
-  return box;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 CollisionBody make_collision_body(const RigidBody& body) {
   CollisionBody out;
@@ -21,7 +13,8 @@ CollisionBody make_collision_body(const RigidBody& body) {
   if (body.fixed && mesh != nullptr) {
     StaticMesh m(mesh->mesh);
     double r = 0.0;
-    for (const Eigen::Vector3d& v : mesh->mesh.vertices) r = std::max(r, (v - body.center_of_mass).norm());
+    for (const Eigen::Vector3d& v : mesh->mesh.vertices)
+      r = std::max(r, (v - body.center_of_mass).norm());
     out.bounding_radius = r;
     out.geometry = std::move(m);
   } else {
@@ -83,14 +76,15 @@ void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement
   Separation closest;
   closest.distance = std::numeric_limits<double>::infinity();
   for (int t : triangles) {
-    const Separation s = convex_contacts(shape, placement, mesh.triangle(t), mesh_placement,
-                                         activation, out);
+    const Separation s =
+        convex_contacts(shape, placement, mesh.triangle(t), mesh_placement, activation, out);
     if (s.distance < closest.distance) closest = s;
   }
   if (closest.distance >= activation) return;
   const double tol = kRelativeTolerance * shape.extent;
   bool covered = false;
-  for (size_t i = begin; i < out.size(); ++i) covered = covered || out[i].gap <= closest.distance + tol;
+  for (size_t i = begin; i < out.size(); ++i)
+    covered = covered || out[i].gap <= closest.distance + tol;
   const double radius = shape.radius;
   if (!covered)
     out.push_back({closest.pa, closest.pb, closest.normal,

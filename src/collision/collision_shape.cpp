@@ -11,9 +11,12 @@
 namespace tumble {
 namespace {
 
-btVector3 to_bt(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+btVector3 to_bt(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
-std::unique_ptr<btConvexShape, BulletShapeDeleter> hull_core(const std::vector<Eigen::Vector3d>& points) {
+std::unique_ptr<btConvexShape, BulletShapeDeleter> hull_core(
+    const std::vector<Eigen::Vector3d>& points) {
   auto* hull = new btConvexHullShape();
   for (const Eigen::Vector3d& p : points) hull->addPoint(to_bt(p), false);
   hull->recalcLocalAabb();
@@ -44,7 +47,9 @@ Eigen::Vector3d rim_point(const ConvexCollisionShape& c, double angle, double z)
 
 }  // namespace
 
-void BulletShapeDeleter::operator()(btConvexShape* shape) const { delete shape; }
+void BulletShapeDeleter::operator()(btConvexShape* shape) const {
+  delete shape;
+}
 
 Placement placement_of(const BodyPose& pose, const Eigen::Vector3d& center_of_mass) {
   Placement p;
@@ -108,7 +113,8 @@ double bounding_radius(const ConvexCollisionShape& shape, const Eigen::Vector3d&
     return std::hypot(radial, axial);
   }
   double r = 0.0;
-  for (const Eigen::Vector3d& v : shape.polytope.vertices) r = std::max(r, (v - center_of_mass).norm());
+  for (const Eigen::Vector3d& v : shape.polytope.vertices)
+    r = std::max(r, (v - center_of_mass).norm());
   return r + shape.radius;
 }
 

@@ -14,21 +14,16 @@ namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
-Eigen::AlignedBox3d padded(Eigen::AlignedBox3d box, double pad) {
-  box.min().array() -= pad;
-  box.max().array() += pad;
-  return box;
-}
-
-Contact to_contact(const WorldContact& w, int body_a, const BodyPose* pose_a, int body_b,
-                   const BodyPose* pose_b, double radius) {
+// Contact points relative to the centre of mass in the shape frame: r = Rᵀ (p - x). A side
+// without placement is the world.
+Contact to_contact(const WorldContact& w, int body_a, const Placement* a,
+                   const Eigen::Vector3d& x_a, int body_b, const Placement* b,
+                   const Eigen::Vector3d& x_b, double radius) {
   Contact c;
   c.body_a = body_a;
   c.body_b = body_b;
-  c.point_a = pose_a != nullptr ? Eigen::Vector3d(pose_a->rotation().transpose() * (w.pa - pose_a->x))
-                                : w.pa;
-  c.point_b = pose_b != nullptr ? Eigen::Vector3d(pose_b->rotation().transpose() * (w.pb - pose_b->x))
-                                : w.pb;
+  c.point_a = a != nullptr ? Eigen::Vector3d(a->rotation.transpose() * (w.pa - x_a)) : w.pa;
+  c.point_b = b != nullptr ? Eigen::Vector3d(b->rotation.transpose() * (w.pb - x_b)) : w.pb;
   c.normal = w.normal;
   c.radius = radius;
   c.gap = w.gap;
@@ -42,7 +37,8 @@ struct CollisionWorld::Impl {
   std::optional<GroundPlane> ground;
   mutable BroadPhase broad_phase;
 
-  Impl(std::vector<CollisionBody> b, std::optional<GroundPlane> g, const std::vector<bool>& is_static)
+  Impl(std::vector<CollisionBody> b, std::optional<GroundPlane> g,
+       const std::vector<bool>& is_static)
       : bodies(std::move(b)), ground(g), broad_phase(is_static) {}
 
   void check(const Poses& poses) const {
@@ -64,14 +60,16 @@ struct CollisionWorld::Impl {
                                          double reach) const {
     std::vector<Eigen::AlignedBox3d> grown;
     grown.reserve(boxes.size());
-    for (const Eigen::AlignedBox3d& b : boxes) grown.push_back(padded(b, 0.5 * std::max(reach, 0.0)));
+    for (const Eigen::AlignedBox3d& b : boxes)
+      grown.push_back(padded(b, 0.5 * std::max(reach, 0.0)));
     return broad_phase.overlapping_pairs(grown);
   }
 
   std::vector<Eigen::AlignedBox3d> boxes(const std::vector<Placement>& placements) const {
     std::vector<Eigen::AlignedBox3d> out;
     out.reserve(bodies.size());
-    for (size_t i = 0; i < bodies.size(); ++i) out.push_back(world_bounds(bodies[i], placements[i]));
+    for (size_t i = 0; i < bodies.size(); ++i)
+      out.push_back(world_bounds(bodies[i], placements[i]));
     return out;
   }
 
@@ -82,7 +80,8 @@ struct CollisionWorld::Impl {
   }
 };
 
-CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground) {
+CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies,
+                               std::optional<GroundPlane> ground) {
   if (ground && std::abs(ground->normal.norm() - 1.0) > 1e-12)
     throw std::invalid_argument("collision world: the ground normal must be a unit vector");
   std::vector<CollisionBody> collision_bodies;
@@ -99,7 +98,8 @@ CollisionWorld::~CollisionWorld() = default;
 CollisionWorld::CollisionWorld(CollisionWorld&&) noexcept = default;
 CollisionWorld& CollisionWorld::operator=(CollisionWorld&&) noexcept = default;
 
-std::vector<Contact> CollisionWorld::contacts(const Poses& poses, double activation_distance) const {
+std::vector<Contact> CollisionWorld::contacts(const Poses& poses,
+                                              double activation_distance) const {
   const Impl& w = *impl_;
   w.check(poses);
   const std::vector<Placement> placements = w.placements(poses);
@@ -111,12 +111,14 @@ std::vector<Contact> CollisionWorld::contacts(const Poses& poses, double activat
       if (body.is_static) continue;
       const ConvexCollisionShape& shape = *body.convex();
       // Cheap rejection before visiting the candidate points.
-      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >= activation_distance)
+      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >=
+          activation_distance)
         continue;
       found.clear();
       ground_contacts(shape, placements[i], *w.ground, activation_distance, found);
       for (const WorldContact& c : found)
-        out.push_back(to_contact(c, static_cast<int>(i), &poses[i], kWorld, nullptr, shape.radius));
+        out.push_back(to_contact(c, static_cast<int>(i), &placements[i], poses[i].x, kWorld,
+                                 nullptr, Eigen::Vector3d::Zero(), shape.radius));
     }
   }
   const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
@@ -135,7 +137,8 @@ std::vector<Contact> CollisionWorld::contacts(const Poses& poses, double activat
       radius += B.convex()->radius;
     }
     for (const WorldContact& c : found)
-      out.push_back(to_contact(c, a, &poses[static_cast<size_t>(a)], b, &poses[static_cast<size_t>(b)], radius));
+      out.push_back(to_contact(c, a, &pa, poses[static_cast<size_t>(a)].x, b, &pb,
+                               poses[static_cast<size_t>(b)].x, radius));
   }
   return out;
 }
@@ -169,7 +172,8 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
   return best;
 }
 
-double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double min_separation) const {
+double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
+                                      double min_separation) const {
   const Impl& w = *impl_;
   w.check(from);
   w.check(to);
@@ -192,7 +196,8 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double
     for (size_t i = 0; i < n && t > 0.0; ++i) {
       const CollisionBody& body = w.bodies[i];
       if (body.is_static || !moves[i]) {
-        if (!body.is_static && ground_distance(*body.convex(), placement_at(i, 0.0), g) < min_separation)
+        if (!body.is_static &&
+            ground_distance(*body.convex(), placement_at(i, 0.0), g) < min_separation)
           t = 0.0;
         continue;
       }
@@ -216,9 +221,10 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double
   swept.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     const Eigen::AlignedBox3d box_from = world_bounds(w.bodies[i], placement_at(i, 0.0));
-    swept.push_back(moves[i] ? swept_bounds(box_from, world_bounds(w.bodies[i], placement_at(i, 1.0)),
-                                            motions[i], w.bodies[i].bounding_radius)
-                             : box_from);
+    swept.push_back(moves[i]
+                        ? swept_bounds(box_from, world_bounds(w.bodies[i], placement_at(i, 1.0)),
+                                       motions[i], w.bodies[i].bounding_radius)
+                        : box_from);
   }
   std::vector<int> triangles;
   for (auto pair : w.pairs(swept, min_separation)) {
@@ -230,12 +236,12 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double
       // Neither moves: the pair only matters if it is already too close.
       const Placement pa = placement_at(ia, 0.0);
       const Placement pb = placement_at(ib, 0.0);
-      const double d = w.bodies[ib].mesh() != nullptr
-                           ? mesh_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].mesh(), pb,
-                                             min_separation)
-                                 .distance
-                           : convex_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].convex(), pb)
-                                 .distance;
+      const double d =
+          w.bodies[ib].mesh() != nullptr
+              ? mesh_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].mesh(), pb,
+                                min_separation)
+                    .distance
+              : convex_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].convex(), pb).distance;
       if (d < min_separation) t = 0.0;
       continue;
     }
@@ -251,7 +257,8 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double
       for (int tri : triangles) {
         if (t <= 0.0) break;
         auto separation = [&](double s) {
-          return convex_separation(A, placement_at(ia, s), mesh->triangle(tri), placement_at(ib, s));
+          return convex_separation(A, placement_at(ia, s), mesh->triangle(tri),
+                                   placement_at(ib, s));
         };
         t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
                                                  rho_b, min_separation, t));

@@ -24,8 +24,9 @@ BodyMotion body_motion(const BodyPose& from, const BodyPose& to) {
   return m;
 }
 
-Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from, const Eigen::AlignedBox3d& box_to,
-                                 const BodyMotion& motion, double rho) {
+Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from,
+                                 const Eigen::AlignedBox3d& box_to, const BodyMotion& motion,
+                                 double rho) {
   Eigen::AlignedBox3d ends = box_from.merged(box_to);
   const double stray = motion.theta.norm() * rho;
   ends.min().array() -= stray;

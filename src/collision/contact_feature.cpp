@@ -64,7 +64,8 @@ Feature cylinder_feature(const ConvexCollisionShape& c, const Placement& placeme
   if (z < 0.0) std::reverse(angles.begin(), angles.end());
   out.vertices.reserve(angles.size());
   for (double a : angles)
-    out.vertices.push_back({placement.to_world(Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z))});
+    out.vertices.push_back(
+        {placement.to_world(Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z))});
   out.normal = placement.rotation.col(2) * (z > 0.0 ? 1.0 : -1.0);
   return out;
 }

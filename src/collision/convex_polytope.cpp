@@ -64,7 +64,9 @@ ConvexPolytope polytope_from_convex_mesh(const TriangleMesh& convex) {
     const Eigen::Vector3d& v2 = convex.vertices[static_cast<size_t>(tri[2])];
     area_normal[t] = (v1 - v0).cross(v2 - v0);
     unit_normal[t] = area_normal[t].normalized();
-    for (int k = 0; k < 3; ++k) directed[{tri[static_cast<size_t>(k)], tri[static_cast<size_t>((k + 1) % 3)]}] = static_cast<int>(t);
+    for (int k = 0; k < 3; ++k)
+      directed[{tri[static_cast<size_t>(k)], tri[static_cast<size_t>((k + 1) % 3)]}] =
+          static_cast<int>(t);
   }
   std::vector<int> parent(nt);
   std::iota(parent.begin(), parent.end(), 0);
@@ -110,7 +112,8 @@ ConvexPolytope polytope_from_convex_mesh(const TriangleMesh& convex) {
     for (int t : group) {
       normal += area_normal[static_cast<size_t>(t)];
       const auto& tri = convex.triangles[static_cast<size_t>(t)];
-      for (int k = 0; k < 3; ++k) in_group[{tri[static_cast<size_t>(k)], tri[static_cast<size_t>((k + 1) % 3)]}] = true;
+      for (int k = 0; k < 3; ++k)
+        in_group[{tri[static_cast<size_t>(k)], tri[static_cast<size_t>((k + 1) % 3)]}] = true;
     }
     for (const auto& [edge, unused] : in_group)
       if (!in_group.contains({edge.second, edge.first})) next[edge.first] = edge.second;

@@ -30,9 +30,8 @@ void vertex_face_contacts(const Feature& vertices_of, const Feature& face, doubl
   }
 }
 
-void edge_edge_contacts(const Feature& a, const Feature& b, const Eigen::Vector3d& n,
-                        double radius, double activation, double tol,
-                        std::vector<WorldContact>& out) {
+void edge_edge_contacts(const Feature& a, const Feature& b, const Eigen::Vector3d& n, double radius,
+                        double activation, double tol, std::vector<WorldContact>& out) {
   const Eigen::Vector3d u = n.unitOrthogonal();
   const Eigen::Vector3d w = n.cross(u);
   auto flat = [&](const Eigen::Vector3d& p) { return Eigen::Vector2d(u.dot(p), w.dot(p)); };
@@ -63,7 +62,8 @@ void edge_edge_contacts(const Feature& a, const Feature& b, const Eigen::Vector3
       const Eigen::Vector3d c = da.cross(db);
       const double cn = c.norm();
       if (cn <= kParallelEdgeSine * da.norm() * db.norm()) continue;
-      const Eigen::Vector3d normal = c.dot(n) >= 0.0 ? Eigen::Vector3d(c / cn) : Eigen::Vector3d(-c / cn);
+      const Eigen::Vector3d normal =
+          c.dot(n) >= 0.0 ? Eigen::Vector3d(c / cn) : Eigen::Vector3d(-c / cn);
       const Eigen::Vector3d r = a0 - b0;
       const double A = da.squaredNorm();
       const double B = da.dot(db);

@@ -103,7 +103,8 @@ FeatureClosest closest_features(const Feature& a, const Feature& b, double tol) 
   }
   for (int i = 0; i < a.edge_count(); ++i) {
     for (int j = 0; j < b.edge_count(); ++j) {
-      const SegmentClosest c = closest_segments(a.point(i), a.edge_end(i), b.point(j), b.edge_end(j));
+      const SegmentClosest c =
+          closest_segments(a.point(i), a.edge_end(i), b.point(j), b.edge_end(j));
       const double d2 = (c.p - c.q).squaredNorm();
       if (d2 < best2) {
         best2 = d2;
@@ -121,7 +122,8 @@ FeatureClosest closest_polytopes(const ConvexPolytope& a, const Placement& pa,
     std::vector<Feature> faces;
     for (const PolytopeFace& f : p.faces) {
       Feature face;
-      for (int v : f.vertices) face.vertices.push_back({placement.to_world(p.vertices[static_cast<size_t>(v)])});
+      for (int v : f.vertices)
+        face.vertices.push_back({placement.to_world(p.vertices[static_cast<size_t>(v)])});
       face.normal = placement.rotation * f.normal;
       faces.push_back(std::move(face));
     }
@@ -148,7 +150,8 @@ FeatureClosest closest_polytopes(const ConvexPolytope& a, const Placement& pa,
   };
   for (const Eigen::Vector3d& v : va)
     for (const Feature& f : fb)
-      if (projects_into_polygon(f, v, tol)) consider(v, v - f.normal * f.normal.dot(v - f.point(0)), true);
+      if (projects_into_polygon(f, v, tol))
+        consider(v, v - f.normal * f.normal.dot(v - f.point(0)), true);
   for (size_t i = 0; i < vb.size(); ++i)
     for (const Feature& f : fa)
       if (projects_into_polygon(f, vb[i], tol))

@@ -24,7 +24,9 @@ struct WorldPolytope {
     }
     centroid /= static_cast<double>(vertices.size());
   }
-  Eigen::Vector3d face_normal(int f) const { return rotation * p.faces[static_cast<size_t>(f)].normal; }
+  Eigen::Vector3d face_normal(int f) const {
+    return rotation * p.faces[static_cast<size_t>(f)].normal;
+  }
   const Eigen::Vector3d& face_point(int f) const {
     return vertices[static_cast<size_t>(p.faces[static_cast<size_t>(f)].vertices[0])];
   }

@@ -69,9 +69,9 @@ StaticMesh::StaticMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<Bvh>())
       const Eigen::Vector3d& n1 = normals[users[0].first];
       const Eigen::Vector3d& n2 = normals[users[1].first];
       // Direction of the edge as the first triangle traverses it.
-      const Eigen::Vector3d dir =
-          (mesh.vertices[static_cast<size_t>(key.second)] - mesh.vertices[static_cast<size_t>(key.first)]) *
-          (users[0].second ? 1.0 : -1.0);
+      const Eigen::Vector3d dir = (mesh.vertices[static_cast<size_t>(key.second)] -
+                                   mesh.vertices[static_cast<size_t>(key.first)]) *
+                                  (users[0].second ? 1.0 : -1.0);
       const bool flat = 1.0 - n1.dot(n2) < kFlatEdge;
       const bool concave = n1.cross(n2).dot(dir) < 0.0;
       active = !flat && !concave;
@@ -89,7 +89,8 @@ StaticMesh::StaticMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<Bvh>())
     const Eigen::Vector3d& v2 = mesh.vertices[static_cast<size_t>(tri[2])];
     ConvexCollisionShape shape = make_triangle_collision_shape(v0, v1, v2);
     const Eigen::Vector3d centroid = (v0 + v1 + v2) / 3.0;
-    shape.extent = std::max({(v0 - centroid).norm(), (v1 - centroid).norm(), (v2 - centroid).norm()});
+    shape.extent =
+        std::max({(v0 - centroid).norm(), (v1 - centroid).norm(), (v2 - centroid).norm()});
     // triangle_polytope's edge k joins its vertices k and k + 1.
     for (size_t k = 0; k < 3; ++k) {
       const int a = tri[k];
@@ -116,11 +117,13 @@ StaticMesh::~StaticMesh() = default;
 StaticMesh::StaticMesh(StaticMesh&&) noexcept = default;
 StaticMesh& StaticMesh::operator=(StaticMesh&&) noexcept = default;
 
-void StaticMesh::overlapping_triangles(const Eigen::AlignedBox3d& box, std::vector<int>& out) const {
+void StaticMesh::overlapping_triangles(const Eigen::AlignedBox3d& box,
+                                       std::vector<int>& out) const {
   Collector collector;
   collector.out = &out;
   const size_t begin = out.size();
-  bvh_->shape->processAllTriangles(&collector, btVector3(box.min().x(), box.min().y(), box.min().z()),
+  bvh_->shape->processAllTriangles(&collector,
+                                   btVector3(box.min().x(), box.min().y(), box.min().z()),
                                    btVector3(box.max().x(), box.max().y(), box.max().z()));
   // The BVH reports in tree order; sort so that contacts come in a fixed, documented order.
   std::sort(out.begin() + static_cast<std::ptrdiff_t>(begin), out.end());

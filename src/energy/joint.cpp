@@ -9,7 +9,9 @@ namespace tumble {
 namespace {
 
 // The rows/columns of side s in the 12-DOF layout of TermDerivatives.
-int offset(int side) { return 6 * side; }
+int offset(int side) {
+  return 6 * side;
+}
 
 // The world vector R v of a body-attached direction v (or v itself for the world), with its
 // derivatives: the point kinematics of v without the translation.
@@ -115,10 +117,12 @@ Eigen::Matrix<double, 6, 1> JointConstraintTerm::residuals(const Poses& poses) c
   const int first = positional_count();
   if (type == JointType::hinge) {
     for (size_t i = 0; i < kHingeAxes.size(); ++i)
-      c[first + static_cast<int>(i)] = pa.frame.col(kHingeAxes[i].a).dot(pb.frame.col(kHingeAxes[i].b));
+      c[first + static_cast<int>(i)] =
+          pa.frame.col(kHingeAxes[i].a).dot(pb.frame.col(kHingeAxes[i].b));
   } else if (type != JointType::ball) {
     for (size_t i = 0; i < kWeldAxes.size(); ++i)
-      c[first + static_cast<int>(i)] = pa.frame.col(kWeldAxes[i].a).dot(pb.frame.col(kWeldAxes[i].b));
+      c[first + static_cast<int>(i)] =
+          pa.frame.col(kWeldAxes[i].a).dot(pb.frame.col(kWeldAxes[i].b));
   }
   return c;
 }
@@ -127,14 +131,16 @@ double JointConstraintTerm::error(const Poses& poses, double length_scale) const
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
   const int n = positional_count();
   const double positional = c.head(n).cwiseAbs().maxCoeff() / length_scale;
-  const double angular = angular_count() > 0 ? c.segment(n, angular_count()).cwiseAbs().maxCoeff() : 0.0;
+  const double angular =
+      angular_count() > 0 ? c.segment(n, angular_count()).cwiseAbs().maxCoeff() : 0.0;
   return std::max(positional, angular);
 }
 
 void JointConstraintTerm::update_multipliers(const Poses& poses) {
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
   const int n = positional_count();
-  for (int i = 0; i < count(); ++i) multipliers[i] += (i < n ? linear_stiffness : angular_stiffness) * c[i];
+  for (int i = 0; i < count(); ++i)
+    multipliers[i] += (i < n ? linear_stiffness : angular_stiffness) * c[i];
 }
 
 double JointConstraintTerm::value(const Poses& poses) const {
@@ -171,9 +177,11 @@ TermDerivatives JointConstraintTerm::derivatives(const Poses& poses, HessianKind
     const bool hinge = type == JointType::hinge;
     const int n = angular_count();
     for (int i = 0; i < n; ++i) {
-      const AxisPair pair = hinge ? kHingeAxes[static_cast<size_t>(i)] : kWeldAxes[static_cast<size_t>(i)];
+      const AxisPair pair =
+          hinge ? kHingeAxes[static_cast<size_t>(i)] : kWeldAxes[static_cast<size_t>(i)];
       const JointScalar c = dot(anchor_axis(poses, a, 0, pair.a), anchor_axis(poses, b, 1, pair.b));
-      add_scalar(c, multipliers[first + i] + angular_stiffness * c.value, angular_stiffness, out, curvature);
+      add_scalar(c, multipliers[first + i] + angular_stiffness * c.value, angular_stiffness, out,
+                 curvature);
     }
   }
   const Matrix12d symmetric = 0.5 * (curvature + curvature.transpose());

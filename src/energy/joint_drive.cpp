@@ -25,8 +25,9 @@ TermDerivatives coordinate_derivatives(const JointCoordinate& coordinate, const 
   out.gradient = first * q.gradient;
   // φ'' >= 0 for every term here; φ' ∇²q (the curvature of the coordinate) is indefinite.
   const Matrix12d curvature = first * 0.5 * (q.hessian + q.hessian.transpose());
-  out.hessian = second * q.gradient * q.gradient.transpose() +
-                (kind == HessianKind::projected ? Matrix12d(project_psd<12>(curvature)) : curvature);
+  out.hessian =
+      second * q.gradient * q.gradient.transpose() +
+      (kind == HessianKind::projected ? Matrix12d(project_psd<12>(curvature)) : curvature);
   out.hessian = 0.5 * (out.hessian + out.hessian.transpose());
   return out;
 }
@@ -43,7 +44,8 @@ double JointCoordinate::value(const Poses& poses) const {
 
 JointScalar JointCoordinate::evaluate(const Poses& poses) const {
   if (type == JointType::slider)
-    return dot(difference(anchor_point(poses, b, 1), anchor_point(poses, a, 0)), anchor_axis(poses, a, 0, 2));
+    return dot(difference(anchor_point(poses, b, 1), anchor_point(poses, a, 0)),
+               anchor_axis(poses, a, 0, 2));
   // θ = atan2(s, c), s = A_y·B_x, c = A_x·B_x (J3); with r² = s² + c²:
   //   θ_s = c/r², θ_c = -s/r², θ_ss = -2sc/r⁴ = -θ_cc, θ_sc = (s² - c²)/r⁴.
   const JointVector bx = anchor_axis(poses, b, 1, 0);
@@ -96,7 +98,8 @@ TermDerivatives JointLimitTerm::derivatives(const Poses& poses, HessianKind kind
   const InequalityEnergy low = inequality(q.value - lower, lower_multiplier, stiffness);
   const InequalityEnergy high = inequality(upper - q.value, upper_multiplier, stiffness);
   // dg/dq = +1 for the lower limit, -1 for the upper one.
-  return coordinate_derivatives(coordinate, q, low.first - high.first, low.second + high.second, kind);
+  return coordinate_derivatives(coordinate, q, low.first - high.first, low.second + high.second,
+                                kind);
 }
 
 namespace {
@@ -108,8 +111,8 @@ SlipEnergy slip_energy(double y, double eps) {
   const double u = std::abs(y);
   const double sign = y < 0.0 ? -1.0 : 1.0;
   if (u >= eps) return {u, sign, 0.0};
-  return {u * u / eps - u * u * u / (3.0 * eps * eps) + eps / 3.0, sign * (2.0 * u / eps - u * u / (eps * eps)),
-          2.0 / eps - 2.0 * u / (eps * eps)};
+  return {u * u / eps - u * u * u / (3.0 * eps * eps) + eps / 3.0,
+          sign * (2.0 * u / eps - u * u / (eps * eps)), 2.0 / eps - 2.0 * u / (eps * eps)};
 }
 }  // namespace
 
@@ -138,9 +141,9 @@ double JointSpringTerm::value(const Poses& poses) const {
 TermDerivatives JointSpringTerm::derivatives(const Poses& poses, HessianKind kind) const {
   const JointScalar q = coordinate.evaluate(poses);
   const double c_over_h = damping / time_step;
-  return coordinate_derivatives(coordinate, q,
-                                stiffness * (q.value - target) + c_over_h * (q.value - coordinate.reference),
-                                stiffness + c_over_h, kind);
+  return coordinate_derivatives(
+      coordinate, q, stiffness * (q.value - target) + c_over_h * (q.value - coordinate.reference),
+      stiffness + c_over_h, kind);
 }
 
 }  // namespace tumble

@@ -41,7 +41,7 @@ OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& 
   write_all(trajectory_, "step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n", "trajectory.csv");
   write_all(energy_,
             "step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,"
-            "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_gap\n",
+            "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_gap,joint_error\n",
             "energy.csv");
 }
 
@@ -89,6 +89,7 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
   append(buffer_, e.contact);
   buffer_ += "," + std::to_string(e.contacts);
   append(buffer_, e.min_gap);
+  append(buffer_, e.joint_error);
   buffer_ += "\n";
   write_all(energy_, buffer_, "energy.csv");
 }

@@ -106,7 +106,8 @@ class Reader {
     if (value < 0.0) fail(path, "expected a non-negative number" + unit_text(unit) + ", got " + describe(node));
     return value;
   }
-  long integer(const json& node, const std::string& path, long minimum) const {
+  long integer(const json& node, const std::string& path, long minimum,
+               long maximum = std::numeric_limits<long>::max()) const {
     const bool integral = node.is_number_integer() ||
                           (node.is_number_float() && std::isfinite(node.get<double>()) &&
                            std::floor(node.get<double>()) == node.get<double>() &&
@@ -114,6 +115,7 @@ class Reader {
     if (!integral) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
     const long value = node.is_number_integer() ? node.get<long>() : static_cast<long>(node.get<double>());
     if (value < minimum) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
+    if (value > maximum) fail(path, "expected an integer <= " + std::to_string(maximum) + ", got " + describe(node));
     return value;
   }
   Eigen::Vector3d vector3(const json& node, const std::string& path, const std::string& unit) const {
@@ -327,9 +329,8 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
 
   const Eigen::Vector3d origin = reader.vector3(with_default(node, "position", json::array({0, 0, 0})),
                                                 child_path(path, "position"), "m");
-  body.R0 = node.contains("orientation")
-                ? read_orientation(reader, node["orientation"], child_path(path, "orientation"))
-                : Eigen::Matrix3d::Identity();
+  body.R0 = read_orientation(reader, with_default(node, "orientation", {{"rotation_vector", {0, 0, 0}}}),
+                             child_path(path, "orientation"));
   const Eigen::Vector3d origin_velocity = reader.vector3(
       with_default(node, "velocity", json::array({0, 0, 0})), child_path(path, "velocity"), "m/s");
   body.angular_velocity = reader.vector3(with_default(node, "angular_velocity", json::array({0, 0, 0})),
@@ -426,10 +427,142 @@ void check_initial_separation(const Reader& reader, const World& world) {
   }
 }
 
+// One side of a joint: the anchor point (shape frame from the shape origin, or world) and the
+// anchor frame (an orientation, shape frame -> anchor frame axes; world for "world").
+Eigen::Vector3d anchor_world_point(const World& world, int body, const Eigen::Vector3d& point) {
+  if (body == kWorld) return point;
+  const RigidBody& rb = world.bodies[static_cast<size_t>(body)];
+  return rb.position + rb.R0 * (point - rb.center_of_mass);
+}
+Eigen::Matrix3d anchor_world_frame(const World& world, int body, const Eigen::Matrix3d& frame) {
+  return body == kWorld ? frame : Eigen::Matrix3d(world.bodies[static_cast<size_t>(body)].R0 * frame);
+}
+json quaternion_json(const Eigen::Matrix3d& R) {
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  return {{"quaternion", json::array({q.w(), q.x(), q.y(), q.z()})}};
+}
+
+int read_joint_body(const Reader& reader, json& node, const std::string& key, const std::string& path,
+                    const World& world, bool required) {
+  if (required && !node.contains(key)) reader.fail(child_path(path, key), "missing (expected a body name)");
+  const std::string name = reader.string(with_default(node, key, "world"), child_path(path, key));
+  const int body = name == "world" ? kWorld : world.body_index(name);
+  if (name != "world" && body == kWorld)
+    reader.fail(child_path(path, key), "expected the name of a body or \"world\", got " + in_quotes(name));
+  return body;
+}
+
+// Appends the joint's terms: the constraint, and for a hinge or slider its optional limit,
+// motor, drive and damping (stiffness and motor smoothing are set by Simulation).
+void read_joint(const Reader& reader, json& node, const std::string& path, World& world) {
+  reader.check_keys(node, path,
+                    {"type", "body_a", "point_a", "frame_a", "body_b", "point_b", "frame_b", "limit",
+                     "motor", "drive", "damping"});
+  if (!node.contains("type")) reader.fail(child_path(path, "type"), "missing (expected the joint type)");
+  const std::string type_name =
+      reader.choice(node["type"], child_path(path, "type"), {"ball", "hinge", "slider", "fixed"});
+  const JointType type = type_name == "ball"     ? JointType::ball
+                         : type_name == "hinge"  ? JointType::hinge
+                         : type_name == "slider" ? JointType::slider
+                                                 : JointType::fixed;
+  JointConstraintTerm joint;
+  joint.type = type;
+  joint.a.body = read_joint_body(reader, node, "body_a", path, world, true);
+  joint.b.body = read_joint_body(reader, node, "body_b", path, world, false);
+  if (joint.a.body == joint.b.body)
+    reader.fail(path, "expected a joint between two different bodies (or a body and \"world\")");
+  if (!moves(world, joint.a.body) && !moves(world, joint.b.body))
+    reader.fail(path, "expected at least one non-fixed body");
+  const Eigen::Vector3d point_a =
+      reader.vector3(with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
+  const Eigen::Matrix3d frame_a =
+      read_orientation(reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
+                       child_path(path, "frame_a"));
+  // Side b defaults to side a's anchor at the initial configuration, so the joint starts closed.
+  const Eigen::Vector3d world_point = anchor_world_point(world, joint.a.body, point_a);
+  const Eigen::Matrix3d world_frame = anchor_world_frame(world, joint.a.body, frame_a);
+  Eigen::Vector3d default_b = world_point;
+  Eigen::Matrix3d default_frame_b = world_frame;
+  if (joint.b.body != kWorld) {
+    const RigidBody& rb = world.bodies[static_cast<size_t>(joint.b.body)];
+    default_b = rb.R0.transpose() * (world_point - rb.position) + rb.center_of_mass;
+    default_frame_b = rb.R0.transpose() * world_frame;
+  }
+  const Eigen::Vector3d point_b =
+      reader.vector3(with_default(node, "point_b", json::array({default_b[0], default_b[1], default_b[2]})),
+                     child_path(path, "point_b"), "m");
+  const Eigen::Matrix3d frame_b = read_orientation(
+      reader, with_default(node, "frame_b", quaternion_json(default_frame_b)), child_path(path, "frame_b"));
+  auto from_com = [&](int body, const Eigen::Vector3d& point) {
+    return body == kWorld ? point : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(body)].center_of_mass);
+  };
+  joint.a.point = from_com(joint.a.body, point_a);
+  joint.a.frame = frame_a;
+  joint.b.point = from_com(joint.b.body, point_b);
+  joint.b.frame = frame_b;
+  world.terms.joints.push_back(joint);
+
+  const bool has_coordinate = type == JointType::hinge || type == JointType::slider;
+  for (const char* key : {"limit", "motor", "drive", "damping"})
+    if (!has_coordinate && node.contains(key))
+      reader.fail(child_path(path, key), "only a hinge or a slider has a " + std::string(key));
+  if (!has_coordinate) return;
+  const bool hinge = type == JointType::hinge;
+  const std::string unit = hinge ? "rad" : "m";
+  JointCoordinate coordinate{type, joint.a, joint.b, 0.0};
+  coordinate.reference = coordinate.value(current_poses(world));
+  if (node.contains("limit")) {
+    json& limit_node = node["limit"];
+    const std::string lpath = child_path(path, "limit");
+    reader.check_keys(limit_node, lpath, {"lower", "upper"});
+    for (const char* key : {"lower", "upper"})
+      if (!limit_node.contains(key)) reader.fail(child_path(lpath, key), "missing (expected " + unit + ")");
+    JointLimitTerm limit;
+    limit.coordinate = coordinate;
+    limit.lower = reader.number(limit_node["lower"], child_path(lpath, "lower"), unit);
+    limit.upper = reader.number(limit_node["upper"], child_path(lpath, "upper"), unit);
+    if (!(limit.lower <= limit.upper)) reader.fail(lpath, "expected lower <= upper");
+    if (coordinate.reference < limit.lower || coordinate.reference > limit.upper)
+      reader.fail(lpath, "expected the initial joint " + std::string(hinge ? "angle" : "position") + " (" +
+                             std::to_string(coordinate.reference) + " " + unit + ") within the limit");
+    world.terms.joint_limits.push_back(limit);
+  }
+  if (node.contains("motor")) {
+    json& motor_node = node["motor"];
+    const std::string mpath = child_path(path, "motor");
+    const std::string effort_key = hinge ? "max_torque" : "max_force";
+    reader.check_keys(motor_node, mpath, {"speed", effort_key});
+    if (!motor_node.contains(effort_key))
+      reader.fail(child_path(mpath, effort_key), std::string("missing (expected ") + (hinge ? "N m" : "N") + ")");
+    JointMotorTerm motor;
+    motor.coordinate = coordinate;
+    motor.speed = reader.number(with_default(motor_node, "speed", 0.0), child_path(mpath, "speed"),
+                                hinge ? "rad/s" : "m/s");
+    motor.max_effort = reader.positive(motor_node[effort_key], child_path(mpath, effort_key), hinge ? "N m" : "N");
+    world.terms.joint_motors.push_back(motor);
+  }
+  JointSpringTerm spring;
+  spring.coordinate = coordinate;
+  if (node.contains("drive")) {
+    json& drive_node = node["drive"];
+    const std::string dpath = child_path(path, "drive");
+    reader.check_keys(drive_node, dpath, {"target", "stiffness"});
+    if (!drive_node.contains("stiffness"))
+      reader.fail(child_path(dpath, "stiffness"), std::string("missing (expected ") + (hinge ? "N m/rad" : "N/m") + ")");
+    spring.target = reader.number(with_default(drive_node, "target", 0.0), child_path(dpath, "target"), unit);
+    spring.stiffness = reader.positive(drive_node["stiffness"], child_path(dpath, "stiffness"), hinge ? "N m/rad" : "N/m");
+  }
+  spring.damping = reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"),
+                                       hinge ? "N m s/rad" : "N s/m");
+  if (spring.stiffness > 0.0 || spring.damping > 0.0) world.terms.joint_springs.push_back(spring);
+}
+
 Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
   reader.check_keys(root, "",
                     {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver",
-                     "output", "materials", "ground", "contact", "bodies", "springs", "forces"});
+                     "output", "materials", "ground", "contact", "bodies", "springs", "forces", "joints"});
   Scene scene;
   scene.description = reader.string(with_default(root, "description", ""), "description");
   World& world = scene.world;
@@ -465,7 +598,7 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
           : Parametrization::fixed_reference;
   newton.tolerance = reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
   newton.max_iterations = static_cast<int>(
-      std::min<long>(reader.integer(with_default(solver, "max_iterations", 50), "solver.max_iterations", 1), 100000));
+      reader.integer(with_default(solver, "max_iterations", 50), "solver.max_iterations", 1, 100000));
   newton.rotation_bound = reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi), "solver.rotation_bound", "rad");
   if (newton.rotation_bound >= std::numbers::pi) reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
   settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"), "solver.on_failure",
@@ -498,7 +631,7 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     world.contact.barrier_stiffness = reader.positive(stiffness, "contact.barrier_stiffness", "N/m, or \"auto\"");
   world.contact.slip_speed = reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
   world.contact.max_solves = static_cast<int>(
-      std::min<long>(reader.integer(with_default(contact, "max_solves", 30), "contact.max_solves", 1), 10000));
+      reader.integer(with_default(contact, "max_solves", 30), "contact.max_solves", 1, 10000));
 
   json& bodies = with_default(root, "bodies", json::array());
   reader.array(bodies, "bodies");
@@ -519,6 +652,9 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   reader.array(forces, "forces");
   for (size_t i = 0; i < forces.size(); ++i)
     world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), world));
+  json& joints = with_default(root, "joints", json::array());
+  reader.array(joints, "joints");
+  for (size_t i = 0; i < joints.size(); ++i) read_joint(reader, joints[i], element_path("joints", i), world);
   add_gravity_terms(world);
 
   double length_scale = 0.0;

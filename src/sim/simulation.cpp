@@ -4,11 +4,25 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "tumble/so3.hpp"
 
 namespace tumble {
+
+namespace {
+// Augmented-Lagrangian joints (docs/joints.md). The penalty stiffness is κ times the inertial
+// stiffness of the lighter body, k = κ m/h² (κ I/h² for angular residuals), which bounds the
+// residual of one Newton solve to about |Δλ|/k and lets each multiplier update contract the
+// error by about 1/(1 + κ) for a single body.
+constexpr double kJointPenaltyFactor = 1e4;  // κ
+// A step ends when the joint error (EnergyReport::joint_error) is below this.
+constexpr double kJointTolerance = 1e-8;
+constexpr int kMaxJointIterations = 20;
+// ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
+constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
+}  // namespace
 
 Simulation::Simulation(World world)
     : world_(std::move(world)), collision_(world_.bodies, world_.ground) {
@@ -18,7 +32,9 @@ Simulation::Simulation(World world)
     if (!world_.bodies[i].fixed) dof_block_[i] = blocks++;
   std::vector<std::pair<int, int>> couplings;
   for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
+  couple_joints(couplings);
   system_.build(dof_block_, couplings);
+  set_joint_stiffness();
   // The initial contact set, so that the energy report of the initial state has its barrier energy.
   const Poses start = current_poses(world_);
   gather_contacts(start, start);
@@ -46,10 +62,38 @@ StepReport Simulation::step() {
     report.collision_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     return t;
   };
-  // Newton on the frozen contact set, then the contact set of the solution; the step is done when
-  // a solve with the updated set starts at its own solution (one iteration, step below
-  // tolerance), or when there is no contact before and after.
-  for (report.solves = 1;; ++report.solves) {
+  // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
+  // the multipliers; done when the error is below kJointTolerance. The updated multipliers also
+  // warm-start the next step, so one round usually suffices.
+  for (report.joint_iterations = 1;; ++report.joint_iterations) {
+    solve_with_contacts(poses, start, filter, report);
+    if (!report.newton.converged) break;
+    const double error = joint_error(poses);
+    update_joint_multipliers(poses);
+    if (error <= kJointTolerance) break;
+    if (report.joint_iterations == kMaxJointIterations) {
+      report.newton.converged = false;
+      break;
+    }
+  }
+  update_velocities(start, poses);
+
+  for (const ForceTerm& force : world_.terms.forces) world_.torque_work += force.torque_work_potential(poses);
+  ++world_.step;
+  world_.time = static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
+  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+  return report;
+}
+
+// Newton on the frozen contact set, then the contact set of the solution; the solve is done when
+// a solve with the updated set starts at its own solution (one iteration, step below
+// tolerance), or when there is no contact before and after.
+void Simulation::solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter,
+                                     StepReport& report) {
+  using Clock = std::chrono::steady_clock;
+  report.newton.converged = false;
+  for (int solves = 1;; ++solves) {
+    ++report.solves;
     const bool had_contacts = !world_.terms.contacts.empty();
     const NewtonResult solve = minimize(world_.terms, world_.settings.newton, poses, system_, solver_, filter);
     report.newton.iterations += solve.iterations;
@@ -63,22 +107,64 @@ StepReport Simulation::step() {
     report.newton.timings.solve += solve.timings.solve;
     report.newton.timings.line_search += solve.timings.line_search;
     if (!solve.converged && !solve.collision_limited) break;
-    collision_start = Clock::now();
+    const auto collision_start = Clock::now();
     gather_contacts(poses, start);
     report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
     if (solve.converged && (solve.iterations <= 1 || (!had_contacts && world_.terms.contacts.empty()))) {
       report.newton.converged = true;
       break;
     }
-    if (report.solves == world_.contact.max_solves) break;
+    if (solves == world_.contact.max_solves) break;
   }
-  update_velocities(start, poses);
+}
 
-  for (const ForceTerm& force : world_.terms.forces) world_.torque_work += force.torque_work_potential(poses);
-  ++world_.step;
-  world_.time = static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
-  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
-  return report;
+void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) const {
+  for (const JointConstraintTerm& joint : world_.terms.joints) couplings.emplace_back(joint.a.body, joint.b.body);
+}
+
+// k = κ m/h² and κ I/h² (I the mean principal moment, tr(inertia)/3) of the lighter dynamic
+// body of each joint; limits use the stiffness of their coordinate's kind.
+void Simulation::set_joint_stiffness() {
+  const double h = world_.settings.time_step;
+  struct Scale {
+    double mass, moment;
+  };
+  auto scale = [&](int a, int b) {
+    Scale s{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    for (int body : {a, b}) {
+      if (body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed) continue;
+      const RigidBody& rb = world_.bodies[static_cast<size_t>(body)];
+      s.mass = std::min(s.mass, rb.mass);
+      s.moment = std::min(s.moment, rb.inertia.trace() / 3.0);
+    }
+    return s;
+  };
+  for (JointConstraintTerm& joint : world_.terms.joints) {
+    const Scale s = scale(joint.a.body, joint.b.body);
+    joint.linear_stiffness = kJointPenaltyFactor * s.mass / (h * h);
+    joint.angular_stiffness = kJointPenaltyFactor * s.moment / (h * h);
+  }
+  for (JointLimitTerm& limit : world_.terms.joint_limits) {
+    const Scale s = scale(limit.coordinate.a.body, limit.coordinate.b.body);
+    limit.stiffness =
+        kJointPenaltyFactor * (limit.coordinate.type == JointType::slider ? s.mass : s.moment) / (h * h);
+  }
+  for (JointMotorTerm& motor : world_.terms.joint_motors) motor.slip = kMotorSlipSpeed * h;
+}
+
+void Simulation::update_joint_multipliers(const Poses& poses) {
+  for (JointConstraintTerm& joint : world_.terms.joints) joint.update_multipliers(poses);
+  for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
+}
+
+double Simulation::joint_error(const Poses& poses) const {
+  const double length_scale = world_.settings.newton.length_scale;
+  double error = 0.0;
+  for (const JointConstraintTerm& joint : world_.terms.joints)
+    error = std::max(error, joint.error(poses, length_scale));
+  for (const JointLimitTerm& limit : world_.terms.joint_limits)
+    error = std::max(error, limit.error(poses) / (limit.coordinate.type == JointType::slider ? length_scale : 1.0));
+  return error;
 }
 
 namespace {
@@ -141,6 +227,7 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
     terms.push_back(term);
     couplings.emplace_back(contact.body_a, contact.body_b);
   }
+  couple_joints(couplings);
   system_.build(dof_block_, couplings);
 }
 
@@ -161,6 +248,16 @@ void Simulation::predict(const Poses& start) {
     force.start_rotation = start[static_cast<size_t>(force.body)].rotation();
   for (SpringTerm& spring : world_.terms.springs) {
     spring.start_length = spring.length(start);
+    spring.time_step = h;
+  }
+  // q_t of the joint coordinates, unwrapped from the previous step's.
+  for (JointLimitTerm& limit : world_.terms.joint_limits) limit.coordinate.reference = limit.coordinate.value(start);
+  for (JointMotorTerm& motor : world_.terms.joint_motors) {
+    motor.coordinate.reference = motor.coordinate.value(start);
+    motor.time_step = h;
+  }
+  for (JointSpringTerm& spring : world_.terms.joint_springs) {
+    spring.coordinate.reference = spring.coordinate.value(start);
     spring.time_step = h;
   }
 }
@@ -205,6 +302,8 @@ EnergyReport Simulation::energies() const {
     e.contact += barrier;
     if (term.gap(poses) < term.barrier.activation_distance) ++e.contacts;
   }
+  for (const JointSpringTerm& term : world_.terms.joint_springs) e.joint += term.potential(poses);
+  e.joint_error = joint_error(poses);
   e.min_gap = collision_.min_distance(poses, std::max(10.0 * world_.contact.activation_distance,
                                                       world_.settings.newton.length_scale));
   return e;

@@ -27,9 +27,12 @@ inline RigidBody body_with(Shape shape, bool fixed = false) {
 inline Eigen::Matrix3d rot(const Eigen::Vector3d& axis, double angle) {
   return Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
 }
-inline Eigen::Matrix3d rot_z(double a) { return rot(Eigen::Vector3d::UnitZ(), a); }
+inline Eigen::Matrix3d rot_z(double a) {
+  return rot(Eigen::Vector3d::UnitZ(), a);
+}
 
-inline BodyPose pose_at(const Eigen::Vector3d& x, const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity()) {
+inline BodyPose pose_at(const Eigen::Vector3d& x,
+                        const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity()) {
   BodyPose p;
   p.x = x;
   p.R0 = R;
@@ -50,7 +53,8 @@ inline Eigen::Vector3d world_b(const Poses& poses, const Contact& c) {
 }
 
 // gap = normal · (p_a - p_b) - radius, evaluated from the poses (what the Newton energy sees).
-inline void expect_consistent(const Poses& poses, const std::vector<Contact>& contacts, double tol = 1e-12) {
+inline void expect_consistent(const Poses& poses, const std::vector<Contact>& contacts,
+                              double tol = 1e-12) {
   for (const Contact& c : contacts) {
     EXPECT_NEAR(c.normal.norm(), 1.0, 1e-12);
     EXPECT_NEAR(c.normal.dot(world_a(poses, c) - world_b(poses, c)) - c.radius, c.gap, tol);
@@ -105,7 +109,8 @@ inline double segment_segment_distance(const Eigen::Vector3d& p0, const Eigen::V
   const double den = a * c - b * b;
   if (den > 1e-14 * a * c) {
     const double s = (b * e - c * d) / den, t = (a * e - b * d) / den;
-    if (s >= 0 && s <= 1 && t >= 0 && t <= 1) best = std::min(best, (p0 + s * u - q0 - t * v).norm());
+    if (s >= 0 && s <= 1 && t >= 0 && t <= 1)
+      best = std::min(best, (p0 + s * u - q0 - t * v).norm());
   }
   return best;
 }
@@ -123,8 +128,8 @@ inline double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vec
 }
 
 // Signed distance from p to the solid bounded by convex triangles (negative inside).
-inline double point_convex_signed_distance(const Eigen::Vector3d& p,
-                                           const std::vector<std::array<Eigen::Vector3d, 3>>& tris) {
+inline double point_convex_signed_distance(
+    const Eigen::Vector3d& p, const std::vector<std::array<Eigen::Vector3d, 3>>& tris) {
   double outside = std::numeric_limits<double>::infinity();
   double inside = -std::numeric_limits<double>::infinity();
   for (const auto& t : tris) {
@@ -134,12 +139,14 @@ inline double point_convex_signed_distance(const Eigen::Vector3d& p,
   return inside < 0 ? inside : outside;
 }
 
-inline std::vector<std::array<Eigen::Vector3d, 3>> world_triangles(const TriangleMesh& m, const BodyPose& pose) {
+inline std::vector<std::array<Eigen::Vector3d, 3>> world_triangles(const TriangleMesh& m,
+                                                                   const BodyPose& pose) {
   std::vector<std::array<Eigen::Vector3d, 3>> out;
   for (const auto& t : m.triangles) {
     std::array<Eigen::Vector3d, 3> w;
     for (int k = 0; k < 3; ++k)
-      w[static_cast<size_t>(k)] = pose.x + pose.rotation() * m.vertices[static_cast<size_t>(t[static_cast<size_t>(k)])];
+      w[static_cast<size_t>(k)] =
+          pose.x + pose.rotation() * m.vertices[static_cast<size_t>(t[static_cast<size_t>(k)])];
     out.push_back(w);
   }
   return out;
@@ -170,11 +177,15 @@ inline double mesh_mesh_distance(const std::vector<std::array<Eigen::Vector3d, 3
         if (segment_crosses_triangle(ta[k0], ta[k1], tb[0], tb[1], tb[2]) ||
             segment_crosses_triangle(tb[k0], tb[k1], ta[0], ta[1], ta[2]))
           return 0.0;
-        best = std::min(best, point_triangle_distance(ta[static_cast<size_t>(k)], tb[0], tb[1], tb[2]));
-        best = std::min(best, point_triangle_distance(tb[static_cast<size_t>(k)], ta[0], ta[1], ta[2]));
+        best = std::min(best,
+                        point_triangle_distance(ta[static_cast<size_t>(k)], tb[0], tb[1], tb[2]));
+        best = std::min(best,
+                        point_triangle_distance(tb[static_cast<size_t>(k)], ta[0], ta[1], ta[2]));
         for (int l = 0; l < 3; ++l)
-          best = std::min(best, segment_segment_distance(ta[static_cast<size_t>(k)], ta[static_cast<size_t>((k + 1) % 3)],
-                                                         tb[static_cast<size_t>(l)], tb[static_cast<size_t>((l + 1) % 3)]));
+          best =
+              std::min(best, segment_segment_distance(
+                                 ta[static_cast<size_t>(k)], ta[static_cast<size_t>((k + 1) % 3)],
+                                 tb[static_cast<size_t>(l)], tb[static_cast<size_t>((l + 1) % 3)]));
       }
     }
   return best;
@@ -208,7 +219,8 @@ inline ::testing::AssertionResult same_point_sets(const std::vector<Eigen::Vecto
                                                   const std::vector<Eigen::Vector2d>& expected,
                                                   double tol) {
   if (actual.size() != expected.size())
-    return ::testing::AssertionFailure() << actual.size() << " points, expected " << expected.size();
+    return ::testing::AssertionFailure()
+           << actual.size() << " points, expected " << expected.size();
   std::vector<bool> used(actual.size(), false);
   for (const Eigen::Vector2d& e : expected) {
     bool found = false;

@@ -40,20 +40,24 @@ inline RefPolytope ref_polytope(const TriangleMesh& m, const BodyPose& pose) {
   }
   for (const auto& [e, tris] : edge_tris)
     if (tris.size() == 2 && normals[tris[0]].dot(normals[tris[1]]) < 1.0 - 1e-9)
-      p.edges.emplace_back(p.vertices[static_cast<size_t>(e.first)], p.vertices[static_cast<size_t>(e.second)]);
+      p.edges.emplace_back(p.vertices[static_cast<size_t>(e.first)],
+                           p.vertices[static_cast<size_t>(e.second)]);
   return p;
 }
 
 // Exact gap of the feature pair that contact points pa, pb with normal n must come from; NaN if
 // they are not on a vertex-face or edge-edge pair of A and B with that normal.
 inline double reference_gap(const RefPolytope& A, const RefPolytope& B, const Eigen::Vector3d& pa,
-                            const Eigen::Vector3d& pb, const Eigen::Vector3d& n, double tol = 1e-10) {
+                            const Eigen::Vector3d& pb, const Eigen::Vector3d& n,
+                            double tol = 1e-10) {
   auto is_vertex = [&](const RefPolytope& P, const Eigen::Vector3d& q) {
     for (const Eigen::Vector3d& v : P.vertices)
       if ((v - q).norm() < tol) return true;
     return false;
   };
-  auto face_with_normal = [&](const RefPolytope& P, const Eigen::Vector3d& normal) -> const std::pair<Eigen::Vector3d, Eigen::Vector3d>* {
+  auto face_with_normal =
+      [&](const RefPolytope& P,
+          const Eigen::Vector3d& normal) -> const std::pair<Eigen::Vector3d, Eigen::Vector3d>* {
     for (const auto& f : P.faces)
       if ((f.first - normal).norm() < 1e-9) return &f;
     return nullptr;

@@ -42,8 +42,9 @@ TEST_P(BoxOnBox, ContactsAreTheOverlapCorners) {
   const CollisionWorld world({body_with(BoxShape{k.bottom_size}), body_with(BoxShape{k.top_size})},
                              std::nullopt);
   const double top_z = k.bottom_size.z() / 2 + k.top_size.z() / 2 + k.gap;
-  const Poses poses{pose_at(Eigen::Vector3d(0.1, 0.2, 0.0), rot_z(k.bottom_angle)),
-                    pose_at(Eigen::Vector3d(0.1 + k.offset.x(), 0.2 + k.offset.y(), top_z), rot_z(k.top_angle))};
+  const Poses poses{
+      pose_at(Eigen::Vector3d(0.1, 0.2, 0.0), rot_z(k.bottom_angle)),
+      pose_at(Eigen::Vector3d(0.1 + k.offset.x(), 0.2 + k.offset.y(), top_z), rot_z(k.top_angle))};
   const std::vector<Contact> contacts = world.contacts(poses, kActivation);
   const std::vector<Eigen::Vector2d> expected =
       clip_polygon(box_face_xy(k.top_size, poses[1]), box_face_xy(k.bottom_size, poses[0]));
@@ -70,13 +71,22 @@ INSTANTIATE_TEST_SUITE_P(
         StackCase{"centred equal, penetrating", kBig, kBig, {0, 0}, 0.3, 0.3, -5e-4},
         StackCase{"smaller on top", kBig, kSmall, {0, 0}, 0.0, 0.0, 5e-4},
         StackCase{"offset", kBig, kBig, {0.05, 0.03}, 0.0, 0.0, 5e-4},
+        StackCase{"offset along x, collinear side edges", kBig, kBig, {0.07, 0.0}, 0.0, 0.0, 5e-4},
         StackCase{"offset, penetrating", kBig, kSmall, {0.12, -0.1}, 0.2, 0.2, -5e-4},
         StackCase{"rotated 30 deg", kBig, kBig, {0, 0}, 0.0, std::numbers::pi / 6, 5e-4},
-        StackCase{"rotated 30 deg, penetrating", kBig, kBig, {0, 0}, 0.0, std::numbers::pi / 6, -5e-4},
+        StackCase{
+            "rotated 30 deg, penetrating", kBig, kBig, {0, 0}, 0.0, std::numbers::pi / 6, -5e-4},
         StackCase{"rotated and offset", kBig, kSmall, {0.1, 0.08}, 0.1, 0.7, 2e-4},
-        StackCase{"square rotated 45 deg", Eigen::Vector3d(0.2, 0.2, 0.2),
-                  Eigen::Vector3d(0.2, 0.2, 0.2), {0, 0}, 0.0, std::numbers::pi / 4, 5e-4}),
-    [](const ::testing::TestParamInfo<StackCase>& param) { return "case" + std::to_string(param.index); });
+        StackCase{"square rotated 45 deg",
+                  Eigen::Vector3d(0.2, 0.2, 0.2),
+                  Eigen::Vector3d(0.2, 0.2, 0.2),
+                  {0, 0},
+                  0.0,
+                  std::numbers::pi / 4,
+                  5e-4}),
+    [](const ::testing::TestParamInfo<StackCase>& param) {
+      return "case" + std::to_string(param.index);
+    });
 
 // A slightly tilted top box: every contact is an exact vertex-face or edge-edge pair and the
 // closest one is the true distance (brute force over the triangles).
@@ -95,7 +105,8 @@ TEST(BoxOnBoxTilted, EveryContactIsAnExactFeaturePair) {
     const RefPolytope B = ref_polytope(box_mesh(size), poses[1]);
     EXPECT_GE(contacts.size(), 3u) << angle;
     for (const Contact& c : contacts)
-      EXPECT_NEAR(c.gap, reference_gap(A, B, world_a(poses, c), world_b(poses, c), c.normal), 1e-12);
+      EXPECT_NEAR(c.gap, reference_gap(A, B, world_a(poses, c), world_b(poses, c), c.normal),
+                  1e-12);
     const double exact = mesh_mesh_distance(world_triangles(box_mesh(size), poses[0]),
                                             world_triangles(box_mesh(size), poses[1]));
     EXPECT_NEAR(min_gap(contacts), exact, 1e-12);
@@ -111,8 +122,9 @@ TEST(BoxOnBoxEdges, CrossedEdgesGiveOneExactContact) {
   const double q = std::numbers::pi / 4;
   // Bottom cube with an edge along x on top, top cube with an edge along y at the bottom.
   const double edge = s / std::numbers::sqrt2;
-  const Poses poses{pose_at(Eigen::Vector3d::Zero(), rot(Eigen::Vector3d::UnitX(), q)),
-                    pose_at(Eigen::Vector3d(0.01, 0.02, 2 * edge + 4e-4), rot(Eigen::Vector3d::UnitY(), q))};
+  const Poses poses{
+      pose_at(Eigen::Vector3d::Zero(), rot(Eigen::Vector3d::UnitX(), q)),
+      pose_at(Eigen::Vector3d(0.01, 0.02, 2 * edge + 4e-4), rot(Eigen::Vector3d::UnitY(), q))};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_EQ(contacts.size(), 1u);
   EXPECT_NEAR(contacts[0].gap, 4e-4, 1e-12);
@@ -144,8 +156,10 @@ TEST(BoxOnBoxRandom, ClosestContactIsTheExactDistance) {
   const CollisionWorld world({body_with(BoxShape{sa}), body_with(BoxShape{sb})}, std::nullopt);
   int pairs_checked = 0;
   for (int trial = 0; trial < 40; ++trial) {
-    const Eigen::Matrix3d Ra = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
-    const Eigen::Matrix3d Rb = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    const Eigen::Matrix3d Ra =
+        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    const Eigen::Matrix3d Rb =
+        Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
     const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
     auto distance_at = [&](double t) {
       return mesh_mesh_distance(world_triangles(box_mesh(sa), pose_at(Eigen::Vector3d::Zero(), Ra)),
@@ -183,9 +197,11 @@ TEST(HullOnHull, ContactsAreTheOverlapCorners) {
   std::vector<Eigen::Vector3d> points;
   for (int k = 0; k < 6; ++k)
     for (double z : {-0.05, 0.05})
-      points.emplace_back(0.1 * std::cos(k * std::numbers::pi / 3), 0.1 * std::sin(k * std::numbers::pi / 3), z);
+      points.emplace_back(0.1 * std::cos(k * std::numbers::pi / 3),
+                          0.1 * std::sin(k * std::numbers::pi / 3), z);
   const TriangleMesh hull = convex_hull(points);
-  const CollisionWorld world({body_with(ConvexHullShape{hull}), body_with(ConvexHullShape{hull})}, std::nullopt);
+  const CollisionWorld world({body_with(ConvexHullShape{hull}), body_with(ConvexHullShape{hull})},
+                             std::nullopt);
   for (double gap : {5e-4, -5e-4}) {
     const Poses poses{pose_at(Eigen::Vector3d::Zero(), rot_z(0.1)),
                       pose_at(Eigen::Vector3d(0.02, 0.01, 0.1 + gap), rot_z(0.1 + 0.3))};
@@ -193,9 +209,10 @@ TEST(HullOnHull, ContactsAreTheOverlapCorners) {
     auto hexagon = [&](const BodyPose& p) {
       std::vector<Eigen::Vector2d> out;
       for (int k = 0; k < 6; ++k)
-        out.push_back(p.x.head<2>() + p.rotation().topLeftCorner<2, 2>() *
-                                          Eigen::Vector2d(0.1 * std::cos(k * std::numbers::pi / 3),
-                                                          0.1 * std::sin(k * std::numbers::pi / 3)));
+        out.push_back(p.x.head<2>() +
+                      p.rotation().topLeftCorner<2, 2>() *
+                          Eigen::Vector2d(0.1 * std::cos(k * std::numbers::pi / 3),
+                                          0.1 * std::sin(k * std::numbers::pi / 3)));
       return out;
     };
     const auto expected = clip_polygon(hexagon(poses[1]), hexagon(poses[0]));

@@ -27,13 +27,15 @@ Pile pile(double jitter, unsigned seed) {
   const Eigen::Vector3d s(0.2, 0.2, 0.2);
   for (int i = 0; i < 3; ++i) {
     p.bodies.push_back(body_with(BoxShape{s}));
-    p.poses.push_back(pose_at(Eigen::Vector3d(u(rng), u(rng), 0.1 + 0.2 * i + 3e-4 * (i + 1) + u(rng) * 1e-3),
-                              rot_z(0.2 * i) * rot(Eigen::Vector3d(1, 0, 0), u(rng) * 1e-2)));
+    p.poses.push_back(
+        pose_at(Eigen::Vector3d(u(rng), u(rng), 0.1 + 0.2 * i + 3e-4 * (i + 1) + u(rng) * 1e-3),
+                rot_z(0.2 * i) * rot(Eigen::Vector3d(1, 0, 0), u(rng) * 1e-2)));
   }
   p.bodies.push_back(body_with(SphereShape{0.05}));
   p.poses.push_back(pose_at(Eigen::Vector3d(0.15 + 1e-4, 0.0, 0.05 + 2e-4)));
   p.bodies.push_back(body_with(CapsuleShape{0.03, 0.3}));
-  p.poses.push_back(pose_at(Eigen::Vector3d(-0.1 - 0.03 - 2e-4, 0.0, 0.3), rot(Eigen::Vector3d::UnitY(), 0.1)));
+  p.poses.push_back(
+      pose_at(Eigen::Vector3d(-0.1 - 0.03 - 2e-4, 0.0, 0.3), rot(Eigen::Vector3d::UnitY(), 0.1)));
   p.bodies.push_back(body_with(CylinderShape{0.05, 0.1}));
   p.poses.push_back(pose_at(Eigen::Vector3d(0.0, 0.16 + u(rng) * 1e-3, 0.05 + 1e-4), rot_z(0.3)));
   p.bodies.push_back(body_with(BoxShape{Eigen::Vector3d(0.02, 1, 1)}, true));
@@ -94,8 +96,9 @@ TEST(CollisionQueries, GapsAreWhatTheEnergySeesAndMinDistanceIsTheSmallest) {
 }
 
 TEST(CollisionQueries, ActivationDistanceCulls) {
-  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}), body_with(SphereShape{0.1})},
-                             std::nullopt);
+  const CollisionWorld world(
+      {body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}), body_with(SphereShape{0.1})},
+      std::nullopt);
   const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0, 0, 0.2 + 5e-3))};
   EXPECT_TRUE(world.contacts(poses, 4e-3).empty());
   ASSERT_EQ(world.contacts(poses, 6e-3).size(), 1u);

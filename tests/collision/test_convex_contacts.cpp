@@ -16,7 +16,8 @@ using namespace collision_test;
 constexpr double kActivation = 1e-3;
 
 TEST(SphereContacts, SphereSphere) {
-  const CollisionWorld world({body_with(SphereShape{0.1}), body_with(SphereShape{0.05})}, std::nullopt);
+  const CollisionWorld world({body_with(SphereShape{0.1}), body_with(SphereShape{0.05})},
+                             std::nullopt);
   const Eigen::Vector3d ca(0.1, 0.2, 0.3);
   const Eigen::Vector3d dir = Eigen::Vector3d(1, -2, 0.5).normalized();
   for (double gap : {4e-4, -4e-4}) {
@@ -34,7 +35,8 @@ TEST(SphereContacts, SphereSphere) {
 }
 
 // Distance from p to an oriented box, by clamping into it.
-double point_box_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& size, const BodyPose& box) {
+double point_box_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& size,
+                          const BodyPose& box) {
   const Eigen::Vector3d local = box.rotation().transpose() * (p - box.x);
   const Eigen::Vector3d clamped = local.cwiseMax(-size / 2).cwiseMin(size / 2);
   return (local - clamped).norm();
@@ -66,7 +68,8 @@ TEST(SphereContacts, SphereNearBoxFaceEdgeAndCorner) {
 
 TEST(SphereContacts, SphereInsideBoxGetsTheNearestFace) {
   const Eigen::Vector3d size(0.4, 0.3, 0.2);
-  const CollisionWorld world({body_with(BoxShape{size}), body_with(SphereShape{0.05})}, std::nullopt);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(SphereShape{0.05})},
+                             std::nullopt);
   const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.05, 0.02, 0.09))};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_EQ(contacts.size(), 1u);
@@ -82,14 +85,19 @@ TEST(SphereContacts, SphereNearHull) {
   for (int i = 0; i < 20; ++i) points.emplace_back(0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng));
   const TriangleMesh hull = convex_hull(points);
   const double r = 0.03;
-  const CollisionWorld world({body_with(ConvexHullShape{hull}), body_with(SphereShape{r})}, std::nullopt);
-  const BodyPose hull_pose = pose_at(Eigen::Vector3d(0.5, 0, 0), rot(Eigen::Vector3d(0, 1, 1), 0.3));
+  const CollisionWorld world({body_with(ConvexHullShape{hull}), body_with(SphereShape{r})},
+                             std::nullopt);
+  const BodyPose hull_pose =
+      pose_at(Eigen::Vector3d(0.5, 0, 0), rot(Eigen::Vector3d(0, 1, 1), 0.3));
   const auto tris = world_triangles(hull, hull_pose);
   for (int trial = 0; trial < 20; ++trial) {
     const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
-    auto distance = [&](double t) { return point_convex_signed_distance(hull_pose.x + t * dir, tris); };
+    auto distance = [&](double t) {
+      return point_convex_signed_distance(hull_pose.x + t * dir, tris);
+    };
     double lo = 0.0, hi = 1.0;
-    for (int it = 0; it < 80; ++it) ((distance(0.5 * (lo + hi)) < r + 2e-4) ? lo : hi) = 0.5 * (lo + hi);
+    for (int it = 0; it < 80; ++it)
+      ((distance(0.5 * (lo + hi)) < r + 2e-4) ? lo : hi) = 0.5 * (lo + hi);
     const Poses poses{hull_pose, pose_at(hull_pose.x + hi * dir)};
     const auto contacts = world.contacts(poses, kActivation);
     ASSERT_EQ(contacts.size(), 1u);
@@ -100,17 +108,20 @@ TEST(SphereContacts, SphereNearHull) {
 
 TEST(CapsuleContacts, CapsuleSphere) {
   const double rc = 0.04, L = 0.3, rs = 0.06;
-  const CollisionWorld world({body_with(CapsuleShape{rc, L}), body_with(SphereShape{rs})}, std::nullopt);
+  const CollisionWorld world({body_with(CapsuleShape{rc, L}), body_with(SphereShape{rs})},
+                             std::nullopt);
   const BodyPose cap = pose_at(Eigen::Vector3d(0.1, 0.1, 0.1), rot(Eigen::Vector3d(1, 0, 1), 0.8));
   const Eigen::Vector3d e0 = cap.x + cap.rotation() * Eigen::Vector3d(0, 0, -L / 2);
   const Eigen::Vector3d e1 = cap.x + cap.rotation() * Eigen::Vector3d(0, 0, L / 2);
-  for (const Eigen::Vector3d& target : {Eigen::Vector3d(0.1, 0.3, 0.1), Eigen::Vector3d(0.4, 0.2, 0.4),
-                                        Eigen::Vector3d(-0.3, 0.1, -0.2)}) {
+  for (const Eigen::Vector3d& target :
+       {Eigen::Vector3d(0.1, 0.3, 0.1), Eigen::Vector3d(0.4, 0.2, 0.4),
+        Eigen::Vector3d(-0.3, 0.1, -0.2)}) {
     // Put the sphere 2e-4 from the capsule surface along the line to `target`.
     const Eigen::Vector3d dir = (target - cap.x).normalized();
     double lo = 0, hi = 1;
     for (int it = 0; it < 80; ++it)
-      ((point_segment_distance(cap.x + 0.5 * (lo + hi) * dir, e0, e1) < rc + rs + 2e-4) ? lo : hi) = 0.5 * (lo + hi);
+      ((point_segment_distance(cap.x + 0.5 * (lo + hi) * dir, e0, e1) < rc + rs + 2e-4) ? lo : hi) =
+          0.5 * (lo + hi);
     const Eigen::Vector3d c = cap.x + hi * dir;
     const Poses poses{cap, pose_at(c)};
     const auto contacts = world.contacts(poses, kActivation);
@@ -124,9 +135,11 @@ TEST(CapsuleContacts, CapsuleSphere) {
 TEST(CapsuleContacts, CapsuleLyingOnABoxFace) {
   const double r = 0.03, L = 0.2;
   const Eigen::Vector3d size(0.4, 0.3, 0.1);
-  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})},
+                             std::nullopt);
   const Eigen::Matrix3d R = rot_z(0.5) * rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2 + 1e-3);
-  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.02, 0.01, 0.05 + r + 2e-4), R)};
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()),
+                    pose_at(Eigen::Vector3d(0.02, 0.01, 0.05 + r + 2e-4), R)};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_EQ(contacts.size(), 2u);
   for (const Contact& c : contacts) {
@@ -141,9 +154,11 @@ TEST(CapsuleContacts, CapsuleAcrossANarrowBox) {
   // The segment overhangs the top face on both sides: contacts where it crosses the face edges.
   const double r = 0.02, L = 0.6;
   const Eigen::Vector3d size(0.1, 0.1, 0.1);
-  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})},
+                             std::nullopt);
   const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2 + 2e-3);
-  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0, 0.01, 0.05 + r + 3e-4), R)};
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()),
+                    pose_at(Eigen::Vector3d(0, 0.01, 0.05 + r + 3e-4), R)};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_EQ(contacts.size(), 2u);
   const Eigen::Vector3d axis = R.col(2);
@@ -160,9 +175,11 @@ TEST(CapsuleContacts, CapsuleAcrossANarrowBox) {
 
 TEST(CapsuleContacts, ParallelCapsulesGiveTwoContacts) {
   const double r = 0.03, L = 0.3;
-  const CollisionWorld world({body_with(CapsuleShape{r, L}), body_with(CapsuleShape{r, L})}, std::nullopt);
+  const CollisionWorld world({body_with(CapsuleShape{r, L}), body_with(CapsuleShape{r, L})},
+                             std::nullopt);
   const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 2);
-  const Poses poses{pose_at(Eigen::Vector3d::Zero(), R), pose_at(Eigen::Vector3d(0.1, 0, 2 * r + 5e-4), R)};
+  const Poses poses{pose_at(Eigen::Vector3d::Zero(), R),
+                    pose_at(Eigen::Vector3d(0.1, 0, 2 * r + 5e-4), R)};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_EQ(contacts.size(), 2u);
   for (const Contact& c : contacts) EXPECT_NEAR(c.gap, 5e-4, 1e-15);
@@ -171,9 +188,11 @@ TEST(CapsuleContacts, ParallelCapsulesGiveTwoContacts) {
 
 TEST(CylinderContacts, CylinderStandingOnABox) {
   const double r = 0.05, h = 0.2;
-  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}), body_with(CylinderShape{r, h})},
-                             std::nullopt);
-  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.02, 0.03, 0.05 + h / 2 + 3e-4), rot_z(0.3))};
+  const CollisionWorld world(
+      {body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}), body_with(CylinderShape{r, h})},
+      std::nullopt);
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()),
+                    pose_at(Eigen::Vector3d(0.02, 0.03, 0.05 + h / 2 + 3e-4), rot_z(0.3))};
   const auto contacts = world.contacts(poses, kActivation);
   ASSERT_GE(contacts.size(), 3u);
   for (const Contact& c : contacts) {
@@ -186,8 +205,8 @@ TEST(CylinderContacts, CylinderStandingOnABox) {
 
 TEST(CylinderContacts, CylinderLyingOnABoxAndNearASphere) {
   const double r = 0.05, h = 0.2;
-  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}), body_with(CylinderShape{r, h}),
-                              body_with(SphereShape{0.04})},
+  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}),
+                              body_with(CylinderShape{r, h}), body_with(SphereShape{0.04})},
                              std::nullopt);
   const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) * rot_z(0.2);
   const Eigen::Vector3d cyl(0.0, 0.0, 0.05 + r + 2e-4);
@@ -208,6 +227,96 @@ TEST(CylinderContacts, CylinderLyingOnABoxAndNearASphere) {
   EXPECT_EQ(box_cylinder, 2);
   EXPECT_EQ(cylinder_sphere, 1);
   expect_consistent(poses, contacts);
+}
+
+TEST(CylinderContacts, CylinderSinkingIntoATurnedBox) {
+  // The box is turned a quarter about x, so its frame differs from the world: the penetration
+  // normal must still come out in world coordinates (Bullet's EPA reports it in A's frame).
+  const double r = 0.05, h = 0.2;
+  const CollisionWorld world(
+      {body_with(BoxShape{Eigen::Vector3d(0.4, 0.1, 0.4)}), body_with(CylinderShape{r, h})},
+      std::nullopt);
+  const Poses poses{
+      pose_at(Eigen::Vector3d::Zero(), rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2)),
+      pose_at(Eigen::Vector3d(0.03, 0.02, 0.05 + h / 2 - 4e-4), rot_z(0.3))};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_GE(contacts.size(), 3u);
+  for (const Contact& c : contacts) {
+    EXPECT_NEAR(c.gap, -4e-4, 1e-12);
+    EXPECT_TRUE(c.normal.isApprox(-Eigen::Vector3d::UnitZ(), 1e-9));
+  }
+  EXPECT_NEAR(world.min_distance(poses, 1.0), -4e-4, 1e-9);
+  expect_consistent(poses, contacts);
+}
+
+// Random hull pairs and capsule-box pairs at random distances: against brute force over the
+// triangles. (Bullet's GJK stops early on a few of these hull pairs; see convex_pair.cpp.)
+TEST(RandomPairs, HullHullAndCapsuleBoxDistancesAreExact) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto random_rotation = [&] {
+    return Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+  };
+  for (int trial = 0; trial < 60; ++trial) {
+    std::vector<Eigen::Vector3d> pa, pb;
+    for (int i = 0; i < 12; ++i) {
+      pa.emplace_back(0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng));
+      pb.emplace_back(0.08 * u(rng), 0.12 * u(rng), 0.1 * u(rng));
+    }
+    const TriangleMesh ha = convex_hull(pa), hb = convex_hull(pb);
+    const CollisionWorld world({body_with(ConvexHullShape{ha}), body_with(ConvexHullShape{hb})},
+                               std::nullopt);
+    const Eigen::Matrix3d Ra = random_rotation(), Rb = random_rotation();
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const double target = std::pow(10.0, -1 - 4 * (u(rng) + 1) / 2);
+    auto distance = [&](double t) {
+      return mesh_mesh_distance(world_triangles(ha, pose_at(Eigen::Vector3d::Zero(), Ra)),
+                                world_triangles(hb, pose_at(t * dir, Rb)));
+    };
+    double lo = 0, hi = 1;
+    for (int it = 0; it < 70; ++it)
+      ((distance(0.5 * (lo + hi)) < target) ? lo : hi) = 0.5 * (lo + hi);
+    const Poses poses{pose_at(Eigen::Vector3d::Zero(), Ra), pose_at(hi * dir, Rb)};
+    const double exact = distance(hi);
+    EXPECT_NEAR(world.min_distance(poses, 1.0), exact, 1e-12) << "hulls " << trial;
+    const auto contacts = world.contacts(poses, 2 * target);
+    ASSERT_FALSE(contacts.empty()) << trial;
+    EXPECT_NEAR(min_gap(contacts), exact, 1e-12) << "hulls " << trial;
+    expect_consistent(poses, contacts, 1e-13);
+  }
+  for (int trial = 0; trial < 60; ++trial) {
+    const double r = 0.02 + 0.03 * (u(rng) + 1), L = 0.05 + 0.2 * (u(rng) + 1);
+    const Eigen::Vector3d size(0.2, 0.15, 0.1);
+    const CollisionWorld world({body_with(BoxShape{size}), body_with(CapsuleShape{r, L})},
+                               std::nullopt);
+    const Eigen::Matrix3d Ra = random_rotation(), Rb = random_rotation();
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const auto tris = world_triangles(box_mesh(size), pose_at(Eigen::Vector3d::Zero(), Ra));
+    auto distance = [&](double t) {
+      const Eigen::Vector3d e0 = t * dir + Rb * Eigen::Vector3d(0, 0, -L / 2);
+      const Eigen::Vector3d e1 = t * dir + Rb * Eigen::Vector3d(0, 0, L / 2);
+      double d = 1e9;
+      for (const auto& tri : tris) {
+        if (segment_crosses_triangle(e0, e1, tri[0], tri[1], tri[2])) return -r;
+        d = std::min({d, point_triangle_distance(e0, tri[0], tri[1], tri[2]),
+                      point_triangle_distance(e1, tri[0], tri[1], tri[2])});
+        for (size_t k = 0; k < 3; ++k)
+          d = std::min(d, segment_segment_distance(e0, e1, tri[k], tri[(k + 1) % 3]));
+      }
+      return d - r;
+    };
+    const double target = std::pow(10.0, -5 + 3 * (u(rng) + 1) / 2);
+    double lo = 0, hi = 1;
+    for (int it = 0; it < 70; ++it)
+      ((distance(0.5 * (lo + hi)) < target) ? lo : hi) = 0.5 * (lo + hi);
+    const Poses poses{pose_at(Eigen::Vector3d::Zero(), Ra), pose_at(hi * dir, Rb)};
+    const double exact = distance(hi);
+    EXPECT_NEAR(world.min_distance(poses, 1.0), exact, 1e-12) << "capsule " << trial;
+    const auto contacts = world.contacts(poses, 2 * target);
+    ASSERT_FALSE(contacts.empty()) << trial;
+    EXPECT_NEAR(min_gap(contacts), exact, 1e-12) << "capsule " << trial;
+    expect_consistent(poses, contacts, 1e-13);
+  }
 }
 
 }  // namespace

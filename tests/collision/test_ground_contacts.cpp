@@ -161,7 +161,8 @@ TEST(GroundContacts, ConvexHullRestsOnItsFace) {
   std::vector<Eigen::Vector3d> points;
   for (int k = 0; k < 6; ++k)
     for (double z : {-0.1, 0.1})
-      points.emplace_back(0.1 * std::cos(k * std::numbers::pi / 3), 0.1 * std::sin(k * std::numbers::pi / 3), z);
+      points.emplace_back(0.1 * std::cos(k * std::numbers::pi / 3),
+                          0.1 * std::sin(k * std::numbers::pi / 3), z);
   const CollisionWorld world({body_with(ConvexHullShape{convex_hull(points)})}, GroundPlane{});
   const Poses poses{pose_at(Eigen::Vector3d(0, 0, 0.1 + 2e-4), rot_z(0.2))};
   const auto contacts = world.contacts(poses, kActivation);
@@ -200,7 +201,8 @@ TEST(GroundContacts, ActivationDistanceCullsAndFixedBodiesAreSkipped) {
   const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}),
                               body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}, true)},
                              GroundPlane{});
-  const Poses poses{pose_at(Eigen::Vector3d(0, 0, 0.1 + 1.5e-3)), pose_at(Eigen::Vector3d(1, 0, 0.05))};
+  const Poses poses{pose_at(Eigen::Vector3d(0, 0, 0.1 + 1.5e-3)),
+                    pose_at(Eigen::Vector3d(1, 0, 0.05))};
   EXPECT_EQ(world.contacts(poses, 2e-3).size(), 4u);
   EXPECT_TRUE(world.contacts(poses, 1e-3).empty());  // the fixed box sinks into the ground: skipped
   EXPECT_NEAR(world.min_distance(poses, 1e-2), 1.5e-3, 1e-15);

@@ -30,8 +30,9 @@ TriangleMesh floor_grid(int n, double cell) {
 
 TEST(MeshContacts, BoxOnAFlatTriangulatedFloorGetsItsFourCorners) {
   const Eigen::Vector3d size(0.3, 0.2, 0.1);
-  const CollisionWorld world({body_with(MeshShape{"floor", floor_grid(8, 0.1)}, true), body_with(BoxShape{size})},
-                             std::nullopt);
+  const CollisionWorld world(
+      {body_with(MeshShape{"floor", floor_grid(8, 0.1)}, true), body_with(BoxShape{size})},
+      std::nullopt);
   for (double gap : {4e-4, -4e-4}) {
     const Eigen::Matrix3d R = rot_z(0.37) * rot(Eigen::Vector3d(1, 1, 0), 1e-3);
     BodyPose box = pose_at(Eigen::Vector3d(0.013, -0.021, 0.0), R);
@@ -54,11 +55,14 @@ TEST(MeshContacts, BoxOnAFlatTriangulatedFloorGetsItsFourCorners) {
 }
 
 TEST(MeshContacts, SphereOverASharedVertexGetsOneContact) {
-  const CollisionWorld world({body_with(MeshShape{"floor", floor_grid(4, 0.1)}, true), body_with(SphereShape{0.05})},
-                             std::nullopt);
+  const CollisionWorld world(
+      {body_with(MeshShape{"floor", floor_grid(4, 0.1)}, true), body_with(SphereShape{0.05})},
+      std::nullopt);
   // Exactly above a grid vertex (6 triangles meet there), then above an edge, then a face.
-  for (const Eigen::Vector2d& xy : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.05, 0.0), Eigen::Vector2d(0.03, 0.07)}) {
-    const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(xy.x(), xy.y(), 0.05 + 2e-4))};
+  for (const Eigen::Vector2d& xy :
+       {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.05, 0.0), Eigen::Vector2d(0.03, 0.07)}) {
+    const Poses poses{pose_at(Eigen::Vector3d::Zero()),
+                      pose_at(Eigen::Vector3d(xy.x(), xy.y(), 0.05 + 2e-4))};
     const auto contacts = world.contacts(poses, kActivation);
     ASSERT_EQ(contacts.size(), 1u);
     EXPECT_NEAR(contacts[0].gap, 2e-4, 1e-15);
@@ -71,8 +75,9 @@ TEST(MeshContacts, BoxOnAnInclineGivenAsMesh) {
   const double slope = 20.0 * std::numbers::pi / 180.0;
   const Eigen::Vector3d ramp(2.0, 1.0, 0.2), size(0.2, 0.2, 0.2);
   const Eigen::Matrix3d Rr = rot(Eigen::Vector3d::UnitY(), -slope);
-  const CollisionWorld world({body_with(MeshShape{"ramp", box_mesh(ramp)}, true), body_with(BoxShape{size})},
-                             std::nullopt);
+  const CollisionWorld world(
+      {body_with(MeshShape{"ramp", box_mesh(ramp)}, true), body_with(BoxShape{size})},
+      std::nullopt);
   const Eigen::Vector3d n = Rr.col(2);
   const Eigen::Vector3d box_x = Rr * Eigen::Vector3d(0.1, 0.05, 0.1 + 0.1 + 3e-4);
   const Poses poses{pose_at(Eigen::Vector3d::Zero(), Rr), pose_at(box_x, Rr * rot_z(0.25))};
@@ -89,16 +94,19 @@ TEST(MeshContacts, BoxOverTheEdgeOfAMeshStep) {
   // A box half over the edge of a mesh block: contacts from the block's top face (box corners
   // above it) and from the block's sharp top edge crossing the box's bottom edges.
   const Eigen::Vector3d block(0.4, 0.4, 0.2), size(0.2, 0.2, 0.1);
-  const CollisionWorld world({body_with(MeshShape{"block", box_mesh(block)}, true), body_with(BoxShape{size})},
-                             std::nullopt);
+  const CollisionWorld world(
+      {body_with(MeshShape{"block", box_mesh(block)}, true), body_with(BoxShape{size})},
+      std::nullopt);
   const Poses poses{pose_at(Eigen::Vector3d::Zero()),
                     pose_at(Eigen::Vector3d(0.2, 0.0, 0.1 + 0.05 + 2e-4), rot_z(0.1))};
   const auto contacts = world.contacts(poses, kActivation);
   // The overlap of the box's bottom (turned 0.1 rad) with the block's top face (x <= 0.2).
   auto face_xy = [&](const Eigen::Vector3d& s, const BodyPose& p) {
     std::vector<Eigen::Vector2d> out;
-    for (const Eigen::Vector2d& c : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)})
-      out.push_back(p.x.head<2>() + p.rotation().topLeftCorner<2, 2>() * c.cwiseProduct(s.head<2>() / 2));
+    for (const Eigen::Vector2d& c : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1),
+                                     Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)})
+      out.push_back(p.x.head<2>() +
+                    p.rotation().topLeftCorner<2, 2>() * c.cwiseProduct(s.head<2>() / 2));
     return out;
   };
   const auto expected = clip_polygon(face_xy(size, poses[1]), face_xy(block, poses[0]));
@@ -116,8 +124,10 @@ TEST(MeshContacts, FixedConvexBoxAsAWall) {
   const CollisionWorld world({body_with(BoxShape{wall}, true), body_with(SphereShape{0.02}),
                               body_with(BoxShape{Eigen::Vector3d(0.1, 0.1, 0.1)})},
                              std::nullopt);
-  const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.005 + 0.02 + 1e-4, 0.2, 0.1)),
-                    pose_at(Eigen::Vector3d(-0.005 - 0.05 - 3e-4, -0.2, 0.0), rot(Eigen::Vector3d::UnitX(), 0.2))};
+  const Poses poses{pose_at(Eigen::Vector3d::Zero()),
+                    pose_at(Eigen::Vector3d(0.005 + 0.02 + 1e-4, 0.2, 0.1)),
+                    pose_at(Eigen::Vector3d(-0.005 - 0.05 - 3e-4, -0.2, 0.0),
+                            rot(Eigen::Vector3d::UnitX(), 0.2))};
   const auto contacts = world.contacts(poses, kActivation);
   int sphere = 0, box = 0;
   for (const Contact& c : contacts) {

@@ -27,7 +27,8 @@ Poses interpolate(const Poses& from, const Poses& to, double s) {
 }
 
 // First s at which min_distance drops below `level`, by dense sampling then bisection.
-double first_time_below(const CollisionWorld& world, const Poses& from, const Poses& to, double level) {
+double first_time_below(const CollisionWorld& world, const Poses& from, const Poses& to,
+                        double level) {
   constexpr int kSamples = 4000;
   for (int k = 1; k <= kSamples; ++k) {
     const double s = static_cast<double>(k) / kSamples;
@@ -43,13 +44,16 @@ double first_time_below(const CollisionWorld& world, const Poses& from, const Po
   return 1.0;
 }
 
-void expect_safe_and_tight(const CollisionWorld& world, const Poses& from, const Poses& to, double min_sep) {
+void expect_safe_and_tight(const CollisionWorld& world, const Poses& from, const Poses& to,
+                           double min_sep) {
   const double t = world.time_of_impact(from, to, min_sep);
   const double truth = first_time_below(world, from, to, min_sep);
   ASSERT_LT(truth, 1.0);
   EXPECT_GE(world.min_distance(interpolate(from, to, t), 1.0), min_sep - 1e-12);
   EXPECT_LE(t, truth + 1e-9);
   EXPECT_GT(t, truth - 0.01 * truth);  // within 1% of the first contact
+  ::testing::Test::RecordProperty("toi",
+                                  std::to_string(t) + " first contact " + std::to_string(truth));
 }
 
 TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
@@ -64,7 +68,8 @@ TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
     const Poses to{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.3, 0.1, 0.0))};
     const double min_sep = 1e-4;
     const double t = world.time_of_impact(from, to, min_sep);
-    // Exact: the sphere's surface reaches x = -0.005 - min_sep at t = (0.2 - 0.005 - r - min_sep) / 0.5.
+    // Exact: the sphere's surface reaches x = -0.005 - min_sep at t = (0.2 - 0.005 - r - min_sep) /
+    // 0.5.
     const double exact = (0.2 - 0.005 - r - min_sep) / 0.5;
     EXPECT_LE(t, exact + 1e-12) << mesh_wall;
     EXPECT_GT(t, exact * (1 - 1e-3)) << mesh_wall;
@@ -77,7 +82,8 @@ TEST(TimeOfImpact, RotatingLongBoxSweepsIntoTheGround) {
   const CollisionWorld world({body_with(BoxShape{size})}, GroundPlane{});
   // Centre 0.2 above the ground, the bar turns by 60 degrees about y: its end comes down.
   const Poses from{pose_at(Eigen::Vector3d(0, 0, 0.2))};
-  const Poses to{pose_at(Eigen::Vector3d(0.05, 0, 0.2), rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 3))};
+  const Poses to{
+      pose_at(Eigen::Vector3d(0.05, 0, 0.2), rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 3))};
   expect_safe_and_tight(world, from, to, 1e-3);
 }
 
@@ -86,23 +92,29 @@ TEST(TimeOfImpact, TumblingBoxOntoABoxAndACylinder) {
                               body_with(BoxShape{Eigen::Vector3d(0.2, 0.1, 0.15)}),
                               body_with(CylinderShape{0.1, 0.1}, true)},
                              std::nullopt);
-  const Poses from{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.05, 0, 0.4), rot_z(0.3)),
+  const Poses from{pose_at(Eigen::Vector3d::Zero()),
+                   pose_at(Eigen::Vector3d(0.05, 0, 0.4), rot_z(0.3)),
                    pose_at(Eigen::Vector3d(0.6, 0, 0))};
-  const Poses to{pose_at(Eigen::Vector3d::Zero()),
-                 pose_at(Eigen::Vector3d(0.1, 0.05, -0.1), rot(Eigen::Vector3d(1, 1, 0), 1.2) * rot_z(0.3)),
-                 pose_at(Eigen::Vector3d(0.6, 0, 0))};
+  const Poses to{
+      pose_at(Eigen::Vector3d::Zero()),
+      pose_at(Eigen::Vector3d(0.1, 0.05, -0.1), rot(Eigen::Vector3d(1, 1, 0), 1.2) * rot_z(0.3)),
+      pose_at(Eigen::Vector3d(0.6, 0, 0))};
   expect_safe_and_tight(world, from, to, 5e-4);
 }
 
 TEST(TimeOfImpact, ReturnsOneWhenNothingComesClose) {
-  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}), body_with(SphereShape{0.1})},
-                             GroundPlane{});
+  const CollisionWorld world(
+      {body_with(BoxShape{Eigen::Vector3d(0.2, 0.2, 0.2)}), body_with(SphereShape{0.1})},
+      GroundPlane{});
   const Poses from{pose_at(Eigen::Vector3d(0, 0, 0.5)), pose_at(Eigen::Vector3d(1, 0, 0.5))};
-  const Poses to{pose_at(Eigen::Vector3d(0, 0.3, 0.4), rot_z(2.0)), pose_at(Eigen::Vector3d(1, 0.3, 0.4))};
+  const Poses to{pose_at(Eigen::Vector3d(0, 0.3, 0.4), rot_z(2.0)),
+                 pose_at(Eigen::Vector3d(1, 0.3, 0.4))};
   EXPECT_EQ(world.time_of_impact(from, to, 1e-3), 1.0);
   // Sliding along the ground at a constant gap never closes the distance.
-  const Poses slide_from{pose_at(Eigen::Vector3d(0, 0, 0.1 + 2e-3)), pose_at(Eigen::Vector3d(1, 0, 0.5))};
-  const Poses slide_to{pose_at(Eigen::Vector3d(0.5, 0, 0.1 + 2e-3)), pose_at(Eigen::Vector3d(1, 0, 0.5))};
+  const Poses slide_from{pose_at(Eigen::Vector3d(0, 0, 0.1 + 2e-3)),
+                         pose_at(Eigen::Vector3d(1, 0, 0.5))};
+  const Poses slide_to{pose_at(Eigen::Vector3d(0.5, 0, 0.1 + 2e-3)),
+                       pose_at(Eigen::Vector3d(1, 0, 0.5))};
   EXPECT_EQ(world.time_of_impact(slide_from, slide_to, 1e-3), 1.0);
 }
 

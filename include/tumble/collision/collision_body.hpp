@@ -26,7 +26,9 @@ struct CollisionBody {
   double bounding_radius = 0.0;  // about the centre of mass
   std::variant<ConvexCollisionShape, StaticMesh> geometry;
 
-  const ConvexCollisionShape* convex() const { return std::get_if<ConvexCollisionShape>(&geometry); }
+  const ConvexCollisionShape* convex() const {
+    return std::get_if<ConvexCollisionShape>(&geometry);
+  }
   const StaticMesh* mesh() const { return std::get_if<StaticMesh>(&geometry); }
 };
 

@@ -70,6 +70,13 @@ ConvexCollisionShape make_triangle_collision_shape(const Eigen::Vector3d& v0,
 // lever arm that bounds how fast a rotation moves the surface.
 double bounding_radius(const ConvexCollisionShape& shape, const Eigen::Vector3d& center_of_mass);
 
+// `box` grown by `pad` on every side.
+inline Eigen::AlignedBox3d padded(Eigen::AlignedBox3d box, double pad) {
+  box.min().array() -= pad;
+  box.max().array() += pad;
+  return box;
+}
+
 // Exact world bounding box at a placement (rounding included).
 Eigen::AlignedBox3d world_bounds(const ConvexCollisionShape& shape, const Placement& placement);
 

@@ -14,7 +14,7 @@
 #include <Eigen/Geometry>
 #include <functional>
 
-#include "tumble/collision/separating_axis.hpp"
+#include "tumble/collision/separation.hpp"
 #include "tumble/energy/body_kinematics.hpp"
 
 namespace tumble {
@@ -34,8 +34,9 @@ BodyMotion body_motion(const BodyPose& from, const BodyPose& to);
 // A box containing the body over the whole step: the boxes at both ends grown by θ ρ (a point
 // at distance <= ρ from the centre of mass strays at most θ ρ from the chord of its path),
 // clipped to the centre-of-mass segment grown by ρ.
-Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from, const Eigen::AlignedBox3d& box_to,
-                                 const BodyMotion& motion, double rho);
+Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from,
+                                 const Eigen::AlignedBox3d& box_to, const BodyMotion& motion,
+                                 double rho);
 
 // Advances from s = 0 while every step is provably safe and returns the reached s in [0, t_max]:
 // t_max if the pair never comes within min_separation before it, 0 if it already is. Stops once

@@ -31,7 +31,7 @@ struct FeatureVertex {
 };
 
 struct Feature {
-  std::vector<FeatureVertex> vertices;  // polygons: counter-clockwise about `normal`
+  std::vector<FeatureVertex> vertices;               // polygons: counter-clockwise about `normal`
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // outward normal (polygons only)
 
   bool is_point() const { return vertices.size() == 1; }

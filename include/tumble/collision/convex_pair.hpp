@@ -1,16 +1,24 @@
 // The narrow phase of one pair of convex collision shapes: exact signed distance, and the
 // multi-point contact set.
 //
-// Distance. Point and segment cores (sphere, capsule) pairs in closed form. Otherwise Bullet's
-// GJK (btGjkEpaSolver2::Distance, margin-0 cores) gives the separating direction n; the facing
-// features along n (contact_feature.hpp) then give the exact closest pair in closed form
-// (feature_distance.hpp). Overlapping polytopes: separating-axis test (exact). Overlapping
-// pairs with a cylinder: Bullet's EPA (btGjkEpaSolver2::Penetration), to its tolerance. For
-// cylinders out of contact the GJK witnesses are used as they are (measured error ~1e-13 m).
+// Distance.
+//   * Point and segment cores (sphere, capsule pairs): closed form.
+//   * Otherwise Bullet's GJK (btGjkEpaSolver2::Distance on the margin-0 cores) gives the
+//     separating direction n. Its answer is checked against the separation along n (a lower
+//     bound of the distance) and GJK is rerun from other directions if it fails, because
+//     Bullet's GJK sometimes stops early. The features facing each other along n
+//     (contact_feature.hpp) then give the closest pair in closed form (feature_distance.hpp):
+//     exact to rounding for polytopes, and for a cylinder wherever the closest point is on its
+//     side or over a cap's polygon; near a cylinder's rim GJK's pair stands (observed within
+//     1e-9 of the size of the exact distance).
+//   * Overlapping polytopes (and polytopes whose GJK answer never passed its check): the
+//     separating-axis test, exact; if it finds them apart after all, every feature pair is tried.
+//   * Overlapping pairs with a cylinder: Bullet's EPA (btGjkEpaSolver2::Penetration), to its
+//     tolerance.
 //
 // Contacts. The feature contacts between the facing features (feature_contacts.hpp), plus the
-// closest pair itself when none of them is as close (vertex-vertex, vertex-edge, or edges that
-// do not cross seen along n; cylinder rims between the rim points). A point core (sphere) gives
+// closest pair itself when none of them is as close (vertex-vertex, vertex-edge, edges that do
+// not cross seen along n, a cylinder's rim between its rim points). A point core (sphere) gives
 // the closest pair only.
 #pragma once
 
@@ -18,7 +26,7 @@
 
 #include "tumble/collision/collision_shape.hpp"
 #include "tumble/collision/feature_contacts.hpp"
-#include "tumble/collision/separating_axis.hpp"
+#include "tumble/collision/separation.hpp"
 
 namespace tumble {
 

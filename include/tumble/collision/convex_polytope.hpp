@@ -20,7 +20,7 @@
 namespace tumble {
 
 struct PolytopeFace {
-  Eigen::Vector3d normal;    // outward unit normal
+  Eigen::Vector3d normal;     // outward unit normal
   std::vector<int> vertices;  // counter-clockwise seen from outside (right-hand rule about normal)
   std::vector<int> edges;     // edges[k] joins vertices[k] and vertices[k + 1] (cyclically)
 };

@@ -11,23 +11,12 @@
 #include <Eigen/Core>
 
 #include "tumble/collision/collision_shape.hpp"
+#include "tumble/collision/separation.hpp"
 
 namespace tumble {
 
-// Signed core distance (no rounding) with its normal and witnesses: distance = normal · (pa - pb)
-// where pa is on (or, for penetration, is the deepest point of) A and pb likewise for B.
-struct Separation {
-  double distance = 0.0;
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // from B to A
-  Eigen::Vector3d pa = Eigen::Vector3d::Zero();
-  Eigen::Vector3d pb = Eigen::Vector3d::Zero();
-  // The feature of B that pb is on (the face, vertex or edge that defines the axis) is active
-  // (see convex_polytope.hpp).
-  bool b_active = true;
-};
-
-// The axis of largest separation (the least overlap). Positive when the polytopes are apart
-// (then only a lower bound of the distance).
+// The axis of largest separation (the least overlap), as a core distance (no rounding).
+// Positive when the polytopes are apart (then only a lower bound of the distance).
 Separation separating_axis(const ConvexPolytope& a, const Placement& pa, const ConvexPolytope& b,
                            const Placement& pb);
 

@@ -2,7 +2,7 @@
 //   trajectory.csv  step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz   (one row per body per output step)
 //   energy.csv      step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,
 //                   newton_iterations,gradient_norm,line_search_steps,step_seconds,
-//                   contact,contacts,min_gap   (one row per step)
+//                   contact,contacts,min_gap,joint_error   (one row per step)
 //   run.json        scene, settings in force, version, status and totals
 // Each step's rows are written with one call and flushed, so a run that is stopped leaves complete
 // rows up to its last finished step. run.json is replaced atomically (write + rename).

@@ -16,6 +16,7 @@ namespace tumble {
 struct StepReport {
   NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
   int solves = 0;       // Newton solves (contact-set updates) in the step
+  int joint_iterations = 0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   double seconds = 0.0;
   double collision_seconds = 0.0;  // contact queries and time of impact
 };
@@ -28,10 +29,14 @@ struct EnergyReport {
   double contact = 0.0;  // barrier energy of the active contacts
   int contacts = 0;      // active contacts (gap below the activation distance)
   double min_gap = 0.0;  // smallest signed distance between bodies/ground (inf: none nearby)
+  double joint = 0.0;    // stored energy of the joints' PD drives, ½ k_p (q - q*)²
+  // Largest joint violation: positional residuals divided by solver.length_scale, angular
+  // residuals and hinge limits in rad, slider limits divided by solver.length_scale (0: no joints).
+  double joint_error = 0.0;
   Eigen::Vector3d linear_momentum = Eigen::Vector3d::Zero();
   Eigen::Vector3d angular_momentum = Eigen::Vector3d::Zero();  // about the world origin
 
-  double potential() const { return gravity + spring + force + contact; }
+  double potential() const { return gravity + spring + force + contact + joint; }
   double total() const { return kinetic + potential(); }
 };
 
@@ -47,6 +52,11 @@ class Simulation {
  private:
   void predict(const Poses& start);
   void gather_contacts(const Poses& poses, const Poses& start);
+  void solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter, StepReport& report);
+  double joint_error(const Poses& poses) const;
+  void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
+  void set_joint_stiffness();
+  void update_joint_multipliers(const Poses& poses);
   void update_velocities(const Poses& start, const Poses& end);
 
   World world_;

@@ -1,0 +1,426 @@
+// Joints in the Newton step: pendulum periods against theory, energy behaviour, joint error over
+// long runs, a 50-link chain, a hinge limit, a motor, a PD drive, damping, a slider and a weld,
+// and a closed-loop four-bar linkage.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "scene_fixture.hpp"
+#include "tumble/sim/simulation.hpp"
+#include "tumble/so3.hpp"
+
+namespace tumble {
+namespace {
+
+using nlohmann::json;
+
+Scene shipped_scene(const std::string& name, const SceneOverrides& overrides = {}) {
+  return load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides);
+}
+
+// K(m) = π / (2 AGM(1, √(1 - m))), the complete elliptic integral of the first kind.
+double elliptic_k(double m) {
+  double a = 1.0, b = std::sqrt(1.0 - m);
+  for (int i = 0; i < 30; ++i) {
+    const double next = 0.5 * (a + b);
+    b = std::sqrt(a * b);
+    a = next;
+  }
+  return std::numbers::pi / (2.0 * a);
+}
+
+struct RunStats {
+  double max_joint_error = 0.0;
+  double max_energy_rise = 0.0;  // largest E_{n+1} - E_n
+  long newton_iterations = 0;
+  long joint_iterations = 0;
+  long steps = 0;
+  int max_newton_per_step = 0;
+  bool converged = true;
+};
+
+// Steps the simulation, calling observe(sim) after every step.
+template <class Observe>
+RunStats run(Simulation& sim, long steps, Observe&& observe) {
+  RunStats stats;
+  double previous = sim.energies().total();
+  for (long n = 0; n < steps; ++n) {
+    const StepReport report = sim.step();
+    stats.converged = stats.converged && report.newton.converged;
+    stats.newton_iterations += report.newton.iterations;
+    stats.joint_iterations += report.joint_iterations;
+    stats.max_newton_per_step = std::max(stats.max_newton_per_step, report.newton.iterations);
+    ++stats.steps;
+    const EnergyReport e = sim.energies();
+    stats.max_joint_error = std::max(stats.max_joint_error, e.joint_error);
+    stats.max_energy_rise = std::max(stats.max_energy_rise, e.total() - previous);
+    previous = e.total();
+    observe(sim);
+  }
+  return stats;
+}
+RunStats run(Simulation& sim, long steps) {
+  return run(sim, steps, [](const Simulation&) {});
+}
+
+void print(const char* name, const RunStats& s) {
+  std::printf(
+      "%s: %ld steps, Newton %.2f/step (max %d), AL rounds %.2f/step, max joint error %.3g\n", name,
+      s.steps, static_cast<double>(s.newton_iterations) / static_cast<double>(s.steps),
+      s.max_newton_per_step, static_cast<double>(s.joint_iterations) / static_cast<double>(s.steps),
+      s.max_joint_error);
+}
+
+// The pendulum of scenes/pendulum.json released from θ0: the period from the first and third
+// zero crossings of x (T/4 and 5T/4), linearly interpolated between steps.
+double pendulum_period(double theta0, double h, RunStats* stats = nullptr) {
+  const double L = 1.0;
+  SceneOverrides overrides;
+  overrides.time_step = h;
+  overrides.steps = 0;
+  const json position = {L * std::sin(theta0), 0.0, -L * std::cos(theta0)};
+  const json anchor = {-L * std::sin(theta0), 0.0, L * std::cos(theta0)};
+  overrides.assignments = {"bodies[0].position=" + position.dump(),
+                           "joints[0].point_a=" + anchor.dump()};
+  Simulation sim(shipped_scene("pendulum.json", overrides).world);
+  std::vector<double> crossings;
+  double previous_x = sim.world().bodies[0].position.x();
+  const RunStats s = run(sim, static_cast<long>(3.2 / h), [&](const Simulation& s2) {
+    const double x = s2.world().bodies[0].position.x();
+    if ((previous_x > 0.0) != (x > 0.0) && crossings.size() < 3)
+      crossings.push_back(s2.world().time - h * x / (x - previous_x));
+    previous_x = x;
+  });
+  if (stats != nullptr) *stats = s;
+  EXPECT_TRUE(s.converged);
+  EXPECT_EQ(crossings.size(), 3u);
+  return crossings.size() == 3 ? crossings[2] - crossings[0] : 0.0;
+}
+
+// Effective length of the compound pendulum: a sphere (I = 2/5 m r²) at distance L.
+double effective_length() {
+  return (1.0 + 0.4 * 0.01 * 0.01) / 1.0;
+}
+
+TEST(Joints, PendulumSmallOscillationPeriod) {
+  RunStats stats;
+  const double T = pendulum_period(0.05, 5e-4, &stats);
+  const double theory_small = 2.0 * std::numbers::pi * std::sqrt(effective_length() / 9.81);
+  // At 0.05 rad the finite-amplitude period is longer by K: compare with the exact value and
+  // with the small-angle formula (which it matches to 0.02%).
+  const double exact =
+      4.0 * std::sqrt(effective_length() / 9.81) * elliptic_k(std::pow(std::sin(0.025), 2));
+  std::printf("small swing: T = %.6f s, exact %.6f s, 2π√(L/g) %.6f s\n", T, exact, theory_small);
+  print("pendulum 0.05 rad, h = 5e-4", stats);
+  EXPECT_NEAR(T, theory_small, 5e-3 * theory_small);
+  EXPECT_NEAR(T, exact, 1e-3 * exact);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+TEST(Joints, PendulumNinetyDegreePeriod) {
+  RunStats stats;
+  const double T = pendulum_period(0.5 * std::numbers::pi, 5e-4, &stats);
+  const double exact = 4.0 * std::sqrt(effective_length() / 9.81) * elliptic_k(0.5);  // sin²(45°)
+  std::printf("90 degree swing: T = %.6f s, theory 4√(L/g) K(1/2) = %.6f s\n", T, exact);
+  print("pendulum 90 degrees, h = 5e-4", stats);
+  EXPECT_NEAR(T, exact, 5e-3 * exact);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+// Implicit Euler never gains energy, and its loss over a fixed time is first order in h.
+TEST(Joints, PendulumEnergyLossIsFirstOrderInH) {
+  std::vector<double> losses;
+  for (double h : {4e-3, 2e-3, 1e-3}) {
+    SceneOverrides overrides;
+    overrides.time_step = h;
+    Simulation sim(shipped_scene("pendulum.json", overrides).world);
+    const double initial = sim.energies().total();
+    const RunStats stats = run(sim, std::lround(1.0 / h));
+    ASSERT_TRUE(stats.converged);
+    EXPECT_LE(stats.max_energy_rise, 1e-9 * 9.81) << "h = " << h;
+    losses.push_back(initial - sim.energies().total());
+    std::printf("h = %g: energy loss over 1 s %.6g J, max rise %.3g J\n", h, losses.back(),
+                stats.max_energy_rise);
+  }
+  for (size_t i = 0; i + 1 < losses.size(); ++i) {
+    const double ratio = losses[i] / losses[i + 1];
+    EXPECT_GT(ratio, 1.8);
+    EXPECT_LT(ratio, 2.2);
+  }
+}
+
+TEST(Joints, DoublePendulumEnergyAndJointErrorOverTwentySeconds) {
+  Simulation sim(shipped_scene("double_pendulum.json").world);
+  const double scale = std::abs(sim.energies().total()) + 1.0;
+  const RunStats stats = run(sim, 2000);
+  print("double pendulum 20 s", stats);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_LE(stats.max_energy_rise, 1e-9 * scale);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+TEST(Joints, HangingChainOfFiftyLinksConvergesWithoutDrift) {
+  Simulation sim(shipped_scene("hanging_chain_50.json").world);
+  const RunStats stats = run(sim, 200);
+  print("chain of 50, 2 s", stats);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_newton_per_step, 25);
+  // The chain hangs from the origin: the last link's anchor stays within 2.5 m of it.
+  const RigidBody& last = sim.world().bodies.back();
+  EXPECT_LE(last.position.norm(), 2.5 - 0.025 + 1e-6);
+}
+
+// Hinge angle of a body about world z (the door and the wheel start at angle 0).
+double angle_about_z(const RigidBody& body) {
+  return std::atan2(body.R0(1, 0), body.R0(0, 0));
+}
+
+TEST(Joints, DoorStopsAtItsHingeLimit) {
+  Simulation sim(shipped_scene("door_limit.json").world);
+  double max_angle = 0.0, hit_time = -1.0;
+  const RunStats stats = run(sim, 100, [&](const Simulation& s) {
+    const double angle = angle_about_z(s.world().bodies[0]);
+    max_angle = std::max(max_angle, angle);
+    if (hit_time < 0.0 && angle > 0.5 - 1e-6) hit_time = s.world().time;
+  });
+  print("door", stats);
+  std::printf("door: limit reached at t = %.3f s, max angle %.9f rad, final ω_z %.3g rad/s\n",
+              hit_time, max_angle, sim.world().bodies[0].angular_velocity.z());
+  EXPECT_TRUE(stats.converged);
+  EXPECT_LT(max_angle, 0.5 + 1e-6);
+  // Free swing at 2 rad/s reaches 0.5 rad at t = 0.25 s (implicit Euler slows it slightly).
+  EXPECT_GE(hit_time, 0.25 - 1e-9);
+  EXPECT_LE(hit_time, 0.27);
+  // The limit stops it inelastically and keeps it there.
+  EXPECT_NEAR(angle_about_z(sim.world().bodies[0]), 0.5, 1e-3);
+  EXPECT_LT(std::abs(sim.world().bodies[0].angular_velocity.z()), 1e-2);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+// The discrete rate of a wheel on a hinge through its centre of mass, I the moment about the
+// axis: each implicit-Euler step turns by the θ that makes the incremental potential
+//   (I/h²)(1 - cos θ - hω sin θ) + f(θ)
+// stationary (docs/integrators.md, the isotropic closed form), f' the joint effort term; the new
+// rate is θ/h. Without f this is tan θ = hω, the documented numerical dissipation.
+double next_rate(double omega, double h, double inertia, double effort_slope, double effort) {
+  double theta = std::atan(h * omega);
+  for (int i = 0; i < 50; ++i) {
+    const double g = inertia / (h * h) * (std::sin(theta) - h * omega * std::cos(theta)) +
+                     effort_slope * theta - effort;
+    const double dg =
+        inertia / (h * h) * (std::cos(theta) + h * omega * std::sin(theta)) + effort_slope;
+    theta -= g / dg;
+  }
+  return theta / h;
+}
+
+TEST(Joints, MotorSpinsTheWheelUpToItsTargetSpeed) {
+  Simulation sim(shipped_scene("motor_wheel.json").world);
+  const double inertia = 0.5 * 2.0 * 0.2 * 0.2, h = 0.01;  // ½ m r²
+  // Saturated (the rate is more than ε_v below the target): a constant torque τ_max = 0.2 N m.
+  double expected = 0.0;
+  for (int n = 0; n < 100; ++n) expected = next_rate(expected, h, inertia, 0.0, 0.2);
+  run(sim, 100);
+  const double at_one_second = sim.world().bodies[0].angular_velocity.z();
+  const RunStats stats = run(sim, 200);
+  const double final_speed = sim.world().bodies[0].angular_velocity.z();
+  std::printf(
+      "wheel: ω(1 s) = %.9f rad/s (discrete constant torque %.9f, τ/I t = %.6f), ω(3 s) = %.6f "
+      "rad/s\n",
+      at_one_second, expected, 0.2 / inertia, final_speed);
+  print("wheel", stats);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_NEAR(at_one_second, expected, 1e-6 * expected);
+  EXPECT_NEAR(at_one_second, 0.2 / inertia,
+              0.03 * 0.2 / inertia);  // τ/I t, up to implicit Euler's loss
+  // At the target within the motor's slip speed.
+  EXPECT_NEAR(final_speed, 10.0, 2e-3);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+// A wheel on a hinge about z, given by inline JSON with `extra` merged into the joint.
+Scene wheel_scene(const json& extra, double h, double spin) {
+  json joint = {{"type", "hinge"}, {"body_a", "world"}, {"body_b", "wheel"}};
+  joint.update(extra);
+  return testing::scene_from_json(
+      {{"time_step", h},
+       {"steps", 1},
+       {"bodies",
+        json::array({{{"name", "wheel"},
+                      {"shape", {{"type", "cylinder"}, {"radius", 0.2}, {"height", 0.05}}},
+                      {"mass", 2.0},
+                      {"angular_velocity", {0, 0, spin}}}})},
+       {"joints", json::array({joint})}});
+}
+
+// Joint damping c: the damping potential c/(2h) θ² adds the effort slope c/h to the step's
+// stationarity condition (next_rate); the decay is faster than free spin by the factor ~(1 + hc/I).
+TEST(Joints, DampingDecaysTheRateAsImplicitEuler) {
+  const double h = 0.01, c = 0.04, inertia = 0.04;
+  Simulation sim(wheel_scene({{"damping", c}}, h, 5.0).world);
+  const RunStats stats = run(sim, 100);
+  double expected = 5.0, undamped = 5.0;
+  for (int n = 0; n < 100; ++n) {
+    expected = next_rate(expected, h, inertia, c / h, 0.0);
+    undamped = next_rate(undamped, h, inertia, 0.0, 0.0);
+  }
+  std::printf("damped wheel: ω(1 s) = %.9f, discrete %.9f, undamped %.9f, exact exp %.9f\n",
+              sim.world().bodies[0].angular_velocity.z(), expected, undamped, 5.0 * std::exp(-1.0));
+  EXPECT_TRUE(stats.converged);
+  EXPECT_NEAR(sim.world().bodies[0].angular_velocity.z(), expected, 1e-6 * expected);
+  EXPECT_LT(expected, 0.5 * undamped);
+}
+
+// PD drive: a torsional spring k_p about the target; period 2π√(I/k_p) about θ* = 0.3 rad.
+TEST(Joints, DriveOscillatesAboutItsTarget) {
+  const double h = 1e-3, kp = 0.4, inertia = 0.04, target = 0.3;
+  Simulation sim(wheel_scene({{"drive", {{"target", target}, {"stiffness", kp}}}}, h, 0.0).world);
+  std::vector<double> crossings;
+  double previous = -target;
+  const RunStats stats = run(sim, 2600, [&](const Simulation& s) {
+    const double e = angle_about_z(s.world().bodies[0]) - target;
+    if ((previous > 0.0) != (e > 0.0) && crossings.size() < 3)
+      crossings.push_back(s.world().time - h * e / (e - previous));
+    previous = e;
+  });
+  ASSERT_TRUE(stats.converged);
+  ASSERT_EQ(crossings.size(), 3u);
+  const double theory = 2.0 * std::numbers::pi * std::sqrt(inertia / kp);
+  std::printf("drive: T = %.6f s, theory %.6f s\n", crossings[2] - crossings[0], theory);
+  EXPECT_NEAR(crossings[2] - crossings[0], theory, 5e-3 * theory);
+}
+
+// A box on a vertical slider falls under gravity to the slider's lower limit, without turning or
+// leaving the axis.
+TEST(Joints, SliderFallsToItsLimit) {
+  Simulation sim(testing::scene_from_json(json::parse(R"({
+    "time_step": 0.01, "steps": 1,
+    "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1}],
+    "joints": [{"type": "slider", "body_a": "world", "body_b": "box", "limit": {"lower": -0.5, "upper": 0.5}}]})"))
+                     .world);
+  const RunStats stats = run(sim, 100);
+  const RigidBody& box = sim.world().bodies[0];
+  print("slider", stats);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_NEAR(box.position.z(), -0.5, 1e-6 * 0.19);
+  EXPECT_LT(box.position.head<2>().norm(), 1e-9);
+  EXPECT_LT(so3::log(box.R0).norm(), 1e-9);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+// A weld to the world holds a box still against gravity and an applied torque.
+TEST(Joints, FixedJointHoldsAgainstForces) {
+  Simulation sim(testing::scene_from_json(json::parse(R"({
+    "time_step": 0.01, "steps": 1,
+    "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1}],
+    "forces": [{"body": "box", "torque": [0.3, -0.2, 0.5]}],
+    "joints": [{"type": "fixed", "body_a": "box", "point_a": [0.05, 0, 0]}]})"))
+                     .world);
+  const RunStats stats = run(sim, 100);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_LT(sim.world().bodies[0].position.norm(), 1e-6 * 0.19);
+  EXPECT_LT(so3::log(sim.world().bodies[0].R0).norm(), 1e-6);
+}
+
+// The crank-rocker of scenes/four_bar.json: over one crank turn the rocker sweeps between the
+// angles where crank and coupler are folded and extended, cos ∠ODB = (d² + c² - r²)/(2dc) with
+// r = b - a and b + a.
+TEST(Joints, FourBarRockerSweepsItsRange) {
+  Simulation sim(shipped_scene("four_bar.json").world);
+  const double a = 0.1, b = 0.35, c = 0.3, d = 0.4;
+  auto angle_odb = [&](double r) { return std::acos((d * d + c * c - r * r) / (2 * d * c)); };
+  const double sweep_theory = angle_odb(b + a) - angle_odb(b - a);
+  double low = 1e9, high = -1e9;
+  const RunStats stats = run(sim, 700, [&](const Simulation& s) {
+    const Eigen::Matrix3d& R = s.world().bodies[2].R0;
+    const double angle = std::atan2(-R(2, 0), R(0, 0));  // rocker direction in the x-z plane
+    low = std::min(low, angle);
+    high = std::max(high, angle);
+  });
+  print("four-bar 3.5 s", stats);
+  std::printf("four-bar: rocker sweep %.6f rad, theory %.6f rad\n", high - low, sweep_theory);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_NEAR(high - low, sweep_theory, 2e-3);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
+// Slider drive along world x (frame_a turns z onto x) and a slider motor: the period
+// 2π√(m/k) of the drive, the motor's bounded force.
+TEST(Joints, SliderDriveAndMotor) {
+  const double h = 1e-3;
+  auto slider = [&](const json& extra) {
+    json joint = {{"type", "slider"},
+                  {"body_a", "world"},
+                  {"body_b", "box"},
+                  {"frame_a", {{"axis", {0, 1, 0}}, {"angle", std::numbers::pi / 2}}}};
+    joint.update(extra);
+    return testing::scene_from_json(
+        {{"time_step", h},
+         {"steps", 1},
+         {"bodies", json::array({{{"name", "box"},
+                                  {"shape", {{"type", "box"}, {"size", {0.1, 0.1, 0.1}}}},
+                                  {"mass", 1.0}}})},
+         {"joints", json::array({joint})}});
+  };
+  Simulation drive(slider({{"drive", {{"target", 0.1}, {"stiffness", 50.0}}}}).world);
+  std::vector<double> crossings;
+  double previous = -0.1;
+  run(drive, 2000, [&](const Simulation& s) {
+    const double e = s.world().bodies[0].position.x() - 0.1;
+    if ((previous > 0.0) != (e > 0.0) && crossings.size() < 3)
+      crossings.push_back(s.world().time - h * e / (e - previous));
+    previous = e;
+  });
+  ASSERT_EQ(crossings.size(), 3u);
+  const double theory = 2.0 * std::numbers::pi * std::sqrt(1.0 / 50.0);
+  EXPECT_NEAR(crossings[2] - crossings[0], theory, 5e-3 * theory);
+  EXPECT_LT(std::abs(drive.world().bodies[0].position.z()), 1e-6 * 0.1);  // held against gravity
+  // A motor with F = 2 N accelerates the 1 kg box at 2 m/s² towards 1 m/s.
+  Simulation motor(slider({{"motor", {{"speed", 1.0}, {"max_force", 2.0}}}}).world);
+  const RunStats stats = run(motor, 250);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_NEAR(motor.world().bodies[0].velocity.x(), 0.5, 1e-3);
+  run(motor, 500);
+  EXPECT_NEAR(motor.world().bodies[0].velocity.x(), 1.0, 2e-3);
+}
+
+// Scene errors name the joint key.
+TEST(Joints, SceneErrors) {
+  auto error_of = [](const json& joint) {
+    try {
+      testing::scene_from_json(
+          {{"bodies",
+            json::array({{{"name", "b"}, {"shape", {{"type", "sphere"}, {"radius", 0.1}}}}})},
+           {"joints", json::array({joint})}});
+    } catch (const SceneError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of({{"type", "ball"}, {"body_a", "b"}, {"limit", {{"lower", 0}, {"upper", 1}}}})
+                .find("joints[0].limit: only a hinge"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of({{"type", "hinge"}, {"body_a", "b"}, {"limit", {{"lower", 0.2}, {"upper", 1}}}})
+          .find("within the limit"),
+      std::string::npos);
+  EXPECT_NE(error_of({{"type", "hinge"}, {"body_a", "b"}, {"motor", {{"max_force", 1}}}})
+                .find("joints[0].motor.max_force: unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"type", "slider"}, {"body_a", "b"}, {"drive", {{"target", 1}}}})
+                .find("joints[0].drive.stiffness: missing"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of({{"type", "hinge"}, {"body_a", "b"}, {"body_b", "b"}}).find("two different bodies"),
+      std::string::npos);
+  EXPECT_NE(error_of({{"type", "weld"}, {"body_a", "b"}}).find("joints[0].type: expected one of"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"type", "ball"}, {"body_a", "b"}, {"damping", 1}})
+                .find("joints[0].damping: only a hinge"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace tumble

@@ -1,0 +1,84 @@
+// A pile of N boxes (0.2 m, in layers 1 cm apart, slightly rotated) dropped on the ground at
+// h = 1/60 s: steps per second, Newton iterations and solves per step, and the time split
+// between collision detection (contact queries, time of impact), assembly, factorisation, solve
+// and line search. The first steps are measured, while the layers land and settle.
+//
+//   build/tools/bench/bench_pile --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "tumble/body/mass_properties.hpp"
+#include "tumble/sim/simulation.hpp"
+#include "tumble/so3.hpp"
+
+namespace {
+
+tumble::World box_pile(int bodies) {
+  tumble::World world;
+  world.gravity = Eigen::Vector3d(0, 0, -9.81);
+  world.ground = tumble::GroundPlane{};
+  world.settings.time_step = 1.0 / 60.0;
+  const Eigen::Vector3d size(0.2, 0.2, 0.2);
+  const tumble::MassProperties box = tumble::box_mass_properties(size, 1000.0);
+  const int side = std::max(1, static_cast<int>(std::sqrt(bodies / 10.0)));  // about 10 layers
+  for (int i = 0; i < bodies; ++i) {
+    const int layer = i / (side * side);
+    const int in_layer = i % (side * side);
+    tumble::RigidBody body;
+    body.name = "box" + std::to_string(i);
+    body.shape = tumble::BoxShape{size};
+    body.mass = box.mass;
+    body.second_moment = box.second_moment;
+    body.inertia = box.inertia;
+    // Columns 0.3 m apart (a 0.2 m box turned about z needs up to 0.283 m); each layer shifted
+    // and turned a little so the boxes land on edges and corners.
+    body.position = Eigen::Vector3d(0.3 * (in_layer % side) + 0.05 * (layer % 2),
+                                    0.3 * (in_layer / side) + 0.03 * (layer % 3), 0.101 + 0.201 * layer);
+    body.R0 = tumble::so3::exp(Eigen::Vector3d(0.0, 0.0, 0.2 * layer));
+    world.bodies.push_back(body);
+  }
+  tumble::add_gravity_terms(world);
+  world.settings.newton.length_scale = 0.17;
+  return world;
+}
+
+void BM_BoxPile(benchmark::State& state) {
+  const int bodies = static_cast<int>(state.range(0));
+  const int steps = bodies >= 5000 ? 3 : bodies >= 1000 ? 10 : 60;
+  long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0;
+  double collision = 0.0;
+  tumble::NewtonTimings timings;
+  for (auto _ : state) {
+    state.PauseTiming();
+    tumble::Simulation sim(box_pile(bodies));
+    state.ResumeTiming();
+    for (int n = 0; n < steps; ++n) {
+      const tumble::StepReport report = sim.step();
+      iterations += report.newton.iterations;
+      solves += report.solves;
+      nonconverged += report.newton.converged ? 0 : 1;
+      collision += report.collision_seconds;
+      timings.assembly += report.newton.timings.assembly;
+      timings.factorization += report.newton.timings.factorization;
+      timings.solve += report.newton.timings.solve;
+      timings.line_search += report.newton.timings.line_search;
+    }
+    total_steps += steps;
+  }
+  const double per_step = 1e3 / static_cast<double>(total_steps);  // ms per step
+  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
+  state.counters["newton_per_step"] = static_cast<double>(iterations) / static_cast<double>(total_steps);
+  state.counters["solves_per_step"] = static_cast<double>(solves) / static_cast<double>(total_steps);
+  state.counters["collision_ms"] = collision * per_step;
+  state.counters["assembly_ms"] = timings.assembly * per_step;
+  state.counters["factor_ms"] = timings.factorization * per_step;
+  state.counters["solve_ms"] = timings.solve * per_step;
+  state.counters["line_search_ms"] = timings.line_search * per_step;
+  state.counters["nonconverged"] = static_cast<double>(nonconverged);
+}
+BENCHMARK(BM_BoxPile)->Arg(100)->Arg(1000)->Arg(5000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();

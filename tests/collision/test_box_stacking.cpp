@@ -35,6 +35,10 @@ struct StackCase {
   double gap;
 };
 
+void PrintTo(const StackCase& k, std::ostream* os) {
+  *os << k.name;
+}
+
 class BoxOnBox : public ::testing::TestWithParam<StackCase> {};
 
 TEST_P(BoxOnBox, ContactsAreTheOverlapCorners) {

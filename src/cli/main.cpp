@@ -24,7 +24,9 @@ constexpr int kExitBadInput = 2;
 constexpr int kExitNotConverged = 3;
 
 volatile std::sig_atomic_t g_stop_signal = 0;
-extern "C" void on_stop_signal(int signal) { g_stop_signal = signal; }
+extern "C" void on_stop_signal(int signal) {
+  g_stop_signal = signal;
+}
 
 struct RunOptions {
   std::string scene;
@@ -40,18 +42,20 @@ void print_body_table(const tumble::Scene& scene) {
   for (const tumble::RigidBody& body : scene.world.bodies) {
     const Eigen::Vector3d& c = body.center_of_mass;
     const Eigen::Matrix3d& I = body.inertia;
-    std::printf("  %-16s %-6s mass %.6g kg  com (%.6g, %.6g, %.6g) m  inertia about com "
-                "[%.6g %.6g %.6g; %.6g %.6g %.6g; %.6g %.6g %.6g] kg m^2\n",
-                body.name.c_str(), body.fixed ? "fixed" : "free", body.mass, c.x(), c.y(), c.z(),
-                I(0, 0), I(0, 1), I(0, 2), I(1, 0), I(1, 1), I(1, 2), I(2, 0), I(2, 1), I(2, 2));
+    std::printf(
+        "  %-16s %-6s mass %.6g kg  com (%.6g, %.6g, %.6g) m  inertia about com "
+        "[%.6g %.6g %.6g; %.6g %.6g %.6g; %.6g %.6g %.6g] kg m^2\n",
+        body.name.c_str(), body.fixed ? "fixed" : "free", body.mass, c.x(), c.y(), c.z(), I(0, 0),
+        I(0, 1), I(0, 2), I(1, 0), I(1, 1), I(1, 2), I(2, 0), I(2, 1), I(2, 2));
   }
 }
 
 int run(const RunOptions& options) {
   tumble::Scene scene = tumble::load_scene(options.scene, options.overrides);
   const std::filesystem::path directory =
-      options.output.empty() ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
-                             : std::filesystem::path(options.output);
+      options.output.empty()
+          ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
+          : std::filesystem::path(options.output);
   const long steps = scene.steps;
   const long output_every = scene.output_every;
   const tumble::FailurePolicy on_failure = scene.world.settings.on_failure;
@@ -63,7 +67,9 @@ int run(const RunOptions& options) {
   const bool progress = isatty(STDERR_FILENO) != 0;
   const auto start = std::chrono::steady_clock::now();
   tumble::RunTotals totals;
-  auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  auto wall = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
 
   writer.write_summary("running", totals, simulation.symbolic_analyses());
   writer.write_step(simulation, tumble::StepReport{}, true);
@@ -89,7 +95,8 @@ int run(const RunOptions& options) {
       std::fprintf(stderr,
                    "tumble: step %ld (t = %.6g s) did not converge: %d Newton iterations, "
                    "|gradient| = %.3g, last scaled step %.3g\n",
-                   step, simulation.world().time, report.newton.iterations, report.newton.gradient_norm,
+                   step, simulation.world().time, report.newton.iterations,
+                   report.newton.gradient_norm,
                    report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back());
       if (on_failure == tumble::FailurePolicy::stop) {
         totals.wall_seconds = wall();
@@ -112,9 +119,11 @@ int run(const RunOptions& options) {
   if (progress) std::fprintf(stderr, "\n");
   totals.wall_seconds = wall();
   writer.write_summary("completed", totals, simulation.symbolic_analyses());
-  std::fprintf(stderr, "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged); output in %s\n",
-               totals.steps, totals.wall_seconds, totals.newton_iterations, totals.nonconverged_steps,
-               directory.c_str());
+  std::fprintf(
+      stderr,
+      "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged); output in %s\n",
+      totals.steps, totals.wall_seconds, totals.newton_iterations, totals.nonconverged_steps,
+      directory.c_str());
   return 0;
 }
 
@@ -126,22 +135,29 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   RunOptions options;
-  CLI::App* run_command = app.add_subcommand("run", "Simulate a scene headless and write CSV output");
+  CLI::App* run_command =
+      app.add_subcommand("run", "Simulate a scene headless and write CSV output");
   run_command->add_option("scene", options.scene, "Scene file (JSON)")->required();
-  run_command->add_option("-o,--output", options.output, "Output directory (default: out/<scene name>)");
-  auto* steps = run_command->add_option("--steps", options.overrides.steps, "Number of steps (overrides the scene)");
-  auto* duration = run_command->add_option("--duration", options.overrides.duration, "Simulated time in s (overrides the scene)");
+  run_command->add_option("-o,--output", options.output,
+                          "Output directory (default: out/<scene name>)");
+  auto* steps = run_command->add_option("--steps", options.overrides.steps,
+                                        "Number of steps (overrides the scene)");
+  auto* duration = run_command->add_option("--duration", options.overrides.duration,
+                                           "Simulated time in s (overrides the scene)");
   steps->excludes(duration);
-  run_command->add_option("--dt", options.overrides.time_step, "Time step in s (overrides time_step)");
+  run_command->add_option("--dt", options.overrides.time_step,
+                          "Time step in s (overrides time_step)");
   // One value per --set (repeat the option for more), so `--set k=v SCENE` keeps SCENE positional.
   run_command
-      ->add_option("--set", options.overrides.assignments,
-                   "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2")
+      ->add_option(
+          "--set", options.overrides.assignments,
+          "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2")
       ->allow_extra_args(false);
 
   std::string check_scene;
   std::vector<std::string> check_assignments;
-  CLI::App* check_command = app.add_subcommand("check", "Validate a scene and print its bodies with mass properties");
+  CLI::App* check_command =
+      app.add_subcommand("check", "Validate a scene and print its bodies with mass properties");
   check_command->add_option("scene", check_scene, "Scene file (JSON)")->required();
   check_command->add_option("--set", check_assignments, "Override a scene key: path=value")
       ->allow_extra_args(false);

@@ -22,8 +22,10 @@ PointKinematics point_kinematics(const BodyPose& pose, const Eigen::Vector3d& r)
 RotationKinematics rotation_kinematics(const BodyPose& pose) {
   RotationKinematics k;
   const bool identity = pose.at_identity();
-  const so3::Mat3Array dexp = identity ? so3::exp_gradient_at_identity() : so3::exp_gradient(pose.omega);
-  const so3::Mat3Grid d2exp = identity ? so3::exp_hessian_at_identity() : so3::exp_hessian(pose.omega);
+  const so3::Mat3Array dexp =
+      identity ? so3::exp_gradient_at_identity() : so3::exp_gradient(pose.omega);
+  const so3::Mat3Grid d2exp =
+      identity ? so3::exp_hessian_at_identity() : so3::exp_hessian(pose.omega);
   k.rotation = identity ? pose.R0 : Eigen::Matrix3d(so3::exp(pose.omega) * pose.R0);
   for (int j = 0; j < 3; ++j) {
     k.gradient[j] = dexp[j] * pose.R0;

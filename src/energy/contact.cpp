@@ -59,16 +59,17 @@ double friction_potential(double y, double eps) {
 double ContactTerm::value(const Poses& poses) const {
   double v = log_barrier(gap(poses), barrier);
   if (friction_coefficient > 0.0 && normal_force > 0.0)
-    v += friction_coefficient * normal_force * friction_potential(slip(*this, poses).norm(), slip_distance);
+    v += friction_coefficient * normal_force *
+         friction_potential(slip(*this, poses).norm(), slip_distance);
   return v;
 }
 
 TermDerivatives ContactTerm::derivatives(const Poses& poses, HessianKind kind) const {
   // Barrier: a function of d = p_a - p_b through n·d, convex in d (b'' > 0 below d̂).
   const double d = gap(poses);
-  TermDerivatives out = point_pair_derivatives(poses, a, b, log_barrier_derivative(d, barrier) * normal,
-                                               log_barrier_second_derivative(d, barrier) * normal * normal.transpose(),
-                                               kind);
+  TermDerivatives out = point_pair_derivatives(
+      poses, a, b, log_barrier_derivative(d, barrier) * normal,
+      log_barrier_second_derivative(d, barrier) * normal * normal.transpose(), kind);
   if (friction_coefficient <= 0.0 || normal_force <= 0.0) return out;
 
   // Friction: D(u) = μλ f0(|u|), u = Tᵀ(s - s_t). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
@@ -90,13 +91,14 @@ TermDerivatives ContactTerm::derivatives(const Poses& poses, HessianKind kind) c
     g_u = scale * direction;
     H_u = scale / y * (Eigen::Matrix2d::Identity() - direction * direction.transpose());
   }
-  const TermDerivatives friction = point_pair_derivatives(poses, friction_a, friction_b, tangent * g_u,
-                                                          tangent * H_u * tangent.transpose(), kind);
+  const TermDerivatives friction = point_pair_derivatives(
+      poses, friction_a, friction_b, tangent * g_u, tangent * H_u * tangent.transpose(), kind);
   // Both parts act on the same pair of bodies, in the same slots.
   out.gradient += friction.gradient;
   out.hessian += friction.hessian;
   for (int s = 0; s < 2; ++s)
-    if (out.bodies[static_cast<size_t>(s)] == kWorld) out.bodies[static_cast<size_t>(s)] = friction.bodies[static_cast<size_t>(s)];
+    if (out.bodies[static_cast<size_t>(s)] == kWorld)
+      out.bodies[static_cast<size_t>(s)] = friction.bodies[static_cast<size_t>(s)];
   return out;
 }
 

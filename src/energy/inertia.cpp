@@ -8,8 +8,9 @@ double InertiaTerm::value(const Poses& poses) const {
   const BodyPose& pose = poses[static_cast<size_t>(body)];
   const double inv_h2 = 1.0 / (time_step * time_step);
   const Eigen::Matrix3d dR = pose.rotation() - predicted_rotation;
-  return 0.5 * inv_h2 * (mass * (pose.x - predicted_position).squaredNorm() +
-                         (dR * second_moment * dR.transpose()).trace());
+  return 0.5 * inv_h2 *
+         (mass * (pose.x - predicted_position).squaredNorm() +
+          (dR * second_moment * dR.transpose()).trace());
 }
 
 TermDerivatives InertiaTerm::derivatives(const Poses& poses, HessianKind kind) const {

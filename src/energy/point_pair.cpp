@@ -30,7 +30,8 @@ TermDerivatives point_pair_derivatives(const Poses& poses, const PointAttachment
     Eigen::Matrix3d geometric = Eigen::Matrix3d::Zero();
     for (int i = 0; i < 3; ++i) geometric += sign * g[i] * k.hessian[static_cast<size_t>(i)];
     geometric = 0.5 * (geometric + geometric.transpose());
-    out.hessian.block<3, 3>(6 * side + 3, 6 * side + 3) = project ? project_psd<3>(geometric) : geometric;
+    out.hessian.block<3, 3>(6 * side + 3, 6 * side + 3) =
+        project ? project_psd<3>(geometric) : geometric;
   }
   out.gradient = J.transpose() * g;
   // The two non-convex pieces are projected separately, each as a small 3x3 matrix: the

@@ -25,7 +25,8 @@ void append(std::string& out, double value) {
 
 void write_all(std::FILE* file, const std::string& text, const char* name) {
   if (std::fwrite(text.data(), 1, text.size(), file) != text.size() || std::fflush(file) != 0)
-    throw std::runtime_error(std::string("cannot write ") + name + " (" + std::strerror(errno) + ")");
+    throw std::runtime_error(std::string("cannot write ") + name + " (" + std::strerror(errno) +
+                             ")");
 }
 
 }  // namespace
@@ -34,14 +35,16 @@ OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& 
     : directory_(directory) {
   std::error_code error;
   std::filesystem::create_directories(directory_, error);
-  if (error) throw std::runtime_error(directory_.string() + ": cannot create (" + error.message() + ")");
+  if (error)
+    throw std::runtime_error(directory_.string() + ": cannot create (" + error.message() + ")");
   scene_info_ = {{"scene", scene.path}, {"version", TUMBLE_VERSION}, {"settings", scene.settings}};
   trajectory_ = open_for_writing(directory_ / "trajectory.csv");
   energy_ = open_for_writing(directory_ / "energy.csv");
   write_all(trajectory_, "step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n", "trajectory.csv");
   write_all(energy_,
             "step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,"
-            "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_gap,joint_error\n",
+            "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_"
+            "gap,joint_error\n",
             "energy.csv");
 }
 
@@ -50,7 +53,8 @@ OutputWriter::~OutputWriter() {
   if (energy_ != nullptr) std::fclose(energy_);
 }
 
-void OutputWriter::write_step(const Simulation& simulation, const StepReport& report, bool trajectory_row) {
+void OutputWriter::write_step(const Simulation& simulation, const StepReport& report,
+                              bool trajectory_row) {
   const World& world = simulation.world();
   const std::string prefix = std::to_string(world.step);
   if (trajectory_row) {
@@ -60,7 +64,8 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
       const Eigen::Matrix3d R = body.R0;
       const Eigen::Vector3d com_offset = R * body.center_of_mass;
       const Eigen::Vector3d origin = body.position - com_offset;
-      const Eigen::Vector3d origin_velocity = body.velocity - body.angular_velocity.cross(com_offset);
+      const Eigen::Vector3d origin_velocity =
+          body.velocity - body.angular_velocity.cross(com_offset);
       Eigen::Quaterniond q(R);
       q.normalize();
       if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // canonical sign: w >= 0
@@ -68,9 +73,10 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
       append(buffer_, world.time);
       buffer_ += ",";
       buffer_ += body.name;
-      for (double v : {origin.x(), origin.y(), origin.z(), q.w(), q.x(), q.y(), q.z(), origin_velocity.x(),
-                       origin_velocity.y(), origin_velocity.z(), body.angular_velocity.x(),
-                       body.angular_velocity.y(), body.angular_velocity.z()})
+      for (double v :
+           {origin.x(), origin.y(), origin.z(), q.w(), q.x(), q.y(), q.z(), origin_velocity.x(),
+            origin_velocity.y(), origin_velocity.z(), body.angular_velocity.x(),
+            body.angular_velocity.y(), body.angular_velocity.z()})
         append(buffer_, v);
       buffer_ += "\n";
     }

@@ -2,11 +2,11 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <cerrno>
-#include <cstring>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -63,14 +63,16 @@ class Reader {
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw SceneError(file_ + ": " + (path.empty() ? std::string("(top level)") : path) + ": " + what);
+    throw SceneError(file_ + ": " + (path.empty() ? std::string("(top level)") : path) + ": " +
+                     what);
   }
 
   void expect_object(const json& node, const std::string& path) const {
     if (!node.is_object()) fail(path, "expected an object, got " + describe(node));
   }
 
-  void check_keys(const json& node, const std::string& path, const std::vector<std::string>& allowed) const {
+  void check_keys(const json& node, const std::string& path,
+                  const std::vector<std::string>& allowed) const {
     expect_object(node, path);
     for (const auto& [key, value] : node.items()) {
       if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
@@ -91,50 +93,62 @@ class Reader {
   }
 
   double number(const json& node, const std::string& path, const std::string& unit) const {
-    if (!node.is_number()) fail(path, "expected a number" + unit_text(unit) + ", got " + describe(node));
+    if (!node.is_number())
+      fail(path, "expected a number" + unit_text(unit) + ", got " + describe(node));
     const double value = node.get<double>();
     if (!std::isfinite(value)) fail(path, "expected a finite number" + unit_text(unit));
     return value;
   }
   double positive(const json& node, const std::string& path, const std::string& unit) const {
     const double value = number(node, path, unit);
-    if (!(value > 0.0)) fail(path, "expected a positive number" + unit_text(unit) + ", got " + describe(node));
+    if (!(value > 0.0))
+      fail(path, "expected a positive number" + unit_text(unit) + ", got " + describe(node));
     return value;
   }
   double non_negative(const json& node, const std::string& path, const std::string& unit) const {
     const double value = number(node, path, unit);
-    if (value < 0.0) fail(path, "expected a non-negative number" + unit_text(unit) + ", got " + describe(node));
+    if (value < 0.0)
+      fail(path, "expected a non-negative number" + unit_text(unit) + ", got " + describe(node));
     return value;
   }
   long integer(const json& node, const std::string& path, long minimum,
                long maximum = std::numeric_limits<long>::max()) const {
-    const bool integral = node.is_number_integer() ||
-                          (node.is_number_float() && std::isfinite(node.get<double>()) &&
-                           std::floor(node.get<double>()) == node.get<double>() &&
-                           std::abs(node.get<double>()) < 1e15);
-    if (!integral) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
-    const long value = node.is_number_integer() ? node.get<long>() : static_cast<long>(node.get<double>());
-    if (value < minimum) fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
-    if (value > maximum) fail(path, "expected an integer <= " + std::to_string(maximum) + ", got " + describe(node));
+    const bool integral =
+        node.is_number_integer() || (node.is_number_float() && std::isfinite(node.get<double>()) &&
+                                     std::floor(node.get<double>()) == node.get<double>() &&
+                                     std::abs(node.get<double>()) < 1e15);
+    if (!integral)
+      fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
+    const long value =
+        node.is_number_integer() ? node.get<long>() : static_cast<long>(node.get<double>());
+    if (value < minimum)
+      fail(path, "expected an integer >= " + std::to_string(minimum) + ", got " + describe(node));
+    if (value > maximum)
+      fail(path, "expected an integer <= " + std::to_string(maximum) + ", got " + describe(node));
     return value;
   }
-  Eigen::Vector3d vector3(const json& node, const std::string& path, const std::string& unit) const {
+  Eigen::Vector3d vector3(const json& node, const std::string& path,
+                          const std::string& unit) const {
     if (!node.is_array() || node.size() != 3)
       fail(path, "expected an array of 3 numbers" + unit_text(unit) + ", got " + describe(node));
     Eigen::Vector3d v;
-    for (size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = number(node[i], element_path(path, i), unit);
+    for (size_t i = 0; i < 3; ++i)
+      v[static_cast<Eigen::Index>(i)] = number(node[i], element_path(path, i), unit);
     return v;
   }
-  Eigen::Vector3d positive_vector3(const json& node, const std::string& path, const std::string& unit) const {
+  Eigen::Vector3d positive_vector3(const json& node, const std::string& path,
+                                   const std::string& unit) const {
     const Eigen::Vector3d v = vector3(node, path, unit);
-    if (!(v.minCoeff() > 0.0)) fail(path, "expected 3 positive numbers" + unit_text(unit) + ", got " + describe(node));
+    if (!(v.minCoeff() > 0.0))
+      fail(path, "expected 3 positive numbers" + unit_text(unit) + ", got " + describe(node));
     return v;
   }
   std::string string(const json& node, const std::string& path) const {
     if (!node.is_string()) fail(path, "expected a string, got " + describe(node));
     return node.get<std::string>();
   }
-  std::string choice(const json& node, const std::string& path, const std::vector<std::string>& options) const {
+  std::string choice(const json& node, const std::string& path,
+                     const std::vector<std::string>& options) const {
     const std::string value = node.is_string() ? node.get<std::string>() : std::string();
     if (!node.is_string() || std::find(options.begin(), options.end(), value) == options.end())
       fail(path, "expected one of " + join(options) + ", got " + describe(node));
@@ -152,7 +166,9 @@ class Reader {
   const std::string& file() const { return file_; }
 
  private:
-  static std::string unit_text(const std::string& unit) { return unit.empty() ? "" : " (" + unit + ")"; }
+  static std::string unit_text(const std::string& unit) {
+    return unit.empty() ? "" : " (" + unit + ")";
+  }
   static std::string join(const std::vector<std::string>& words) {
     std::string text;
     for (const std::string& w : words) text += (text.empty() ? "\"" : ", \"") + w + "\"";
@@ -173,14 +189,16 @@ Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const s
   const bool axis_angle = node.contains("axis") || node.contains("angle");
   const bool rotation_vector = node.contains("rotation_vector");
   if (int(quaternion) + int(axis_angle) + int(rotation_vector) != 1)
-    reader.fail(path, "expected exactly one of \"quaternion\", \"axis\"+\"angle\", \"rotation_vector\"");
+    reader.fail(path,
+                "expected exactly one of \"quaternion\", \"axis\"+\"angle\", \"rotation_vector\"");
   if (quaternion) {
     const json& q = node["quaternion"];
     const std::string qpath = child_path(path, "quaternion");
     if (!q.is_array() || q.size() != 4)
       reader.fail(qpath, "expected an array of 4 numbers [w, x, y, z], got " + describe(q));
     Eigen::Vector4d wxyz;
-    for (size_t i = 0; i < 4; ++i) wxyz[static_cast<Eigen::Index>(i)] = reader.number(q[i], element_path(qpath, i), "");
+    for (size_t i = 0; i < 4; ++i)
+      wxyz[static_cast<Eigen::Index>(i)] = reader.number(q[i], element_path(qpath, i), "");
     if (!(wxyz.stableNorm() > 1e-12)) reader.fail(qpath, "expected a non-zero quaternion");
     wxyz.stableNormalize();
     return Eigen::Quaterniond(wxyz[0], wxyz[1], wxyz[2], wxyz[3]).toRotationMatrix();
@@ -194,7 +212,8 @@ Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const s
     const double angle = reader.number(node["angle"], child_path(path, "angle"), "rad");
     return so3::exp(angle * axis.stableNormalized());
   }
-  return so3::exp(reader.vector3(node["rotation_vector"], child_path(path, "rotation_vector"), "rad"));
+  return so3::exp(
+      reader.vector3(node["rotation_vector"], child_path(path, "rotation_vector"), "rad"));
 }
 
 struct ShapeMass {
@@ -205,11 +224,14 @@ struct ShapeMass {
 ShapeMass read_shape(const Reader& reader, const json& node, const std::string& path,
                      const std::filesystem::path& scene_directory) {
   reader.expect_object(node, path);
-  if (!node.contains("type")) reader.fail(child_path(path, "type"), "missing (expected the shape type)");
-  const std::string type = reader.choice(node["type"], child_path(path, "type"),
-                                         {"sphere", "box", "capsule", "cylinder", "convex_hull", "mesh"});
+  if (!node.contains("type"))
+    reader.fail(child_path(path, "type"), "missing (expected the shape type)");
+  const std::string type =
+      reader.choice(node["type"], child_path(path, "type"),
+                    {"sphere", "box", "capsule", "cylinder", "convex_hull", "mesh"});
   auto required = [&](const std::string& key) -> const json& {
-    if (!node.contains(key)) reader.fail(child_path(path, key), "missing (required for a " + type + ")");
+    if (!node.contains(key))
+      reader.fail(child_path(path, key), "missing (required for a " + type + ")");
     return node[key];
   };
   if (type == "sphere") {
@@ -219,7 +241,8 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   }
   if (type == "box") {
     reader.check_keys(node, path, {"type", "size"});
-    const Eigen::Vector3d size = reader.positive_vector3(required("size"), child_path(path, "size"), "m");
+    const Eigen::Vector3d size =
+        reader.positive_vector3(required("size"), child_path(path, "size"), "m");
     return {BoxShape{size}, box_mass_properties(size, 1.0)};
   }
   if (type == "capsule") {
@@ -266,14 +289,16 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
 
 using Materials = std::map<std::string, double>;  // name -> friction coefficient
 
-double read_material(const Reader& reader, json& node, const std::string& key, const std::string& path,
-                     const Materials& materials) {
+double read_material(const Reader& reader, json& node, const std::string& key,
+                     const std::string& path, const Materials& materials) {
   const std::string name = reader.string(with_default(node, key, "default"), child_path(path, key));
   const auto found = materials.find(name);
   if (found == materials.end()) {
     std::string known;
-    for (const auto& [material, friction] : materials) known += (known.empty() ? "" : ", ") + material;
-    reader.fail(child_path(path, key), "expected the name of a material (" + known + "), got " + in_quotes(name));
+    for (const auto& [material, friction] : materials)
+      known += (known.empty() ? "" : ", ") + material;
+    reader.fail(child_path(path, key),
+                "expected the name of a material (" + known + "), got " + in_quotes(name));
   }
   return found->second;
 }
@@ -285,7 +310,8 @@ Materials read_materials(const Reader& reader, json& root) {
   for (auto& [name, material] : node.items()) {
     const std::string path = child_path("materials", name);
     reader.check_keys(material, path, {"friction"});
-    materials[name] = reader.non_negative(with_default(material, "friction", 0.5), child_path(path, "friction"), "");
+    materials[name] = reader.non_negative(with_default(material, "friction", 0.5),
+                                          child_path(path, "friction"), "");
   }
   return materials;
 }
@@ -296,10 +322,12 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
                     {"name", "shape", "density", "mass", "position", "orientation", "velocity",
                      "angular_velocity", "fixed", "material"});
   RigidBody body;
-  if (!node.contains("name")) reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
+  if (!node.contains("name"))
+    reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
   body.name = reader.string(node["name"], child_path(path, "name"));
   if (body.name.empty() || body.name == "world")
-    reader.fail(child_path(path, "name"), "expected a non-empty name other than \"world\" (reserved)");
+    reader.fail(child_path(path, "name"),
+                "expected a non-empty name other than \"world\" (reserved)");
   // The name is a field of trajectory.csv: no separators, quotes or control characters.
   if (std::any_of(body.name.begin(), body.name.end(), [](char c) {
         return c == ',' || c == '"' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
@@ -307,7 +335,8 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
     reader.fail(child_path(path, "name"),
                 "expected a name without commas, double quotes or control characters, got " +
                     in_quotes(body.name));
-  if (!node.contains("shape")) reader.fail(child_path(path, "shape"), "missing (expected a shape object)");
+  if (!node.contains("shape"))
+    reader.fail(child_path(path, "shape"), "missing (expected a shape object)");
   ShapeMass shape = read_shape(reader, node["shape"], child_path(path, "shape"), scene_directory);
   body.shape = std::move(shape.shape);
 
@@ -317,7 +346,8 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
   if (node.contains("mass")) {
     props = with_mass(shape.unit, reader.positive(node["mass"], child_path(path, "mass"), "kg"));
   } else {
-    const double density = reader.positive(with_default(node, "density", 1000.0), child_path(path, "density"), "kg/m^3");
+    const double density = reader.positive(with_default(node, "density", 1000.0),
+                                           child_path(path, "density"), "kg/m^3");
     props = with_mass(shape.unit, density * shape.unit.mass);
   }
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
@@ -327,14 +357,16 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
   body.second_moment = props.second_moment;
   body.inertia = props.inertia;
 
-  const Eigen::Vector3d origin = reader.vector3(with_default(node, "position", json::array({0, 0, 0})),
-                                                child_path(path, "position"), "m");
-  body.R0 = read_orientation(reader, with_default(node, "orientation", {{"rotation_vector", {0, 0, 0}}}),
-                             child_path(path, "orientation"));
+  const Eigen::Vector3d origin = reader.vector3(
+      with_default(node, "position", json::array({0, 0, 0})), child_path(path, "position"), "m");
+  body.R0 =
+      read_orientation(reader, with_default(node, "orientation", {{"rotation_vector", {0, 0, 0}}}),
+                       child_path(path, "orientation"));
   const Eigen::Vector3d origin_velocity = reader.vector3(
       with_default(node, "velocity", json::array({0, 0, 0})), child_path(path, "velocity"), "m/s");
-  body.angular_velocity = reader.vector3(with_default(node, "angular_velocity", json::array({0, 0, 0})),
-                                         child_path(path, "angular_velocity"), "rad/s");
+  body.angular_velocity =
+      reader.vector3(with_default(node, "angular_velocity", json::array({0, 0, 0})),
+                     child_path(path, "angular_velocity"), "rad/s");
   if (body.fixed && (!origin_velocity.isZero(0.0) || !body.angular_velocity.isZero(0.0)))
     reader.fail(path, "a fixed body cannot have a velocity or angular_velocity");
   // The scene gives the shape origin and its velocity; the state is the centre of mass.
@@ -356,12 +388,14 @@ PointAttachment read_attachment(const Reader& reader, json& node, const std::str
   if (name != "world" && attachment.body == kWorld)
     reader.fail(child_path(path, body_key),
                 "expected the name of a body or \"world\", got " + in_quotes(name));
-  const Eigen::Vector3d point = reader.vector3(with_default(node, point_key, json::array({0, 0, 0})),
-                                               child_path(path, point_key), "m");
+  const Eigen::Vector3d point = reader.vector3(
+      with_default(node, point_key, json::array({0, 0, 0})), child_path(path, point_key), "m");
   // Body points are given in the body frame from the shape origin; stored from the centre of mass.
-  attachment.point = attachment.body == kWorld
-                         ? point
-                         : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(attachment.body)].center_of_mass);
+  attachment.point =
+      attachment.body == kWorld
+          ? point
+          : Eigen::Vector3d(point -
+                            world.bodies[static_cast<size_t>(attachment.body)].center_of_mass);
   return attachment;
 }
 
@@ -369,8 +403,11 @@ bool moves(const World& world, int body) {
   return body != kWorld && !world.bodies[static_cast<size_t>(body)].fixed;
 }
 
-SpringTerm read_spring(const Reader& reader, json& node, const std::string& path, const World& world) {
-  reader.check_keys(node, path, {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
+SpringTerm read_spring(const Reader& reader, json& node, const std::string& path,
+                       const World& world) {
+  reader.check_keys(
+      node, path,
+      {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
   SpringTerm spring;
   spring.a = read_attachment(reader, node, "body_a", "point_a", path, world, true);
   spring.b = read_attachment(reader, node, "body_b", "point_b", path, world, false);
@@ -378,18 +415,22 @@ SpringTerm read_spring(const Reader& reader, json& node, const std::string& path
     reader.fail(path, "expected a spring between two different bodies (or a body and \"world\")");
   if (!moves(world, spring.a.body) && !moves(world, spring.b.body))
     reader.fail(path, "expected at least one non-fixed body");
-  if (!node.contains("stiffness")) reader.fail(child_path(path, "stiffness"), "missing (expected N/m)");
+  if (!node.contains("stiffness"))
+    reader.fail(child_path(path, "stiffness"), "missing (expected N/m)");
   spring.stiffness = reader.positive(node["stiffness"], child_path(path, "stiffness"), "N/m");
   const Poses poses = current_poses(world);
   spring.rest_length = reader.non_negative(with_default(node, "rest_length", spring.length(poses)),
                                            child_path(path, "rest_length"), "m");
-  spring.damping = reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"), "N s/m");
+  spring.damping =
+      reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"), "N s/m");
   return spring;
 }
 
-ForceTerm read_force(const Reader& reader, json& node, const std::string& path, const World& world) {
+ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
+                     const World& world) {
   reader.check_keys(node, path, {"body", "force", "point", "torque"});
-  if (!node.contains("body")) reader.fail(child_path(path, "body"), "missing (expected a body name)");
+  if (!node.contains("body"))
+    reader.fail(child_path(path, "body"), "missing (expected a body name)");
   const std::string name = reader.string(node["body"], child_path(path, "body"));
   ForceTerm force;
   force.body = world.body_index(name);
@@ -399,11 +440,14 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path, 
   if (body.fixed)
     reader.fail(child_path(path, "body"),
                 "expected a non-fixed body, " + in_quotes(name) + " is fixed");
-  force.force = reader.vector3(with_default(node, "force", json::array({0, 0, 0})), child_path(path, "force"), "N");
-  force.torque = reader.vector3(with_default(node, "torque", json::array({0, 0, 0})), child_path(path, "torque"), "N m");
+  force.force = reader.vector3(with_default(node, "force", json::array({0, 0, 0})),
+                               child_path(path, "force"), "N");
+  force.torque = reader.vector3(with_default(node, "torque", json::array({0, 0, 0})),
+                                child_path(path, "torque"), "N m");
   const Eigen::Vector3d com = body.center_of_mass;
   const Eigen::Vector3d point =
-      reader.vector3(with_default(node, "point", json::array({com[0], com[1], com[2]})), child_path(path, "point"), "m");
+      reader.vector3(with_default(node, "point", json::array({com[0], com[1], com[2]})),
+                     child_path(path, "point"), "m");
   force.point = point - com;
   return force;
 }
@@ -412,7 +456,8 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path, 
 // the start has no finite energy, so it is rejected here rather than failing in the first step.
 void check_initial_separation(const Reader& reader, const World& world) {
   const CollisionWorld collision(world.bodies, world.ground);
-  for (const Contact& contact : collision.contacts(current_poses(world), world.contact.activation_distance)) {
+  for (const Contact& contact :
+       collision.contacts(current_poses(world), world.contact.activation_distance)) {
     if (contact.gap > 0.0) continue;
     auto describe_side = [&](int body) {
       return body == kWorld ? std::string("the ground")
@@ -422,8 +467,8 @@ void check_initial_separation(const Reader& reader, const World& world) {
     char gap[32];
     std::snprintf(gap, sizeof gap, "%.3g", contact.gap);
     reader.fail(element_path("bodies", static_cast<size_t>(contact.body_a)),
-                "expected bodies apart at the start, but it overlaps " + describe_side(contact.body_b) +
-                    " (gap " + gap + " m)");
+                "expected bodies apart at the start, but it overlaps " +
+                    describe_side(contact.body_b) + " (gap " + gap + " m)");
   }
 }
 
@@ -435,7 +480,8 @@ Eigen::Vector3d anchor_world_point(const World& world, int body, const Eigen::Ve
   return rb.position + rb.R0 * (point - rb.center_of_mass);
 }
 Eigen::Matrix3d anchor_world_frame(const World& world, int body, const Eigen::Matrix3d& frame) {
-  return body == kWorld ? frame : Eigen::Matrix3d(world.bodies[static_cast<size_t>(body)].R0 * frame);
+  return body == kWorld ? frame
+                        : Eigen::Matrix3d(world.bodies[static_cast<size_t>(body)].R0 * frame);
 }
 json quaternion_json(const Eigen::Matrix3d& R) {
   Eigen::Quaterniond q(R);
@@ -444,13 +490,15 @@ json quaternion_json(const Eigen::Matrix3d& R) {
   return {{"quaternion", json::array({q.w(), q.x(), q.y(), q.z()})}};
 }
 
-int read_joint_body(const Reader& reader, json& node, const std::string& key, const std::string& path,
-                    const World& world, bool required) {
-  if (required && !node.contains(key)) reader.fail(child_path(path, key), "missing (expected a body name)");
+int read_joint_body(const Reader& reader, json& node, const std::string& key,
+                    const std::string& path, const World& world, bool required) {
+  if (required && !node.contains(key))
+    reader.fail(child_path(path, key), "missing (expected a body name)");
   const std::string name = reader.string(with_default(node, key, "world"), child_path(path, key));
   const int body = name == "world" ? kWorld : world.body_index(name);
   if (name != "world" && body == kWorld)
-    reader.fail(child_path(path, key), "expected the name of a body or \"world\", got " + in_quotes(name));
+    reader.fail(child_path(path, key),
+                "expected the name of a body or \"world\", got " + in_quotes(name));
   return body;
 }
 
@@ -458,9 +506,10 @@ int read_joint_body(const Reader& reader, json& node, const std::string& key, co
 // motor, drive and damping (stiffness and motor smoothing are set by Simulation).
 void read_joint(const Reader& reader, json& node, const std::string& path, World& world) {
   reader.check_keys(node, path,
-                    {"type", "body_a", "point_a", "frame_a", "body_b", "point_b", "frame_b", "limit",
-                     "motor", "drive", "damping"});
-  if (!node.contains("type")) reader.fail(child_path(path, "type"), "missing (expected the joint type)");
+                    {"type", "body_a", "point_a", "frame_a", "body_b", "point_b", "frame_b",
+                     "limit", "motor", "drive", "damping"});
+  if (!node.contains("type"))
+    reader.fail(child_path(path, "type"), "missing (expected the joint type)");
   const std::string type_name =
       reader.choice(node["type"], child_path(path, "type"), {"ball", "hinge", "slider", "fixed"});
   const JointType type = type_name == "ball"     ? JointType::ball
@@ -475,11 +524,11 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     reader.fail(path, "expected a joint between two different bodies (or a body and \"world\")");
   if (!moves(world, joint.a.body) && !moves(world, joint.b.body))
     reader.fail(path, "expected at least one non-fixed body");
-  const Eigen::Vector3d point_a =
-      reader.vector3(with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
-  const Eigen::Matrix3d frame_a =
-      read_orientation(reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
-                       child_path(path, "frame_a"));
+  const Eigen::Vector3d point_a = reader.vector3(
+      with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
+  const Eigen::Matrix3d frame_a = read_orientation(
+      reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
+      child_path(path, "frame_a"));
   // Side b defaults to side a's anchor at the initial configuration, so the joint starts closed.
   const Eigen::Vector3d world_point = anchor_world_point(world, joint.a.body, point_a);
   const Eigen::Matrix3d world_frame = anchor_world_frame(world, joint.a.body, frame_a);
@@ -490,13 +539,16 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     default_b = rb.R0.transpose() * (world_point - rb.position) + rb.center_of_mass;
     default_frame_b = rb.R0.transpose() * world_frame;
   }
-  const Eigen::Vector3d point_b =
-      reader.vector3(with_default(node, "point_b", json::array({default_b[0], default_b[1], default_b[2]})),
-                     child_path(path, "point_b"), "m");
-  const Eigen::Matrix3d frame_b = read_orientation(
-      reader, with_default(node, "frame_b", quaternion_json(default_frame_b)), child_path(path, "frame_b"));
+  const Eigen::Vector3d point_b = reader.vector3(
+      with_default(node, "point_b", json::array({default_b[0], default_b[1], default_b[2]})),
+      child_path(path, "point_b"), "m");
+  const Eigen::Matrix3d frame_b =
+      read_orientation(reader, with_default(node, "frame_b", quaternion_json(default_frame_b)),
+                       child_path(path, "frame_b"));
   auto from_com = [&](int body, const Eigen::Vector3d& point) {
-    return body == kWorld ? point : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(body)].center_of_mass);
+    return body == kWorld
+               ? point
+               : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(body)].center_of_mass);
   };
   joint.a.point = from_com(joint.a.body, point_a);
   joint.a.frame = frame_a;
@@ -518,15 +570,17 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     const std::string lpath = child_path(path, "limit");
     reader.check_keys(limit_node, lpath, {"lower", "upper"});
     for (const char* key : {"lower", "upper"})
-      if (!limit_node.contains(key)) reader.fail(child_path(lpath, key), "missing (expected " + unit + ")");
+      if (!limit_node.contains(key))
+        reader.fail(child_path(lpath, key), "missing (expected " + unit + ")");
     JointLimitTerm limit;
     limit.coordinate = coordinate;
     limit.lower = reader.number(limit_node["lower"], child_path(lpath, "lower"), unit);
     limit.upper = reader.number(limit_node["upper"], child_path(lpath, "upper"), unit);
     if (!(limit.lower <= limit.upper)) reader.fail(lpath, "expected lower <= upper");
     if (coordinate.reference < limit.lower || coordinate.reference > limit.upper)
-      reader.fail(lpath, "expected the initial joint " + std::string(hinge ? "angle" : "position") + " (" +
-                             std::to_string(coordinate.reference) + " " + unit + ") within the limit");
+      reader.fail(lpath, "expected the initial joint " + std::string(hinge ? "angle" : "position") +
+                             " (" + std::to_string(coordinate.reference) + " " + unit +
+                             ") within the limit");
     world.terms.joint_limits.push_back(limit);
   }
   if (node.contains("motor")) {
@@ -535,12 +589,14 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     const std::string effort_key = hinge ? "max_torque" : "max_force";
     reader.check_keys(motor_node, mpath, {"speed", effort_key});
     if (!motor_node.contains(effort_key))
-      reader.fail(child_path(mpath, effort_key), std::string("missing (expected ") + (hinge ? "N m" : "N") + ")");
+      reader.fail(child_path(mpath, effort_key),
+                  std::string("missing (expected ") + (hinge ? "N m" : "N") + ")");
     JointMotorTerm motor;
     motor.coordinate = coordinate;
     motor.speed = reader.number(with_default(motor_node, "speed", 0.0), child_path(mpath, "speed"),
                                 hinge ? "rad/s" : "m/s");
-    motor.max_effort = reader.positive(motor_node[effort_key], child_path(mpath, effort_key), hinge ? "N m" : "N");
+    motor.max_effort =
+        reader.positive(motor_node[effort_key], child_path(mpath, effort_key), hinge ? "N m" : "N");
     world.terms.joint_motors.push_back(motor);
   }
   JointSpringTerm spring;
@@ -550,19 +606,23 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     const std::string dpath = child_path(path, "drive");
     reader.check_keys(drive_node, dpath, {"target", "stiffness"});
     if (!drive_node.contains("stiffness"))
-      reader.fail(child_path(dpath, "stiffness"), std::string("missing (expected ") + (hinge ? "N m/rad" : "N/m") + ")");
-    spring.target = reader.number(with_default(drive_node, "target", 0.0), child_path(dpath, "target"), unit);
-    spring.stiffness = reader.positive(drive_node["stiffness"], child_path(dpath, "stiffness"), hinge ? "N m/rad" : "N/m");
+      reader.fail(child_path(dpath, "stiffness"),
+                  std::string("missing (expected ") + (hinge ? "N m/rad" : "N/m") + ")");
+    spring.target =
+        reader.number(with_default(drive_node, "target", 0.0), child_path(dpath, "target"), unit);
+    spring.stiffness = reader.positive(drive_node["stiffness"], child_path(dpath, "stiffness"),
+                                       hinge ? "N m/rad" : "N/m");
   }
-  spring.damping = reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"),
-                                       hinge ? "N m s/rad" : "N s/m");
+  spring.damping = reader.non_negative(with_default(node, "damping", 0.0),
+                                       child_path(path, "damping"), hinge ? "N m s/rad" : "N s/m");
   if (spring.stiffness > 0.0 || spring.damping > 0.0) world.terms.joint_springs.push_back(spring);
 }
 
 Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
-  reader.check_keys(root, "",
-                    {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver",
-                     "output", "materials", "ground", "contact", "bodies", "springs", "forces", "joints"});
+  reader.check_keys(
+      root, "",
+      {"description", "time_step", "duration", "steps", "gravity", "integrator", "solver", "output",
+       "materials", "ground", "contact", "bodies", "springs", "forces", "joints"});
   Scene scene;
   scene.description = reader.string(with_default(root, "description", ""), "description");
   World& world = scene.world;
@@ -573,7 +633,8 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   if (root.contains("steps")) {
     scene.steps = reader.integer(root["steps"], "steps", 0);
   } else {
-    const double duration = reader.non_negative(with_default(root, "duration", 1.0), "duration", "s");
+    const double duration =
+        reader.non_negative(with_default(root, "duration", 1.0), "duration", "s");
     // A duration that is a whole number of steps up to rounding gives exactly that many.
     const double ratio = duration / settings.time_step;
     if (!(ratio < 1e15))
@@ -584,25 +645,32 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
                       ? static_cast<long>(std::llround(ratio))
                       : static_cast<long>(std::ceil(ratio));
   }
-  world.gravity = reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
-  reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator", {"implicit_euler"});
+  world.gravity =
+      reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
+  reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
+                {"implicit_euler"});
 
   json& solver = with_default(root, "solver", json::object());
   reader.check_keys(solver, "solver",
-                    {"parametrization", "tolerance", "max_iterations", "length_scale", "rotation_bound", "on_failure"});
+                    {"parametrization", "tolerance", "max_iterations", "length_scale",
+                     "rotation_bound", "on_failure"});
   NewtonSettings& newton = settings.newton;
   newton.parametrization =
       reader.choice(with_default(solver, "parametrization", "recentered"), "solver.parametrization",
                     {"recentered", "fixed_reference"}) == "recentered"
           ? Parametrization::recentered
           : Parametrization::fixed_reference;
-  newton.tolerance = reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
-  newton.max_iterations = static_cast<int>(
-      reader.integer(with_default(solver, "max_iterations", 50), "solver.max_iterations", 1, 100000));
-  newton.rotation_bound = reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi), "solver.rotation_bound", "rad");
-  if (newton.rotation_bound >= std::numbers::pi) reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
-  settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"), "solver.on_failure",
-                                      {"stop", "continue"}) == "stop"
+  newton.tolerance =
+      reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
+  newton.max_iterations = static_cast<int>(reader.integer(
+      with_default(solver, "max_iterations", 50), "solver.max_iterations", 1, 100000));
+  newton.rotation_bound =
+      reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi),
+                      "solver.rotation_bound", "rad");
+  if (newton.rotation_bound >= std::numbers::pi)
+    reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
+  settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"),
+                                      "solver.on_failure", {"stop", "continue"}) == "stop"
                             ? FailurePolicy::stop
                             : FailurePolicy::continue_;
 
@@ -616,20 +684,24 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     reader.check_keys(ground, "ground", {"height", "normal", "material"});
     GroundPlane plane;
     plane.height = reader.number(with_default(ground, "height", 0.0), "ground.height", "m");
-    plane.normal = reader.vector3(with_default(ground, "normal", json::array({0, 0, 1})), "ground.normal", "");
+    plane.normal =
+        reader.vector3(with_default(ground, "normal", json::array({0, 0, 1})), "ground.normal", "");
     if (!(plane.normal.norm() > 1e-12)) reader.fail("ground.normal", "expected a non-zero vector");
     plane.normal.normalize();
     world.ground = plane;
     world.ground_friction = read_material(reader, ground, "material", "ground", materials);
   }
   json& contact = with_default(root, "contact", json::object());
-  reader.check_keys(contact, "contact", {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves"});
-  world.contact.activation_distance =
-      reader.positive(with_default(contact, "activation_distance", 1e-3), "contact.activation_distance", "m");
+  reader.check_keys(contact, "contact",
+                    {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves"});
+  world.contact.activation_distance = reader.positive(
+      with_default(contact, "activation_distance", 1e-3), "contact.activation_distance", "m");
   const json& stiffness = with_default(contact, "barrier_stiffness", "auto");
   if (!(stiffness.is_string() && stiffness.get<std::string>() == "auto"))
-    world.contact.barrier_stiffness = reader.positive(stiffness, "contact.barrier_stiffness", "N/m, or \"auto\"");
-  world.contact.slip_speed = reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
+    world.contact.barrier_stiffness =
+        reader.positive(stiffness, "contact.barrier_stiffness", "N/m, or \"auto\"");
+  world.contact.slip_speed =
+      reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
   world.contact.max_solves = static_cast<int>(
       reader.integer(with_default(contact, "max_solves", 30), "contact.max_solves", 1, 10000));
 
@@ -647,21 +719,24 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   json& springs = with_default(root, "springs", json::array());
   reader.array(springs, "springs");
   for (size_t i = 0; i < springs.size(); ++i)
-    world.terms.springs.push_back(read_spring(reader, springs[i], element_path("springs", i), world));
+    world.terms.springs.push_back(
+        read_spring(reader, springs[i], element_path("springs", i), world));
   json& forces = with_default(root, "forces", json::array());
   reader.array(forces, "forces");
   for (size_t i = 0; i < forces.size(); ++i)
     world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), world));
   json& joints = with_default(root, "joints", json::array());
   reader.array(joints, "joints");
-  for (size_t i = 0; i < joints.size(); ++i) read_joint(reader, joints[i], element_path("joints", i), world);
+  for (size_t i = 0; i < joints.size(); ++i)
+    read_joint(reader, joints[i], element_path("joints", i), world);
   add_gravity_terms(world);
 
   double length_scale = 0.0;
   for (const RigidBody& body : world.bodies)
     if (!body.fixed) length_scale = std::max(length_scale, bounding_radius(body));
   if (length_scale == 0.0) length_scale = 1.0;
-  newton.length_scale = reader.positive(with_default(solver, "length_scale", length_scale), "solver.length_scale", "m");
+  newton.length_scale = reader.positive(with_default(solver, "length_scale", length_scale),
+                                        "solver.length_scale", "m");
   check_initial_separation(reader, world);
   return scene;
 }
@@ -715,7 +790,8 @@ std::string error_position(const std::string& text) {
 }
 
 bool is_index(const std::string& key) {
-  return !key.empty() && std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; });
+  return !key.empty() &&
+         std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
 }  // namespace
@@ -736,13 +812,14 @@ void apply_assignment(json& scene, const std::string& assignment) {
     const bool last = k + 1 == keys.size();
     if (node->is_array()) {
       if (!is_index(key) || key.size() > 9 || std::stoul(key) >= node->size())
-        throw SceneError("--set " + assignment + ": \"" + key + "\" is not an index of an array of " +
-                         std::to_string(node->size()));
+        throw SceneError("--set " + assignment + ": \"" + key +
+                         "\" is not an index of an array of " + std::to_string(node->size()));
       node = &(*node)[std::stoul(key)];
     } else {
       if (node->is_null()) *node = json::object();
       if (!node->is_object())
-        throw SceneError("--set " + assignment + ": \"" + key + "\" is inside a value that is not an object");
+        throw SceneError("--set " + assignment + ": \"" + key +
+                         "\" is inside a value that is not an object");
       node = &(*node)[key];
     }
     if (last) *node = value;
@@ -751,7 +828,8 @@ void apply_assignment(json& scene, const std::string& assignment) {
 
 Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw SceneError(path + ": cannot read the file (" + std::string(std::strerror(errno)) + ")");
+  if (!in)
+    throw SceneError(path + ": cannot read the file (" + std::string(std::strerror(errno)) + ")");
   std::error_code error;
   if (std::filesystem::is_directory(path, error))
     throw SceneError(path + ": cannot read the file (it is a directory)");
@@ -767,7 +845,8 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
     throw SceneError(path + ": invalid JSON at " + error_position(text) + ": " + e.what() +
                      " (expected a finite number)");
   }
-  if (!root.is_object()) throw SceneError(path + ": (top level): expected an object, got " + describe(root));
+  if (!root.is_object())
+    throw SceneError(path + ": (top level): expected an object, got " + describe(root));
   for (const std::string& assignment : overrides.assignments) apply_assignment(root, assignment);
   if (overrides.time_step) root["time_step"] = *overrides.time_step;
   if (overrides.steps) {

@@ -31,7 +31,8 @@ Simulation::Simulation(World world)
   for (size_t i = 0; i < world_.bodies.size(); ++i)
     if (!world_.bodies[i].fixed) dof_block_[i] = blocks++;
   std::vector<std::pair<int, int>> couplings;
-  for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
+  for (const SpringTerm& spring : world_.terms.springs)
+    couplings.emplace_back(spring.a.body, spring.b.body);
   couple_joints(couplings);
   system_.build(dof_block_, couplings);
   set_joint_stiffness();
@@ -78,9 +79,11 @@ StepReport Simulation::step() {
   }
   update_velocities(start, poses);
 
-  for (const ForceTerm& force : world_.terms.forces) world_.torque_work += force.torque_work_potential(poses);
+  for (const ForceTerm& force : world_.terms.forces)
+    world_.torque_work += force.torque_work_potential(poses);
   ++world_.step;
-  world_.time = static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
+  world_.time =
+      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
   report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
   return report;
 }
@@ -88,20 +91,22 @@ StepReport Simulation::step() {
 // Newton on the frozen contact set, then the contact set of the solution; the solve is done when
 // a solve with the updated set starts at its own solution (one iteration, step below
 // tolerance), or when there is no contact before and after.
-void Simulation::solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter,
-                                     StepReport& report) {
+void Simulation::solve_with_contacts(Poses& poses, const Poses& start,
+                                     const CollisionFilter& filter, StepReport& report) {
   using Clock = std::chrono::steady_clock;
   report.newton.converged = false;
   for (int solves = 1;; ++solves) {
     ++report.solves;
     const bool had_contacts = !world_.terms.contacts.empty();
-    const NewtonResult solve = minimize(world_.terms, world_.settings.newton, poses, system_, solver_, filter);
+    const NewtonResult solve =
+        minimize(world_.terms, world_.settings.newton, poses, system_, solver_, filter);
     report.newton.iterations += solve.iterations;
     report.newton.projected_iterations += solve.projected_iterations;
     report.newton.line_search_steps += solve.line_search_steps;
     report.newton.recenterings += solve.recenterings;
     report.newton.gradient_norm = solve.gradient_norm;
-    report.newton.step_sizes.insert(report.newton.step_sizes.end(), solve.step_sizes.begin(), solve.step_sizes.end());
+    report.newton.step_sizes.insert(report.newton.step_sizes.end(), solve.step_sizes.begin(),
+                                    solve.step_sizes.end());
     report.newton.timings.assembly += solve.timings.assembly;
     report.newton.timings.factorization += solve.timings.factorization;
     report.newton.timings.solve += solve.timings.solve;
@@ -109,8 +114,10 @@ void Simulation::solve_with_contacts(Poses& poses, const Poses& start, const Col
     if (!solve.converged && !solve.collision_limited) break;
     const auto collision_start = Clock::now();
     gather_contacts(poses, start);
-    report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
-    if (solve.converged && (solve.iterations <= 1 || (!had_contacts && world_.terms.contacts.empty()))) {
+    report.collision_seconds +=
+        std::chrono::duration<double>(Clock::now() - collision_start).count();
+    if (solve.converged &&
+        (solve.iterations <= 1 || (!had_contacts && world_.terms.contacts.empty()))) {
       report.newton.converged = true;
       break;
     }
@@ -119,7 +126,8 @@ void Simulation::solve_with_contacts(Poses& poses, const Poses& start, const Col
 }
 
 void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) const {
-  for (const JointConstraintTerm& joint : world_.terms.joints) couplings.emplace_back(joint.a.body, joint.b.body);
+  for (const JointConstraintTerm& joint : world_.terms.joints)
+    couplings.emplace_back(joint.a.body, joint.b.body);
 }
 
 // k = κ m/h² and κ I/h² (I the mean principal moment, tr(inertia)/3) of the lighter dynamic
@@ -146,8 +154,8 @@ void Simulation::set_joint_stiffness() {
   }
   for (JointLimitTerm& limit : world_.terms.joint_limits) {
     const Scale s = scale(limit.coordinate.a.body, limit.coordinate.b.body);
-    limit.stiffness =
-        kJointPenaltyFactor * (limit.coordinate.type == JointType::slider ? s.mass : s.moment) / (h * h);
+    limit.stiffness = kJointPenaltyFactor *
+                      (limit.coordinate.type == JointType::slider ? s.mass : s.moment) / (h * h);
   }
   for (JointMotorTerm& motor : world_.terms.joint_motors) motor.slip = kMotorSlipSpeed * h;
 }
@@ -163,7 +171,8 @@ double Simulation::joint_error(const Poses& poses) const {
   for (const JointConstraintTerm& joint : world_.terms.joints)
     error = std::max(error, joint.error(poses, length_scale));
   for (const JointLimitTerm& limit : world_.terms.joint_limits)
-    error = std::max(error, limit.error(poses) / (limit.coordinate.type == JointType::slider ? length_scale : 1.0));
+    error = std::max(error, limit.error(poses) /
+                                (limit.coordinate.type == JointType::slider ? length_scale : 1.0));
   return error;
 }
 
@@ -187,13 +196,16 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
   std::vector<ContactTerm>& terms = world_.terms.contacts;
   terms.clear();
   std::vector<std::pair<int, int>> couplings;
-  for (const SpringTerm& spring : world_.terms.springs) couplings.emplace_back(spring.a.body, spring.b.body);
+  for (const SpringTerm& spring : world_.terms.springs)
+    couplings.emplace_back(spring.a.body, spring.b.body);
   auto dynamic_mass = [&](int body) {
-    return body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed ? 0.0
-                                                                           : world_.bodies[static_cast<size_t>(body)].mass;
+    return body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed
+               ? 0.0
+               : world_.bodies[static_cast<size_t>(body)].mass;
   };
   auto friction_of = [&](int body) {
-    return body == kWorld ? world_.ground_friction : world_.bodies[static_cast<size_t>(body)].friction;
+    return body == kWorld ? world_.ground_friction
+                          : world_.bodies[static_cast<size_t>(body)].friction;
   };
   for (const Contact& contact : collision_.contacts(poses, settings.activation_distance)) {
     ContactTerm term;
@@ -202,26 +214,34 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
     term.normal = contact.normal;
     term.radius = contact.radius;
     term.barrier.activation_distance = settings.activation_distance;
-    term.barrier.stiffness = settings.barrier_stiffness > 0.0
-                                 ? settings.barrier_stiffness
-                                 : 2.5e-3 * (dynamic_mass(contact.body_a) + dynamic_mass(contact.body_b)) * g_ref /
-                                       settings.activation_distance;
+    term.barrier.stiffness =
+        settings.barrier_stiffness > 0.0
+            ? settings.barrier_stiffness
+            : 2.5e-3 * (dynamic_mass(contact.body_a) + dynamic_mass(contact.body_b)) * g_ref /
+                  settings.activation_distance;
     // Material contact points: the feature points moved onto the surfaces (body frame).
     term.friction_a = term.a;
     term.friction_b = term.b;
     double radius_a = 0.0;
     if (contact.body_a != kWorld) {
-      radius_a = std::min(rounding_radius(world_.bodies[static_cast<size_t>(contact.body_a)]), contact.radius);
-      term.friction_a.point -= radius_a * (poses[static_cast<size_t>(contact.body_a)].rotation().transpose() * contact.normal);
+      radius_a = std::min(rounding_radius(world_.bodies[static_cast<size_t>(contact.body_a)]),
+                          contact.radius);
+      term.friction_a.point -=
+          radius_a *
+          (poses[static_cast<size_t>(contact.body_a)].rotation().transpose() * contact.normal);
     }
     const double radius_b = contact.radius - radius_a;
     if (contact.body_b != kWorld)
-      term.friction_b.point += radius_b * (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
+      term.friction_b.point +=
+          radius_b *
+          (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
     else
       term.friction_b.point += radius_b * contact.normal;
-    term.start_separation = attachment_position(start, term.friction_a) - attachment_position(start, term.friction_b);
+    term.start_separation =
+        attachment_position(start, term.friction_a) - attachment_position(start, term.friction_b);
     term.tangent = tangent_basis(contact.normal);
-    term.friction_coefficient = std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
+    term.friction_coefficient =
+        std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
     term.normal_force = -log_barrier_derivative(term.gap(poses), term.barrier);
     term.slip_distance = settings.slip_speed * h;
     terms.push_back(term);
@@ -251,7 +271,8 @@ void Simulation::predict(const Poses& start) {
     spring.time_step = h;
   }
   // q_t of the joint coordinates, unwrapped from the previous step's.
-  for (JointLimitTerm& limit : world_.terms.joint_limits) limit.coordinate.reference = limit.coordinate.value(start);
+  for (JointLimitTerm& limit : world_.terms.joint_limits)
+    limit.coordinate.reference = limit.coordinate.value(start);
   for (JointMotorTerm& motor : world_.terms.joint_motors) {
     motor.coordinate.reference = motor.coordinate.value(start);
     motor.time_step = h;

@@ -40,7 +40,9 @@ double bounding_radius(const RigidBody& body) {
     const Eigen::Vector3d& com;
     double operator()(const SphereShape& s) const { return s.radius + com.norm(); }
     double operator()(const BoxShape& s) const { return 0.5 * s.size.norm() + com.norm(); }
-    double operator()(const CapsuleShape& s) const { return s.radius + 0.5 * s.length + com.norm(); }
+    double operator()(const CapsuleShape& s) const {
+      return s.radius + 0.5 * s.length + com.norm();
+    }
     double operator()(const CylinderShape& s) const {
       return Eigen::Vector2d(s.radius, 0.5 * s.height).norm() + com.norm();
     }

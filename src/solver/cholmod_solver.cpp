@@ -51,8 +51,8 @@ void CholmodSolver::set_pattern(const SparsePattern& pattern) {
   const size_t n = static_cast<size_t>(pattern.size);
   const size_t nnz = pattern.row_indices.size();
   // stype = -1: symmetric, lower triangle stored.
-  impl_->matrix = cholmod_allocate_sparse(n, n, nnz, /*sorted=*/1, /*packed=*/1, /*stype=*/-1,
-                                          CHOLMOD_REAL, c);
+  impl_->matrix =
+      cholmod_allocate_sparse(n, n, nnz, /*sorted=*/1, /*packed=*/1, /*stype=*/-1, CHOLMOD_REAL, c);
   if (impl_->matrix == nullptr) throw std::runtime_error("CHOLMOD: cannot allocate the matrix");
   std::copy(pattern.column_starts.begin(), pattern.column_starts.end(),
             static_cast<int*>(impl_->matrix->p));

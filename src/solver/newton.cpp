@@ -46,7 +46,8 @@ double rotation_bound_step(const Eigen::Vector3d& w, const Eigen::Vector3d& d, d
 
 }  // namespace
 
-void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system) {
+void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind,
+              NewtonSystem& system) {
   system.clear();
   terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); });
 }
@@ -142,8 +143,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     result.line_search_steps += halvings;
     result.timings.line_search += seconds_since(start);
 
-    const bool accepted = halvings < settings.max_line_search_steps ||
-                          trial_energy <= energy + rounding;
+    const bool accepted =
+        halvings < settings.max_line_search_steps || trial_energy <= energy + rounding;
     if (accepted) {
       poses.swap(trial);
       energy = trial_energy;

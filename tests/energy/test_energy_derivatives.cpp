@@ -13,11 +13,15 @@ namespace tumble {
 namespace {
 
 std::mt19937 rng(12345);
-double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
+double uniform(double a, double b) {
+  return std::uniform_real_distribution<double>(a, b)(rng);
+}
 Eigen::Vector3d random_vector(double scale) {
   return Eigen::Vector3d(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)) * scale;
 }
-Eigen::Matrix3d random_rotation() { return so3::exp(random_vector(2.0)); }
+Eigen::Matrix3d random_rotation() {
+  return so3::exp(random_vector(2.0));
+}
 
 Poses random_poses(int count, bool at_identity) {
   Poses poses(static_cast<size_t>(count));
@@ -57,7 +61,8 @@ void check_derivatives(const Term& term, const Poses& poses, double tolerance = 
       perturb(plus, body, k, h);
       perturb(minus, body, k, -h);
       const double fd_gradient = (term.value(plus) - term.value(minus)) / (2 * h);
-      EXPECT_NEAR(d.gradient[6 * s + k], fd_gradient, tolerance * scale) << "gradient slot " << s << " dof " << k;
+      EXPECT_NEAR(d.gradient[6 * s + k], fd_gradient, tolerance * scale)
+          << "gradient slot " << s << " dof " << k;
       const TermDerivatives dp = term.derivatives(plus, HessianKind::exact);
       const TermDerivatives dm = term.derivatives(minus, HessianKind::exact);
       const Eigen::Matrix<double, 12, 1> fd_column = (dp.gradient - dm.gradient) / (2 * h);
@@ -76,8 +81,12 @@ TEST_P(EnergyDerivatives, Inertia) {
   for (int trial = 0; trial < 5; ++trial) {
     const Poses poses = random_poses(1, GetParam());
     const Eigen::Matrix3d B = Eigen::Matrix3d::Random();
-    InertiaTerm term{0, uniform(0.5, 2.0), B * B.transpose() + 0.1 * Eigen::Matrix3d::Identity(),
-                     random_vector(1.0), random_rotation() + 0.1 * Eigen::Matrix3d::Random(), 0.1};
+    InertiaTerm term{0,
+                     uniform(0.5, 2.0),
+                     B * B.transpose() + 0.1 * Eigen::Matrix3d::Identity(),
+                     random_vector(1.0),
+                     random_rotation() + 0.1 * Eigen::Matrix3d::Random(),
+                     0.1};
     check_derivatives(term, poses);
   }
 }
@@ -90,7 +99,8 @@ TEST_P(EnergyDerivatives, Gravity) {
 TEST_P(EnergyDerivatives, ForceAndTorque) {
   for (int trial = 0; trial < 5; ++trial) {
     const Poses poses = random_poses(1, GetParam());
-    ForceTerm term{0, random_vector(0.5), random_vector(3.0), random_vector(2.0), random_rotation()};
+    ForceTerm term{0, random_vector(0.5), random_vector(3.0), random_vector(2.0),
+                   random_rotation()};
     check_derivatives(term, poses);
   }
 }
@@ -114,9 +124,11 @@ TEST_P(EnergyDerivatives, SpringBetweenBodies) {
 
 TEST_P(EnergyDerivatives, SpringToWorldPointAndZeroRestLength) {
   const Poses poses = random_poses(1, GetParam());
-  SpringTerm to_world{{kWorld, Eigen::Vector3d(0.2, 0.1, 2.0)}, {0, random_vector(0.3)}, 20.0, 0.7, 1.5, 0.4, 0.01};
+  SpringTerm to_world{
+      {kWorld, Eigen::Vector3d(0.2, 0.1, 2.0)}, {0, random_vector(0.3)}, 20.0, 0.7, 1.5, 0.4, 0.01};
   check_derivatives(to_world, poses);
-  SpringTerm zero_length{{0, random_vector(0.3)}, {kWorld, Eigen::Vector3d(1, 2, 3)}, 20.0, 0.0, 0.0, 0.0, 0.01};
+  SpringTerm zero_length{
+      {0, random_vector(0.3)}, {kWorld, Eigen::Vector3d(1, 2, 3)}, 20.0, 0.0, 0.0, 0.0, 0.01};
   check_derivatives(zero_length, poses);
 }
 
@@ -131,7 +143,8 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
     term.normal = random_vector(1.0).normalized();
     term.barrier = {1e-2, 50.0};
     // Place the radius so that the current gap is inside (0, d̂).
-    const double raw = term.normal.dot(attachment_position(poses, term.a) - attachment_position(poses, term.b));
+    const double raw =
+        term.normal.dot(attachment_position(poses, term.a) - attachment_position(poses, term.b));
     term.radius = raw - 4e-3;
     term.friction_a = {0, random_vector(0.2)};
     term.friction_b = {1, random_vector(0.2)};
@@ -141,7 +154,7 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
     const Eigen::Vector3d separation =
         attachment_position(poses, term.friction_a) - attachment_position(poses, term.friction_b);
     for (double slip : {0.3, 5.0}) {  // in units of ε
-      term.slip_distance = 5e-2;  // several FD steps across the smoothing scale
+      term.slip_distance = 5e-2;      // several FD steps across the smoothing scale
       term.start_separation = separation - slip * term.slip_distance * term.tangent.col(0);
       check_derivatives(term, poses, 5e-6);
     }
@@ -164,7 +177,8 @@ TEST(ContactBarrier, ValueAndDerivatives) {
   EXPECT_NEAR(log_barrier_second_derivative(1e-3 - 1e-12, p), 0.0, 1e-6);
   for (double d : {1e-6, 1e-5, 3e-4, 9e-4}) {
     const double h = 1e-4 * d;
-    EXPECT_NEAR(log_barrier_derivative(d, p), (log_barrier(d + h, p) - log_barrier(d - h, p)) / (2 * h),
+    EXPECT_NEAR(log_barrier_derivative(d, p),
+                (log_barrier(d + h, p) - log_barrier(d - h, p)) / (2 * h),
                 1e-6 * std::abs(log_barrier_derivative(d, p)));
     EXPECT_NEAR(log_barrier_second_derivative(d, p),
                 (log_barrier_derivative(d + h, p) - log_barrier_derivative(d - h, p)) / (2 * h),
@@ -174,7 +188,9 @@ TEST(ContactBarrier, ValueAndDerivatives) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AtIdentityAndAway, EnergyDerivatives, ::testing::Values(true, false),
-                         [](const ::testing::TestParamInfo<bool>& param) { return param.param ? "AtIdentity" : "RandomOmega"; });
+                         [](const ::testing::TestParamInfo<bool>& param) {
+                           return param.param ? "AtIdentity" : "RandomOmega";
+                         });
 
 // The projected Hessian is PSD and equals the exact one where the exact one is PSD.
 TEST(EnergyProjection, ProjectedHessianIsPositiveSemiDefinite) {

@@ -16,9 +16,9 @@ namespace tumble::testing {
 
 inline Scene scene_from_json(const nlohmann::json& document, const SceneOverrides& overrides = {}) {
   static int counter = 0;
-  const std::filesystem::path path = std::filesystem::path(::testing::TempDir()) /
-                                     ("tumble_scene_" + std::to_string(::getpid()) + "_" +
-                                      std::to_string(counter++) + ".json");
+  const std::filesystem::path path =
+      std::filesystem::path(::testing::TempDir()) /
+      ("tumble_scene_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".json");
   {
     std::ofstream out(path);
     out << document.dump(2);

@@ -63,7 +63,9 @@ TEST(Contact, BoxRestsFlatOnTheGround) {
   EXPECT_NEAR(highest, 0.1, 1e-4);
   EXPECT_LT(highest - lowest, 1e-6) << "no drift";
   EXPECT_LT(worst_tilt, 1e-6) << "no rocking";
-  EXPECT_LT(std::abs(sim->world().bodies[0].position.x()) + std::abs(sim->world().bodies[0].position.y()), 1e-7);
+  EXPECT_LT(
+      std::abs(sim->world().bodies[0].position.x()) + std::abs(sim->world().bodies[0].position.y()),
+      1e-7);
 }
 
 // Incline with tan θ = 0.5. Down-slope direction s = -(cos θ, 0, sin θ).
@@ -119,13 +121,15 @@ TEST(Contact, SphereRollsWithoutSlipping) {
   checks.each_step = [&](const Simulation& s, long n) {
     const RigidBody& ball = s.world().bodies[0];
     const Eigen::Vector3d normal(-std::sin(kTheta), 0, std::cos(kTheta));
-    const Eigen::Vector3d contact_velocity = ball.velocity + ball.angular_velocity.cross(-radius * normal);
+    const Eigen::Vector3d contact_velocity =
+        ball.velocity + ball.angular_velocity.cross(-radius * normal);
     if (n > 5) worst_slip = std::max(worst_slip, contact_velocity.norm());
   };
   const auto sim = run(scene, checks);
   const double acceleration = sim->world().bodies[0].velocity.dot(kDownSlope) / sim->world().time;
-  std::printf("rolling: acceleration %.5f, expected %.5f (error %.3f%%), worst slip speed %.2e m/s\n",
-              acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
+  std::printf(
+      "rolling: acceleration %.5f, expected %.5f (error %.3f%%), worst slip speed %.2e m/s\n",
+      acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
   EXPECT_NEAR(acceleration, expected, 0.01 * expected);
   EXPECT_LT(worst_slip, 1e-3);
 }

@@ -23,7 +23,8 @@ TEST(FreeMotion, FreeFallMatchesClosedFormOfImplicitEuler) {
   Simulation sim(testing::scene_from_json(json::parse(R"({
     "time_step": 0.01, "steps": 200, "gravity": [0.3, 0, -9.81],
     "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.1}, "mass": 2,
-                "position": [1, 2, 3], "velocity": [1, 0, 2]}]})")).world);
+                "position": [1, 2, 3], "velocity": [1, 0, 2]}]})"))
+                     .world);
   for (int n = 1; n <= 200; ++n) {
     const StepReport report = sim.step();
     ASSERT_TRUE(report.newton.converged);
@@ -46,7 +47,8 @@ TEST(FreeMotion, IsotropicBodyTurnsByAtanPerStep) {
     "time_step": 0.1, "steps": 30, "gravity": [0, 0, 0],
     "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.2}, "density": 500,
                 "orientation": {"axis": [1, 1, 0], "angle": 0.7},
-                "angular_velocity": [0, 3, 4]}]})")).world);
+                "angular_velocity": [0, 3, 4]}]})"))
+                     .world);
   const Eigen::Vector3d axis = Eigen::Vector3d(0, 3, 4).normalized();
   for (int n = 0; n < 30; ++n) {
     const Eigen::Matrix3d R_start = sim.world().bodies[0].R0;
@@ -95,7 +97,8 @@ TEST(FreeMotion, TorqueFreeBoxKineticEnergyNeverRises) {
   for (size_t n = 1; n < run.kinetic.size(); ++n)
     EXPECT_LE(run.kinetic[n], run.kinetic[n - 1] * (1 + 1e-12)) << "step " << n;
   const double kept = run.kinetic.back() / run.kinetic.front();
-  std::printf("implicit Euler keeps %.4f of the kinetic energy after 500 steps of h = 0.01\n", kept);
+  std::printf("implicit Euler keeps %.4f of the kinetic energy after 500 steps of h = 0.01\n",
+              kept);
   EXPECT_LT(kept, 1.0);
 }
 
@@ -114,7 +117,8 @@ TEST(FreeMotion, TorqueFreeBoxDissipationShrinksLinearlyWithStep) {
   }
   // Least-squares slope of log(loss rate) against log(h).
   double mean_x = 0, mean_y = 0;
-  for (size_t i = 0; i < steps.size(); ++i) mean_x += std::log(steps[i]) / 4, mean_y += std::log(loss_rate[i]) / 4;
+  for (size_t i = 0; i < steps.size(); ++i)
+    mean_x += std::log(steps[i]) / 4, mean_y += std::log(loss_rate[i]) / 4;
   double sxy = 0, sxx = 0;
   for (size_t i = 0; i < steps.size(); ++i) {
     sxy += (std::log(steps[i]) - mean_x) * (std::log(loss_rate[i]) - mean_y);

@@ -35,7 +35,9 @@ TEST(Springs, SpringPendulumEnergyNeverRises) {
   expect_energy_never_rises(shipped_scene("spring_pendulum.json"), 1000);
 }
 
-TEST(Springs, DampedChainEnergyNeverRises) { expect_energy_never_rises(shipped_scene("spring_chain.json"), 500); }
+TEST(Springs, DampedChainEnergyNeverRises) {
+  expect_energy_never_rises(shipped_scene("spring_chain.json"), 500);
+}
 
 // The Sec. 1 alternative (R0 fixed for the step, full formulas at w != 0, bounded |w|) must reach
 // the same states as re-centred Newton.
@@ -58,12 +60,15 @@ TEST(Springs, BothParametrizationsReachTheSameState) {
     for (size_t i = 0; i < a.world().bodies.size(); ++i) {
       const RigidBody& p = a.world().bodies[i];
       const RigidBody& q = b.world().bodies[i];
-      worst = std::max({worst, (p.position - q.position).norm(), so3::log(p.R0 * q.R0.transpose()).norm(),
-                        (p.velocity - q.velocity).norm() * a.world().settings.time_step,
-                        (p.angular_velocity - q.angular_velocity).norm() * a.world().settings.time_step});
+      worst = std::max(
+          {worst, (p.position - q.position).norm(), so3::log(p.R0 * q.R0.transpose()).norm(),
+           (p.velocity - q.velocity).norm() * a.world().settings.time_step,
+           (p.angular_velocity - q.angular_velocity).norm() * a.world().settings.time_step});
     }
-    std::printf("%s: 200 steps, Newton iterations recentered %ld, fixed_reference %ld; max difference %.3g\n",
-                name, iterations_a, iterations_b, worst);
+    std::printf(
+        "%s: 200 steps, Newton iterations recentered %ld, fixed_reference %ld; max difference "
+        "%.3g\n",
+        name, iterations_a, iterations_b, worst);
     EXPECT_LT(worst, 1e-9) << name;
   }
 }

@@ -33,8 +33,9 @@ tumble::World box_pile(int bodies) {
     body.inertia = box.inertia;
     // Columns 0.3 m apart (a 0.2 m box turned about z needs up to 0.283 m); each layer shifted
     // and turned a little so the boxes land on edges and corners.
-    body.position = Eigen::Vector3d(0.3 * (in_layer % side) + 0.05 * (layer % 2),
-                                    0.3 * (in_layer / side) + 0.03 * (layer % 3), 0.101 + 0.201 * layer);
+    body.position =
+        Eigen::Vector3d(0.3 * (in_layer % side) + 0.05 * (layer % 2),
+                        0.3 * (in_layer / side) + 0.03 * (layer % 3), 0.101 + 0.201 * layer);
     body.R0 = tumble::so3::exp(Eigen::Vector3d(0.0, 0.0, 0.2 * layer));
     world.bodies.push_back(body);
   }
@@ -67,9 +68,12 @@ void BM_BoxPile(benchmark::State& state) {
     total_steps += steps;
   }
   const double per_step = 1e3 / static_cast<double>(total_steps);  // ms per step
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
-  state.counters["newton_per_step"] = static_cast<double>(iterations) / static_cast<double>(total_steps);
-  state.counters["solves_per_step"] = static_cast<double>(solves) / static_cast<double>(total_steps);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
+  state.counters["newton_per_step"] =
+      static_cast<double>(iterations) / static_cast<double>(total_steps);
+  state.counters["solves_per_step"] =
+      static_cast<double>(solves) / static_cast<double>(total_steps);
   state.counters["collision_ms"] = collision * per_step;
   state.counters["assembly_ms"] = timings.assembly * per_step;
   state.counters["factor_ms"] = timings.factorization * per_step;

@@ -2,7 +2,8 @@
 // world points), under gravity at h = 0.01: Newton iterations per step, the time split between
 // assembly, factorisation, solve and line search, and the number of symbolic analyses.
 //
-//   build/tools/bench/bench_springs --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+//   build/tools/bench/bench_springs --benchmark_repetitions=3
+//   --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -18,7 +19,8 @@ tumble::World spring_grid(int bodies) {
   world.settings.time_step = 0.01;
   const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(bodies))));
   const double spacing = 0.3;
-  const tumble::MassProperties box = tumble::box_mass_properties(Eigen::Vector3d(0.1, 0.1, 0.1), 1000.0);
+  const tumble::MassProperties box =
+      tumble::box_mass_properties(Eigen::Vector3d(0.1, 0.1, 0.1), 1000.0);
   for (int i = 0; i < bodies; ++i) {
     tumble::RigidBody body;
     body.name = "b" + std::to_string(i);
@@ -42,7 +44,9 @@ tumble::World spring_grid(int bodies) {
   for (int i = 0; i < bodies; ++i) {
     if (i % side + 1 < side && i + 1 < bodies) spring(i, i + 1, Eigen::Vector3d::Zero());
     if (i + side < bodies) spring(i, i + side, Eigen::Vector3d::Zero());
-    if (i < side) spring(i, tumble::kWorld, world.bodies[static_cast<size_t>(i)].position + Eigen::Vector3d(0, 0, 0.3));
+    if (i < side)
+      spring(i, tumble::kWorld,
+             world.bodies[static_cast<size_t>(i)].position + Eigen::Vector3d(0, 0, 0.3));
   }
   tumble::add_gravity_terms(world);
   world.settings.newton.length_scale = 0.1;
@@ -72,8 +76,10 @@ void BM_SpringGrid(benchmark::State& state) {
     analyses = sim.symbolic_analyses();
   }
   const double per_step = 1e3 / static_cast<double>(total_steps);  // ms per step
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
-  state.counters["newton_per_step"] = static_cast<double>(iterations) / static_cast<double>(total_steps);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
+  state.counters["newton_per_step"] =
+      static_cast<double>(iterations) / static_cast<double>(total_steps);
   state.counters["assembly_ms"] = timings.assembly * per_step;
   state.counters["factor_ms"] = timings.factorization * per_step;
   state.counters["solve_ms"] = timings.solve * per_step;
@@ -81,7 +87,13 @@ void BM_SpringGrid(benchmark::State& state) {
   state.counters["symbolic_analyses"] = analyses;
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
 }
-BENCHMARK(BM_SpringGrid)->Arg(10)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_SpringGrid)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 

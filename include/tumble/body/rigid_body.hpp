@@ -51,8 +51,9 @@ struct RigidBody {
 
   double mass = 0.0;
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();  // in the shape frame
-  Eigen::Matrix3d second_moment = Eigen::Matrix3d::Zero();   // J = ∫ρ X Xᵀ dV, shape frame, about com
-  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();         // tr(J) I - J, shape frame, about com
+  Eigen::Matrix3d second_moment =
+      Eigen::Matrix3d::Zero();                        // J = ∫ρ X Xᵀ dV, shape frame, about com
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  // tr(J) I - J, shape frame, about com
 
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // centre of mass, world
   Eigen::Matrix3d R0 = Eigen::Matrix3d::Identity();    // reference rotation, shape frame -> world
@@ -61,7 +62,9 @@ struct RigidBody {
   Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();  // world frame
 
   // World inertia tensor about the centre of mass at the current orientation R.
-  Eigen::Matrix3d world_inertia(const Eigen::Matrix3d& R) const { return R * inertia * R.transpose(); }
+  Eigen::Matrix3d world_inertia(const Eigen::Matrix3d& R) const {
+    return R * inertia * R.transpose();
+  }
 };
 
 }  // namespace tumble

@@ -29,13 +29,15 @@ struct BodyPose {
   Eigen::Vector3d omega = Eigen::Vector3d::Zero();
 
   bool at_identity() const { return omega.isZero(0.0); }
-  Eigen::Matrix3d rotation() const { return at_identity() ? R0 : Eigen::Matrix3d(so3::exp(omega) * R0); }
+  Eigen::Matrix3d rotation() const {
+    return at_identity() ? R0 : Eigen::Matrix3d(so3::exp(omega) * R0);
+  }
 };
 
 // p(q) for a point r (shape frame, relative to the centre of mass) and its derivatives.
 struct PointKinematics {
   Eigen::Vector3d position;
-  Matrix36d jacobian;                    // dp/dq = [I | d(R r)/dw]
+  Matrix36d jacobian;                      // dp/dq = [I | d(R r)/dw]
   std::array<Eigen::Matrix3d, 3> hessian;  // [a](j, k) = d²p_a / dw_j dw_k; zero in δx
 };
 

@@ -49,9 +49,9 @@ struct ContactTerm {
   PointAttachment friction_b;
   Eigen::Matrix<double, 3, 2> tangent = Eigen::Matrix<double, 3, 2>::Zero();
   Eigen::Vector3d start_separation = Eigen::Vector3d::Zero();  // c_a(q_t) - c_b(q_t)
-  double friction_coefficient = 0.0;                          // μ
-  double normal_force = 0.0;                                  // λ, lagged
-  double slip_distance = 1e-7;                                // ε = ε_v h, m
+  double friction_coefficient = 0.0;                           // μ
+  double normal_force = 0.0;                                   // λ, lagged
+  double slip_distance = 1e-7;                                 // ε = ε_v h, m
 
   double gap(const Poses& poses) const;
   double value(const Poses& poses) const;

@@ -22,7 +22,9 @@ struct ForceTerm {
   Eigen::Vector3d torque = Eigen::Vector3d::Zero();
   Eigen::Matrix3d start_rotation = Eigen::Matrix3d::Identity();  // R_t, set each step
 
-  double value(const Poses& poses) const { return force_potential(poses) + torque_work_potential(poses); }
+  double value(const Poses& poses) const {
+    return force_potential(poses) + torque_work_potential(poses);
+  }
   double force_potential(const Poses& poses) const;
   double torque_work_potential(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;

@@ -19,8 +19,8 @@ namespace tumble {
 struct InertiaTerm {
   int body = 0;
   double mass = 0.0;
-  Eigen::Matrix3d second_moment = Eigen::Matrix3d::Zero();  // J, shape frame
-  Eigen::Vector3d predicted_position = Eigen::Vector3d::Zero();  // x̃
+  Eigen::Matrix3d second_moment = Eigen::Matrix3d::Zero();           // J, shape frame
+  Eigen::Vector3d predicted_position = Eigen::Vector3d::Zero();      // x̃
   Eigen::Matrix3d predicted_rotation = Eigen::Matrix3d::Identity();  // Q̃
   double time_step = 0.0;
 

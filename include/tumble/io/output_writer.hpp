@@ -1,6 +1,7 @@
 // Streams a run's results to a directory, row by row:
-//   trajectory.csv  step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz   (one row per body per output step)
-//   energy.csv      step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,
+//   trajectory.csv  step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz   (one row per body per
+//   output step) energy.csv
+//   step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,
 //                   newton_iterations,gradient_norm,line_search_steps,step_seconds,
 //                   contact,contacts,min_gap,joint_error   (one row per step)
 //   run.json        scene, settings in force, version, status and totals

@@ -33,8 +33,8 @@ struct Scene {
   std::string path;
   std::string description;
   World world;
-  long steps = 0;         // number of time steps to run
-  long output_every = 1;  // trajectory rows every this many steps
+  long steps = 0;           // number of time steps to run
+  long output_every = 1;    // trajectory rows every this many steps
   nlohmann::json settings;  // the scene as run: file + overrides + defaults filled in
 };
 

@@ -16,7 +16,8 @@ namespace tumble {
 struct StepReport {
   NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
   int solves = 0;       // Newton solves (contact-set updates) in the step
-  int joint_iterations = 0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
+  int joint_iterations =
+      0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   double seconds = 0.0;
   double collision_seconds = 0.0;  // contact queries and time of impact
 };
@@ -25,7 +26,7 @@ struct EnergyReport {
   double kinetic = 0.0;
   double gravity = 0.0;
   double spring = 0.0;
-  double force = 0.0;  // -F·p of constant forces plus the accumulated work of constant torques
+  double force = 0.0;    // -F·p of constant forces plus the accumulated work of constant torques
   double contact = 0.0;  // barrier energy of the active contacts
   int contacts = 0;      // active contacts (gap below the activation distance)
   double min_gap = 0.0;  // smallest signed distance between bodies/ground (inf: none nearby)
@@ -52,7 +53,8 @@ class Simulation {
  private:
   void predict(const Poses& start);
   void gather_contacts(const Poses& poses, const Poses& start);
-  void solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter, StepReport& report);
+  void solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter,
+                           StepReport& report);
   double joint_error(const Poses& poses) const;
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
   void set_joint_stiffness();
@@ -65,6 +67,5 @@ class Simulation {
   NewtonSystem system_;
   CholmodSolver solver_;
 };
-
 
 }  // namespace tumble

@@ -2,8 +2,8 @@
 //
 // One iteration: assemble the gradient and the exact Hessian at the current configuration and
 // factorise it with CHOLMOD (supernodal LLᵀ); if it is not positive definite, assemble the
-// Hessian again with every non-convex term projected to PSD and factorise that; solve H d = -g, backtrack along d on the true energy
-// (rotations applied through exp), then
+// Hessian again with every non-convex term projected to PSD and factorise that; solve H d = -g,
+// backtrack along d on the true energy (rotations applied through exp), then
 //   - re-centred parametrization (default): R0 <- exp(w) R0, w <- 0, so that every derivative
 //     is taken at w = 0 with Panetta's Sec. 4 identity forms;
 //   - fixed-reference parametrization (Sec. 1 alternative): R0 stays for the whole step, w
@@ -31,7 +31,7 @@ struct NewtonSettings {
   Parametrization parametrization = Parametrization::recentered;
   double tolerance = 1e-9;
   int max_iterations = 50;
-  double length_scale = 1.0;  // m
+  double length_scale = 1.0;                             // m
   double rotation_bound = 0.5 * 3.14159265358979323846;  // rad, fixed_reference only
   int max_line_search_steps = 40;
 };
@@ -45,12 +45,12 @@ struct NewtonTimings {
 
 struct NewtonResult {
   bool converged = false;
-  int iterations = 0;           // Newton iterations (linear solves)
-  int projected_iterations = 0;  // iterations whose exact Hessian was indefinite
-  int line_search_steps = 0;    // backtracking halvings over all iterations
-  int recenterings = 0;         // fixed_reference: times the bound forced a re-centring
+  int iterations = 0;              // Newton iterations (linear solves)
+  int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
+  int line_search_steps = 0;       // backtracking halvings over all iterations
+  int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   bool collision_limited = false;  // a step was cut short by the collision filter (see minimize)
-  double gradient_norm = 0.0;   // |g| at the last assembled configuration
+  double gradient_norm = 0.0;      // |g| at the last assembled configuration
   std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)
   NewtonTimings timings;
 };

@@ -23,7 +23,8 @@ class NewtonSystem {
  public:
   // body_blocks[b] is the DOF block of body b, or -1 when the body has no DOFs (fixed).
   // couplings: pairs of bodies joined by some term (any order; pairs with a fixed body ignored).
-  void build(const std::vector<int>& body_blocks, const std::vector<std::pair<int, int>>& couplings);
+  void build(const std::vector<int>& body_blocks,
+             const std::vector<std::pair<int, int>>& couplings);
 
   void clear();  // zero gradient and Hessian values, keep the pattern
   void add(const TermDerivatives& term);

@@ -1,0 +1,88 @@
+// Shared by the energy-term derivative tests: random poses (at w = 0 or at random w) and the
+// central finite-difference check of a term's gradient (from its value) and exact Hessian (from
+// its gradient) over the six DOFs (δx, w) of each body it touches.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <random>
+
+#include "tumble/energy/term_derivatives.hpp"
+#include "tumble/so3.hpp"
+
+namespace tumble::testing {
+
+// Each test file seeds its own generator, so a file's values do not depend on the others.
+inline std::mt19937 rng(12345);
+
+inline double uniform(double a, double b) {
+  return std::uniform_real_distribution<double>(a, b)(rng);
+}
+inline Eigen::Vector3d random_vector(double scale) {
+  return Eigen::Vector3d(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)) * scale;
+}
+inline Eigen::Matrix3d random_rotation() {
+  return so3::exp(random_vector(2.0));
+}
+
+inline Poses random_poses(int count, bool at_identity) {
+  Poses poses(static_cast<size_t>(count));
+  for (BodyPose& pose : poses) {
+    pose.x = random_vector(1.0);
+    pose.R0 = random_rotation();
+    pose.omega = at_identity ? Eigen::Vector3d::Zero() : random_vector(1.2);
+  }
+  return poses;
+}
+
+inline void perturb(Poses& poses, int body, int dof, double delta) {
+  BodyPose& pose = poses[static_cast<size_t>(body)];
+  if (dof < 3)
+    pose.x[dof] += delta;
+  else
+    pose.omega[dof - 3] += delta;
+}
+
+// Checks gradient and exact Hessian of `term` against central differences of value / gradient.
+template <class Term>
+void check_derivatives(const Term& term, const Poses& poses, double tolerance = 2e-6) {
+  const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+  const double h = 1e-5;
+  double scale = 1.0;
+  for (int s = 0; s < 2; ++s) {
+    if (d.bodies[static_cast<size_t>(s)] == kWorld) continue;
+    scale = std::max(scale, d.gradient.segment<6>(6 * s).cwiseAbs().maxCoeff());
+  }
+  double hessian_scale = std::max(1.0, d.hessian.cwiseAbs().maxCoeff());
+  EXPECT_LT((d.hessian - d.hessian.transpose()).cwiseAbs().maxCoeff(), 1e-12 * hessian_scale);
+  for (int s = 0; s < 2; ++s) {
+    const int body = d.bodies[static_cast<size_t>(s)];
+    if (body == kWorld) continue;
+    for (int k = 0; k < 6; ++k) {
+      Poses plus = poses, minus = poses;
+      perturb(plus, body, k, h);
+      perturb(minus, body, k, -h);
+      const double fd_gradient = (term.value(plus) - term.value(minus)) / (2 * h);
+      EXPECT_NEAR(d.gradient[6 * s + k], fd_gradient, tolerance * scale)
+          << "gradient slot " << s << " dof " << k;
+      const TermDerivatives dp = term.derivatives(plus, HessianKind::exact);
+      const TermDerivatives dm = term.derivatives(minus, HessianKind::exact);
+      const Eigen::Matrix<double, 12, 1> fd_column = (dp.gradient - dm.gradient) / (2 * h);
+      for (int r = 0; r < 12; ++r) {
+        if (d.bodies[static_cast<size_t>(r / 6)] == kWorld) continue;
+        EXPECT_NEAR(d.hessian(r, 6 * s + k), fd_column[r], tolerance * hessian_scale)
+            << "hessian row " << r << " column " << 6 * s + k;
+      }
+    }
+  }
+  // The projected Hessian Newton falls back to is PSD.
+  const Eigen::Matrix<double, 12, 12> projected =
+      term.derivatives(poses, HessianKind::projected).hessian;
+  using Solver = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>>;
+  EXPECT_GT(Solver(projected).eigenvalues().minCoeff(),
+            -1e-9 * std::max(1.0, projected.cwiseAbs().maxCoeff()));
+}
+
+}  // namespace tumble::testing

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -35,6 +36,7 @@ Contact to_contact(const WorldContact& w, int body_a, const Placement* a,
 struct CollisionWorld::Impl {
   std::vector<CollisionBody> bodies;
   std::optional<GroundPlane> ground;
+  std::set<std::pair<int, int>> excluded;  // (lower, higher) body indices
   mutable BroadPhase broad_phase;
 
   Impl(std::vector<CollisionBody> b, std::optional<GroundPlane> g,
@@ -62,7 +64,12 @@ struct CollisionWorld::Impl {
     grown.reserve(boxes.size());
     for (const Eigen::AlignedBox3d& b : boxes)
       grown.push_back(padded(b, 0.5 * std::max(reach, 0.0)));
-    return broad_phase.overlapping_pairs(grown);
+    std::vector<std::pair<int, int>> found = broad_phase.overlapping_pairs(grown);
+    if (!excluded.empty())
+      std::erase_if(found, [&](const std::pair<int, int>& p) {
+        return excluded.count({std::min(p.first, p.second), std::max(p.first, p.second)}) > 0;
+      });
+    return found;
   }
 
   std::vector<Eigen::AlignedBox3d> boxes(const std::vector<Placement>& placements) const {
@@ -81,7 +88,8 @@ struct CollisionWorld::Impl {
 };
 
 CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies,
-                               std::optional<GroundPlane> ground) {
+                               std::optional<GroundPlane> ground,
+                               const std::vector<std::pair<int, int>>& excluded_pairs) {
   if (ground && std::abs(ground->normal.norm() - 1.0) > 1e-12)
     throw std::invalid_argument("collision world: the ground normal must be a unit vector");
   std::vector<CollisionBody> collision_bodies;
@@ -92,6 +100,8 @@ CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies,
     is_static.push_back(body.fixed);
   }
   impl_ = std::make_unique<Impl>(std::move(collision_bodies), ground, is_static);
+  for (const auto& [a, b] : excluded_pairs)
+    if (a >= 0 && b >= 0) impl_->excluded.insert({std::min(a, b), std::max(a, b)});
 }
 
 CollisionWorld::~CollisionWorld() = default;

@@ -455,7 +455,7 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
 // The contact barrier is infinite at zero gap: a scene whose bodies touch or interpenetrate at
 // the start has no finite energy, so it is rejected here rather than failing in the first step.
 void check_initial_separation(const Reader& reader, const World& world) {
-  const CollisionWorld collision(world.bodies, world.ground);
+  const CollisionWorld collision(world.bodies, world.ground, jointed_body_pairs(world));
   for (const Contact& contact :
        collision.contacts(current_poses(world), world.contact.activation_distance)) {
     if (contact.gap > 0.0) continue;

@@ -25,7 +25,8 @@ constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
 }  // namespace
 
 Simulation::Simulation(World world)
-    : world_(std::move(world)), collision_(world_.bodies, world_.ground) {
+    : world_(std::move(world)),
+      collision_(world_.bodies, world_.ground, jointed_body_pairs(world_)) {
   dof_block_.assign(world_.bodies.size(), -1);
   int blocks = 0;
   for (size_t i = 0; i < world_.bodies.size(); ++i)
@@ -126,8 +127,8 @@ void Simulation::solve_with_contacts(Poses& poses, const Poses& start,
 }
 
 void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) const {
-  for (const JointConstraintTerm& joint : world_.terms.joints)
-    couplings.emplace_back(joint.a.body, joint.b.body);
+  const std::vector<std::pair<int, int>> jointed = jointed_body_pairs(world_);
+  couplings.insert(couplings.end(), jointed.begin(), jointed.end());
 }
 
 // k = κ m/h² and κ I/h² (I the mean principal moment, tr(inertia)/3) of the lighter dynamic

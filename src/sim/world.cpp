@@ -20,6 +20,13 @@ Poses current_poses(const World& world) {
   return poses;
 }
 
+std::vector<std::pair<int, int>> jointed_body_pairs(const World& world) {
+  std::vector<std::pair<int, int>> pairs;
+  for (const JointConstraintTerm& joint : world.terms.joints)
+    pairs.emplace_back(joint.a.body, joint.b.body);
+  return pairs;
+}
+
 void add_gravity_terms(World& world) {
   for (size_t i = 0; i < world.bodies.size(); ++i) {
     if (world.bodies[i].fixed || world.gravity.isZero(0.0)) continue;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <functional>
 #include <memory>
 
@@ -171,6 +172,27 @@ TEST(Contact, FastSphereDoesNotTunnelThroughThinWall) {
   const RigidBody& bullet = sim->world().bodies[1];
   std::printf("bullet: x = %.5f m, v = %.3f m/s\n", bullet.position.x(), bullet.velocity.x());
   EXPECT_LT(bullet.position.x(), 1.0 - 0.005 - 0.01);  // still on the near side of the wall
+}
+
+// Two capsule links whose ends overlap at the ball joint between them: the pair is excluded from
+// collision (the scene would otherwise be rejected as overlapping), the rest still collides.
+TEST(Contact, JointedBodiesDoNotCollideWithEachOther) {
+  const std::string path = ::testing::TempDir() + "/jointed_links.json";
+  {
+    std::ofstream out(path);
+    out << R"({"time_step": 0.01, "steps": 100, "ground": {},
+      "bodies": [
+        {"name": "a", "shape": {"type": "capsule", "radius": 0.03, "length": 0.2},
+         "position": [0, 0, 0.3], "orientation": {"axis": [0, 1, 0], "angle": 1.5707963267948966}},
+        {"name": "b", "shape": {"type": "capsule", "radius": 0.03, "length": 0.2},
+         "position": [0.24, 0, 0.3], "orientation": {"axis": [0, 1, 0], "angle": 1.5707963267948966}}],
+      "joints": [{"type": "ball", "body_a": "a", "point_a": [0, 0, 0.12], "body_b": "b"}]})";
+  }
+  const auto sim = run(load_scene(path));
+  // The chain fell onto the ground and rests there: its contacts are all with the ground.
+  EXPECT_GT(sim->energies().contacts, 0);
+  for (const ContactTerm& contact : sim->world().terms.contacts) EXPECT_EQ(contact.b.body, kWorld);
+  EXPECT_LT(sim->world().bodies[0].position.z(), 0.05);
 }
 
 }  // namespace

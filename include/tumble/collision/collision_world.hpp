@@ -31,6 +31,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "tumble/body/rigid_body.hpp"
@@ -60,7 +61,10 @@ class CollisionWorld {
  public:
   // Bodies keep their index. Fixed bodies are static; a fixed MeshShape is a static triangle
   // mesh, a dynamic one collides as its convex hull. Throws MeshError for a degenerate hull.
-  CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground);
+  // Pairs in `excluded_pairs` (body indices, either order) never collide: bodies connected by a
+  // joint, whose shapes may overlap at the joint (as MuJoCo excludes parent-child pairs).
+  CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground,
+                 const std::vector<std::pair<int, int>>& excluded_pairs = {});
   ~CollisionWorld();
   CollisionWorld(CollisionWorld&&) noexcept;
   CollisionWorld& operator=(CollisionWorld&&) noexcept;

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tumble/body/rigid_body.hpp"
@@ -55,6 +56,10 @@ struct World {
 
 // The bodies' configurations as the energy terms see them.
 Poses current_poses(const World& world);
+
+// Pairs of bodies connected by a joint (kWorld sides included): they are coupled in the Newton
+// system and excluded from collision.
+std::vector<std::pair<int, int>> jointed_body_pairs(const World& world);
 
 // Adds a gravity term for every dynamic body (call after the bodies are final).
 void add_gravity_terms(World& world);

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #include "tumble/io/output_writer.hpp"
 #include "tumble/io/scene.hpp"
@@ -60,63 +61,67 @@ int run(const RunOptions& options) {
   const long output_every = scene.output_every;
   const tumble::FailurePolicy on_failure = scene.world.settings.on_failure;
   tumble::OutputWriter writer(directory, scene);
-  tumble::Simulation simulation(std::move(scene.world));
-
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
-  const bool progress = isatty(STDERR_FILENO) != 0;
-  const auto start = std::chrono::steady_clock::now();
   tumble::RunTotals totals;
+  // run.json says "running" from the moment the CSVs are (re)created, and "failed" whenever the
+  // run ends by an exception, so it never describes an earlier run.
+  writer.write_summary("running", totals, 0);
+  const auto start = std::chrono::steady_clock::now();
   auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
-
-  writer.write_summary("running", totals, simulation.symbolic_analyses());
-  writer.write_step(simulation, tumble::StepReport{}, true);
-  for (long step = 1; step <= steps; ++step) {
-    tumble::StepReport report;
-    try {
-      report = simulation.step();
-    } catch (const std::exception& e) {
-      totals.wall_seconds = wall();
-      writer.write_summary("failed", totals, simulation.symbolic_analyses(),
-                           "step " + std::to_string(step) + ": " + e.what());
-      throw;
-    }
-    totals.steps = step;
-    totals.newton_iterations += report.newton.iterations;
-    totals.line_search_steps += report.newton.line_search_steps;
-    // The last step, and a step after which the run stops, always gets its trajectory rows.
-    const bool stopping = g_stop_signal != 0 ||
-                          (!report.newton.converged && on_failure == tumble::FailurePolicy::stop);
-    writer.write_step(simulation, report, step % output_every == 0 || step == steps || stopping);
-    if (!report.newton.converged) {
-      ++totals.nonconverged_steps;
-      std::fprintf(stderr,
-                   "tumble: step %ld (t = %.6g s) did not converge: %d Newton iterations, "
-                   "|gradient| = %.3g, last scaled step %.3g\n",
-                   step, simulation.world().time, report.newton.iterations,
-                   report.newton.gradient_norm,
-                   report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back());
-      if (on_failure == tumble::FailurePolicy::stop) {
-        totals.wall_seconds = wall();
-        writer.write_summary("failed", totals, simulation.symbolic_analyses(),
-                             "step " + std::to_string(step) + " did not converge");
-        return kExitNotConverged;
+  std::unique_ptr<tumble::Simulation> simulation_owner;
+  long step = 0;
+  try {
+    simulation_owner = std::make_unique<tumble::Simulation>(std::move(scene.world));
+    tumble::Simulation& simulation = *simulation_owner;
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    const bool progress = isatty(STDERR_FILENO) != 0;
+    writer.write_step(simulation, tumble::StepReport{}, true);
+    for (step = 1; step <= steps; ++step) {
+      const tumble::StepReport report = simulation.step();
+      totals.steps = step;
+      totals.newton_iterations += report.newton.iterations;
+      totals.line_search_steps += report.newton.line_search_steps;
+      // The last step, and a step after which the run stops, always gets its trajectory rows.
+      const bool stopping = g_stop_signal != 0 ||
+                            (!report.newton.converged && on_failure == tumble::FailurePolicy::stop);
+      writer.write_step(simulation, report, step % output_every == 0 || step == steps || stopping);
+      if (!report.newton.converged) {
+        ++totals.nonconverged_steps;
+        std::fprintf(stderr,
+                     "tumble: step %ld (t = %.6g s) did not converge: %d Newton iterations, "
+                     "|gradient| = %.3g, last scaled step %.3g\n",
+                     step, simulation.world().time, report.newton.iterations,
+                     report.newton.gradient_norm,
+                     report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back());
+        if (on_failure == tumble::FailurePolicy::stop) {
+          totals.wall_seconds = wall();
+          writer.write_summary("failed", totals, simulation.symbolic_analyses(),
+                               "step " + std::to_string(step) + " did not converge");
+          return kExitNotConverged;
+        }
       }
+      if (g_stop_signal != 0) {
+        totals.wall_seconds = wall();
+        writer.write_summary("interrupted", totals, simulation.symbolic_analyses());
+        std::fprintf(stderr, "\ntumble: stopped by signal %d after step %ld; output in %s\n",
+                     static_cast<int>(g_stop_signal), step, directory.c_str());
+        return 128 + static_cast<int>(g_stop_signal);
+      }
+      if (progress && (step % 10 == 0 || step == steps))
+        std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", step, steps,
+                     simulation.world().time, static_cast<double>(step) / std::max(wall(), 1e-9));
     }
-    if (g_stop_signal != 0) {
-      totals.wall_seconds = wall();
-      writer.write_summary("interrupted", totals, simulation.symbolic_analyses());
-      std::fprintf(stderr, "\ntumble: stopped by signal %d after step %ld; output in %s\n",
-                   static_cast<int>(g_stop_signal), step, directory.c_str());
-      return 128 + static_cast<int>(g_stop_signal);
-    }
-    if (progress && (step % 10 == 0 || step == steps))
-      std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", step, steps,
-                   simulation.world().time, static_cast<double>(step) / std::max(wall(), 1e-9));
+    if (progress) std::fprintf(stderr, "\n");
+  } catch (const std::exception& e) {
+    totals.wall_seconds = wall();
+    writer.write_summary("failed", totals,
+                         simulation_owner ? simulation_owner->symbolic_analyses() : 0,
+                         "step " + std::to_string(step) + ": " + e.what());
+    throw;
   }
-  if (progress) std::fprintf(stderr, "\n");
+  tumble::Simulation& simulation = *simulation_owner;
   totals.wall_seconds = wall();
   writer.write_summary("completed", totals, simulation.symbolic_analyses());
   std::fprintf(

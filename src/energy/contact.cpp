@@ -14,12 +14,14 @@ double log_barrier(double d, const BarrierParameters& p) {
 
 double log_barrier_derivative(double d, const BarrierParameters& p) {
   if (d >= p.activation_distance) return 0.0;
+  if (d <= 0.0) return -std::numeric_limits<double>::infinity();  // as the value: no finite force
   const double s = d - p.activation_distance;
   return -p.stiffness * (2.0 * s * std::log(d / p.activation_distance) + s * s / d);
 }
 
 double log_barrier_second_derivative(double d, const BarrierParameters& p) {
   if (d >= p.activation_distance) return 0.0;
+  if (d <= 0.0) return std::numeric_limits<double>::infinity();
   const double s = d - p.activation_distance;
   return -p.stiffness * (2.0 * std::log(d / p.activation_distance) + 4.0 * s / d - s * s / (d * d));
 }

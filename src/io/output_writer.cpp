@@ -116,6 +116,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
     out << summary.dump(2) << "\n";
+    out.close();  // flush now: a short file must never replace a good run.json
     if (!out) throw std::runtime_error(temporary.string() + ": cannot write");
   }
   std::filesystem::rename(temporary, target);

@@ -77,6 +77,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     result.timings.assembly += seconds_since(start);
 
     start = Clock::now();
+    double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
     bool factorized = solver.factorize(system.hessian_values());
     result.timings.factorization += seconds_since(start);
     if (!factorized) {
@@ -85,8 +86,13 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       assemble(terms, poses, HessianKind::projected, system);
       result.timings.assembly += seconds_since(start);
       start = Clock::now();
-      double shift = 0.0;
-      while (!solver.factorize(system.hessian_values(), shift)) {
+      // At most 12 decades of shift; a matrix that still does not factorise holds NaN or Inf
+      // (e.g. a contact at zero gap), and the solve ends as not converged.
+      for (int attempt = 0; !solver.factorize(system.hessian_values(), shift); ++attempt) {
+        if (attempt == 12) {
+          result.timings.factorization += seconds_since(start);
+          return result;
+        }
         double max_diagonal = 0.0;
         const SparsePattern& p = system.pattern();
         for (int c = 0; c < p.size; ++c)
@@ -124,6 +130,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     if (collision_filter) {
       step_poses(poses, system, d, alpha, trial);
       const double impact = collision_filter(poses, trial);
+      if (impact <= 0.0) return result;  // already at the separation floor: no progress possible
       if (impact < 1.0) {
         alpha *= 0.8 * impact;
         cut_by_collision = true;
@@ -159,7 +166,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       result.collision_limited = true;
       return result;
     }
-    if (step_size <= settings.tolerance) {
+    // A shifted system's step is short because of the shift, not because the gradient vanished,
+    // so it never counts as converged.
+    if (step_size <= settings.tolerance && shift == 0.0) {
       result.converged = true;
       return result;
     }

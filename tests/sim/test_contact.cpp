@@ -78,24 +78,24 @@ std::unique_ptr<Simulation> incline(double friction, long steps) {
   overrides.assignments = {"materials.block.friction=" + std::to_string(friction),
                            "materials.slope.friction=" + std::to_string(friction)};
   overrides.steps = steps;
-  RunChecks checks;
-  return run(shipped("incline_block.json", overrides), checks);
+  return run(shipped("incline_block.json", overrides));
+}
+
+// Distance the block slides down the slope in 2 s with friction coefficient `friction`.
+double slid_in_two_seconds(double friction) {
+  const Eigen::Vector3d start = shipped("incline_block.json").world.bodies[0].position;
+  const auto sim = incline(friction, 200);
+  return (sim->world().bodies[0].position - start).dot(kDownSlope);
 }
 
 TEST(Contact, BlockSticksOnInclineAboveTanTheta) {
-  const Scene scene = shipped("incline_block.json");
-  const Eigen::Vector3d start = scene.world.bodies[0].position;
-  const auto sim = incline(0.51, 200);
-  const double slid = (sim->world().bodies[0].position - start).dot(kDownSlope);
+  const double slid = slid_in_two_seconds(0.51);
   std::printf("mu = 0.51: slid %.3e m in 2 s\n", slid);
   EXPECT_LT(std::abs(slid), 1e-4);
 }
 
 TEST(Contact, BlockSlidesOnInclineBelowTanTheta) {
-  const Scene scene = shipped("incline_block.json");
-  const Eigen::Vector3d start = scene.world.bodies[0].position;
-  const auto sim = incline(0.49, 200);
-  const double slid = (sim->world().bodies[0].position - start).dot(kDownSlope);
+  const double slid = slid_in_two_seconds(0.49);
   // a = g (sin θ - 0.49 cos θ) = 0.0877 m/s²: about 0.175 m in 2 s.
   std::printf("mu = 0.49: slid %.4f m in 2 s\n", slid);
   EXPECT_GT(slid, 0.1);

@@ -61,6 +61,16 @@ inline void expect_consistent(const Poses& poses, const std::vector<Contact>& co
   }
 }
 
+// Bisects the offset t in [0, 1] along a direction at which distance(t) reaches `target`
+// (distance decreasing towards t = 0); returns the end of the bracket on the far side.
+template <class Distance>
+double offset_at_gap(const Distance& distance, double target) {
+  double lo = 0, hi = 1;
+  for (int it = 0; it < 70; ++it)
+    ((distance(0.5 * (lo + hi)) < target) ? lo : hi) = 0.5 * (lo + hi);
+  return hi;
+}
+
 inline double min_gap(const std::vector<Contact>& contacts) {
   double m = std::numeric_limits<double>::infinity();
   for (const Contact& c : contacts) m = std::min(m, c.gap);

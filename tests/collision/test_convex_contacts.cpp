@@ -273,9 +273,7 @@ TEST(RandomPairs, HullHullAndCapsuleBoxDistancesAreExact) {
       return mesh_mesh_distance(world_triangles(ha, pose_at(Eigen::Vector3d::Zero(), Ra)),
                                 world_triangles(hb, pose_at(t * dir, Rb)));
     };
-    double lo = 0, hi = 1;
-    for (int it = 0; it < 70; ++it)
-      ((distance(0.5 * (lo + hi)) < target) ? lo : hi) = 0.5 * (lo + hi);
+    const double hi = offset_at_gap(distance, target);
     const Poses poses{pose_at(Eigen::Vector3d::Zero(), Ra), pose_at(hi * dir, Rb)};
     const double exact = distance(hi);
     EXPECT_NEAR(world.min_distance(poses, 1.0), exact, 1e-12) << "hulls " << trial;
@@ -306,9 +304,7 @@ TEST(RandomPairs, HullHullAndCapsuleBoxDistancesAreExact) {
       return d - r;
     };
     const double target = std::pow(10.0, -5 + 3 * (u(rng) + 1) / 2);
-    double lo = 0, hi = 1;
-    for (int it = 0; it < 70; ++it)
-      ((distance(0.5 * (lo + hi)) < target) ? lo : hi) = 0.5 * (lo + hi);
+    const double hi = offset_at_gap(distance, target);
     const Poses poses{pose_at(Eigen::Vector3d::Zero(), Ra), pose_at(hi * dir, Rb)};
     const double exact = distance(hi);
     EXPECT_NEAR(world.min_distance(poses, 1.0), exact, 1e-12) << "capsule " << trial;

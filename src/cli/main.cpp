@@ -14,6 +14,7 @@
 #include <iostream>
 #include <memory>
 
+#include "report.hpp"
 #include "tumble/io/output_writer.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
@@ -167,6 +168,11 @@ int main(int argc, char** argv) {
   check_command->add_option("--set", check_assignments, "Override a scene key: path=value")
       ->allow_extra_args(false);
 
+  std::string report_directory;
+  CLI::App* report_command = app.add_subcommand(
+      "report", "Plot and summarise the energy of a run: DIR/energy.png, DIR/report.txt");
+  report_command->add_option("dir", report_directory, "Output directory of tumble run")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -176,6 +182,7 @@ int main(int argc, char** argv) {
 
   try {
     if (run_command->parsed()) return run(options);
+    if (report_command->parsed()) return tumble::cli::report(report_directory);
     tumble::SceneOverrides overrides;
     overrides.assignments = check_assignments;
     print_body_table(tumble::load_scene(check_scene, overrides));

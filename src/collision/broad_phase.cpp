@@ -1,72 +1,45 @@
 #include "tumble/collision/broad_phase.hpp"
 
-#include <btBulletCollisionCommon.h>
-
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace tumble {
-namespace {
 
-btVector3 to_bt(const Eigen::Vector3d& v) {
-  return {v.x(), v.y(), v.z()};
-}
-
-}  // namespace
-
-struct BroadPhase::Impl {
-  btDbvtBroadphase tree;
-  std::vector<btBroadphaseProxy*> proxies;
-  std::vector<int> ids;  // proxies' client objects point here
-  std::vector<bool> is_static;
-};
-
-BroadPhase::BroadPhase(const std::vector<bool>& is_static) : impl_(std::make_unique<Impl>()) {
-  const size_t n = is_static.size();
-  impl_->is_static = is_static;
-  impl_->ids.resize(n);
-  impl_->proxies.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    impl_->ids[i] = static_cast<int>(i);
-    const int group =
-        is_static[i] ? btBroadphaseProxy::StaticFilter : btBroadphaseProxy::DefaultFilter;
-    const int mask = is_static[i] ? btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter
-                                  : btBroadphaseProxy::AllFilter;
-    // No dispatcher: the tree is used for pairs only, no collision algorithms are ever created.
-    impl_->proxies[i] = impl_->tree.createProxy(btVector3(0, 0, 0), btVector3(0, 0, 0), 0,
-                                                &impl_->ids[i], group, mask, nullptr);
-  }
-}
-
-BroadPhase::~BroadPhase() {
-  if (!impl_) return;
-  for (btBroadphaseProxy* p : impl_->proxies) impl_->tree.destroyProxy(p, nullptr);
-}
-BroadPhase::BroadPhase(BroadPhase&&) noexcept = default;
-BroadPhase& BroadPhase::operator=(BroadPhase&&) noexcept = default;
+BroadPhase::BroadPhase(const std::vector<bool>& is_static) : is_static_(is_static) {}
 
 std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
     const std::vector<Eigen::AlignedBox3d>& boxes) {
-  if (boxes.size() != impl_->proxies.size())
+  if (boxes.size() != is_static_.size())
     throw std::invalid_argument("broad phase: one box per body expected");
+  // Sweep along the axis over which the box centres spread most: it separates the most boxes.
+  Eigen::AlignedBox3d centres;
+  for (const Eigen::AlignedBox3d& box : boxes)
+    if (box.center().allFinite()) centres.extend(box.center());
+  int axis = 0;
+  if (!centres.isEmpty()) centres.sizes().maxCoeff(&axis);
+
+  // The boxes in sweep order, copied so that the inner loop reads memory in sequence. A box with
+  // a NaN lower end on the axis intersects nothing (every comparison with NaN is false) and would
+  // break the ordering, so it stays out of the sweep.
+  sorted_.clear();
   for (size_t i = 0; i < boxes.size(); ++i)
-    impl_->tree.setAabb(impl_->proxies[i], to_bt(boxes[i].min()), to_bt(boxes[i].max()), nullptr);
-  impl_->tree.calculateOverlappingPairs(nullptr);
-  const btBroadphasePairArray& found =
-      impl_->tree.getOverlappingPairCache()->getOverlappingPairArray();
+    if (!std::isnan(boxes[i].min()[axis]))
+      sorted_.push_back({boxes[i], static_cast<int>(i), static_cast<bool>(is_static_[i])});
+  std::sort(sorted_.begin(), sorted_.end(),
+            [&](const Entry& a, const Entry& b) { return a.box.min()[axis] < b.box.min()[axis]; });
+
   std::vector<std::pair<int, int>> pairs;
-  pairs.reserve(static_cast<size_t>(found.size()));
-  for (int k = 0; k < found.size(); ++k) {
-    int i = *static_cast<const int*>(found[k].m_pProxy0->m_clientObject);
-    int j = *static_cast<const int*>(found[k].m_pProxy1->m_clientObject);
-    if (i > j) std::swap(i, j);
-    if (impl_->is_static[static_cast<size_t>(i)] && impl_->is_static[static_cast<size_t>(j)])
-      continue;
-    if (!boxes[static_cast<size_t>(i)].intersects(boxes[static_cast<size_t>(j)])) continue;
-    pairs.emplace_back(i, j);
+  for (auto a = sorted_.begin(); a != sorted_.end(); ++a) {
+    const double high = a->box.max()[axis];
+    // Boxes later in the order start at or after box a; once one starts beyond its end, all do.
+    for (auto b = a + 1; b != sorted_.end() && b->box.min()[axis] <= high; ++b) {
+      if (a->is_static && b->is_static) continue;
+      if (!a->box.intersects(b->box)) continue;
+      pairs.emplace_back(std::min(a->body, b->body), std::max(a->body, b->body));
+    }
   }
   std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   return pairs;
 }
 

@@ -38,7 +38,10 @@ double ground_distance(const ConvexCollisionShape& shape, const Placement& place
 
 void ground_contacts(const ConvexCollisionShape& shape, const Placement& placement,
                      const GroundPlane& ground, double activation, std::vector<WorldContact>& out) {
-  std::vector<Eigen::Vector3d> points;
+  // Called for every body near the ground in every contact query: the candidate buffer is kept
+  // (per thread, as queries may run on several) instead of allocated each time.
+  thread_local std::vector<Eigen::Vector3d> points;
+  points.clear();
   plane_candidate_points(shape, placement, ground.normal, points);
   for (const Eigen::Vector3d& p : points) {
     const double height = ground.normal.dot(p) - ground.height;

@@ -9,9 +9,20 @@ double ForceTerm::force_potential(const Poses& poses) const {
   return -force.dot(pose.x + pose.rotation() * point);
 }
 
+namespace {
+double torque_work_between(const Eigen::Vector3d& torque, const Eigen::Matrix3d& from,
+                           const Eigen::Matrix3d& to) {
+  return 0.5 * (to * from.transpose() * so3::cross(torque)).trace();
+}
+}  // namespace
+
 double ForceTerm::torque_work_potential(const Poses& poses) const {
-  const BodyPose& pose = poses[static_cast<size_t>(body)];
-  return 0.5 * (pose.rotation() * start_rotation.transpose() * so3::cross(torque)).trace();
+  return torque_work_between(torque, start_rotation, poses[static_cast<size_t>(body)].rotation());
+}
+
+double ForceTerm::torque_work(const Poses& from, const Poses& to) const {
+  const size_t i = static_cast<size_t>(body);
+  return torque_work_between(torque, from[i].rotation(), to[i].rotation());
 }
 
 TermDerivatives ForceTerm::derivatives(const Poses& poses, HessianKind kind) const {

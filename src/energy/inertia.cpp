@@ -1,8 +1,14 @@
 #include "tumble/energy/inertia.hpp"
 
 #include "tumble/math/psd_projection.hpp"
+#include "tumble/so3.hpp"
 
 namespace tumble {
+
+Eigen::Matrix3d predicted_rotation(const Eigen::Matrix3d& rotation,
+                                   const Eigen::Vector3d& angular_velocity, double time_step) {
+  return 2.0 * rotation - so3::exp(-time_step * angular_velocity) * rotation;
+}
 
 double InertiaTerm::value(const Poses& poses) const {
   const BodyPose& pose = poses[static_cast<size_t>(body)];

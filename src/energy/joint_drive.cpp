@@ -118,13 +118,14 @@ SlipEnergy slip_energy(double y, double eps) {
 
 double JointMotorTerm::value(const Poses& poses) const {
   const double y = coordinate.value(poses) - coordinate.reference - time_step * speed;
-  return max_effort * slip_energy(y, slip).value;
+  return effort_scale * max_effort * slip_energy(y, slip).value;
 }
 
 TermDerivatives JointMotorTerm::derivatives(const Poses& poses, HessianKind kind) const {
   const JointScalar q = coordinate.evaluate(poses);
   const SlipEnergy f = slip_energy(q.value - coordinate.reference - time_step * speed, slip);
-  return coordinate_derivatives(coordinate, q, max_effort * f.first, max_effort * f.second, kind);
+  const double bound = effort_scale * max_effort;
+  return coordinate_derivatives(coordinate, q, bound * f.first, bound * f.second, kind);
 }
 
 double JointSpringTerm::potential(const Poses& poses) const {

@@ -320,7 +320,7 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
                     const std::filesystem::path& scene_directory, const Materials& materials) {
   reader.check_keys(node, path,
                     {"name", "shape", "density", "mass", "position", "orientation", "velocity",
-                     "angular_velocity", "fixed", "material"});
+                     "angular_velocity", "fixed", "material", "inertia"});
   RigidBody body;
   if (!node.contains("name"))
     reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
@@ -356,6 +356,22 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
   body.center_of_mass = props.center_of_mass;
   body.second_moment = props.second_moment;
   body.inertia = props.inertia;
+  if (node.contains("inertia")) {
+    // Principal moments along the shape axes replace the shape's inertia (a measured body, or a
+    // reference case such as the torque-free tumbling test). A rigid mass distribution has
+    // J = ½ tr(I) 1 - I ⪰ 0, which is the triangle inequality I_i ≤ I_j + I_k.
+    const std::string inertia_path = child_path(path, "inertia");
+    const Eigen::Vector3d moments =
+        reader.positive_vector3(node["inertia"], inertia_path, "kg m^2");
+    const Eigen::Vector3d second_moments = Eigen::Vector3d::Constant(0.5 * moments.sum()) - moments;
+    if (second_moments.minCoeff() < -1e-12 * moments.sum())
+      reader.fail(inertia_path,
+                  "expected principal moments with each at most the sum of the other two "
+                  "(triangle inequality of a rigid body), got " +
+                      describe(node["inertia"]));
+    body.inertia = moments.asDiagonal();
+    body.second_moment = second_moments.cwiseMax(0.0).asDiagonal();
+  }
 
   const Eigen::Vector3d origin = reader.vector3(
       with_default(node, "position", json::array({0, 0, 0})), child_path(path, "position"), "m");
@@ -647,8 +663,11 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   }
   world.gravity =
       reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
-  reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
-                {"implicit_euler"});
+  settings.integrator =
+      reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
+                    {"implicit_euler", "trapezoidal"}) == "trapezoidal"
+          ? Integrator::trapezoidal
+          : Integrator::implicit_euler;
 
   json& solver = with_default(root, "solver", json::object());
   reader.check_keys(solver, "solver",

@@ -40,6 +40,12 @@ Simulation::Simulation(World world)
   // The initial contact set, so that the energy report of the initial state has its barrier energy.
   const Poses start = current_poses(world_);
   gather_contacts(start, start);
+  // The trapezoidal rule starts from the forces of the initial state, with the dissipation
+  // potentials referenced to it (zero damping force).
+  if (world_.settings.integrator == Integrator::trapezoidal) {
+    predict(current_state(world_));
+    forces_ = smooth_forces(world_.terms, start);
+  }
 }
 
 StepReport Simulation::step() {
@@ -48,10 +54,11 @@ StepReport Simulation::step() {
   const Poses start = current_poses(world_);
   StepReport report;
 
-  predict(start);
-  Poses poses = start;
+  const StageState stage = stage_start();
+  predict(stage);
+  Poses poses = start;  // Newton starts from the current, collision-free configuration
   auto collision_start = Clock::now();
-  gather_contacts(poses, start);
+  gather_contacts(poses, stage.poses);
   report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
   // CCD filter: a Newton step may close every gap to at most a tenth of the smallest gap (within
   // d̂) at its start, as IPC's CCD line search does; an absolute floor would stop a fast body
@@ -68,7 +75,7 @@ StepReport Simulation::step() {
   // the multipliers; done when the error is below kJointTolerance. The updated multipliers also
   // warm-start the next step, so one round usually suffices.
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
-    solve_with_contacts(poses, start, filter, report);
+    solve_with_contacts(poses, stage.poses, filter, report);
     if (!report.newton.converged) break;
     const double error = joint_error(poses);
     update_joint_multipliers(poses);
@@ -78,10 +85,10 @@ StepReport Simulation::step() {
       break;
     }
   }
-  update_velocities(start, poses);
+  update_velocities(stage, poses);
 
   for (const ForceTerm& force : world_.terms.forces)
-    world_.torque_work += force.torque_work_potential(poses);
+    world_.torque_work += force.torque_work(start, poses);
   ++world_.step;
   world_.time =
       static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
@@ -92,7 +99,7 @@ StepReport Simulation::step() {
 // Newton on the frozen contact set, then the contact set of the solution; the solve is done when
 // a solve with the updated set starts at its own solution (one iteration, step below
 // tolerance), or when there is no contact before and after.
-void Simulation::solve_with_contacts(Poses& poses, const Poses& start,
+void Simulation::solve_with_contacts(Poses& poses, const Poses& stage_start,
                                      const CollisionFilter& filter, StepReport& report) {
   using Clock = std::chrono::steady_clock;
   report.newton.converged = false;
@@ -114,7 +121,7 @@ void Simulation::solve_with_contacts(Poses& poses, const Poses& start,
     report.newton.timings.line_search += solve.timings.line_search;
     if (!solve.converged && !solve.collision_limited) break;
     const auto collision_start = Clock::now();
-    gather_contacts(poses, start);
+    gather_contacts(poses, stage_start);
     report.collision_seconds +=
         std::chrono::duration<double>(Clock::now() - collision_start).count();
     if (solve.converged &&
@@ -131,10 +138,10 @@ void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) cons
   couplings.insert(couplings.end(), jointed.begin(), jointed.end());
 }
 
-// k = κ m/h² and κ I/h² (I the mean principal moment, tr(inertia)/3) of the lighter dynamic
-// body of each joint; limits use the stiffness of their coordinate's kind.
+// k = κ m/τ² and κ I/τ² (τ the stage step, I the mean principal moment, tr(inertia)/3) of the
+// lighter dynamic body of each joint; limits use the stiffness of their coordinate's kind.
 void Simulation::set_joint_stiffness() {
-  const double h = world_.settings.time_step;
+  const double h = world_.settings.stage_step();
   struct Scale {
     double mass, moment;
   };
@@ -189,10 +196,10 @@ double rounding_radius(const RigidBody& body) {
 
 // Contact terms for the contact set at `poses`: barrier stiffness by the documented rule,
 // friction lagged at this configuration (normal force -b'(d), tangent basis of n), slip measured
-// from the material contact points' positions at the start of the step.
-void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
+// from the material contact points' positions at the start of the implicit stage.
+void Simulation::gather_contacts(const Poses& poses, const Poses& stage_start) {
   const ContactSettings& settings = world_.contact;
-  const double h = world_.settings.time_step;
+  const double h = world_.settings.stage_step();
   const double g_ref = std::max(world_.gravity.norm(), 1.0);
   std::vector<ContactTerm>& terms = world_.terms.contacts;
   terms.clear();
@@ -238,8 +245,8 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
           (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
     else
       term.friction_b.point += radius_b * contact.normal;
-    term.start_separation =
-        attachment_position(start, term.friction_a) - attachment_position(start, term.friction_b);
+    term.start_separation = attachment_position(stage_start, term.friction_a) -
+                            attachment_position(stage_start, term.friction_b);
     term.tangent = tangent_basis(contact.normal);
     term.friction_coefficient =
         std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
@@ -252,18 +259,28 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& start) {
   system_.build(dof_block_, couplings);
 }
 
-// x̃ = x_t + h v_t and Q̃ = R_t + h [ω_t]x R_t for the inertia terms; the start-of-step values
-// that the damping and torque potentials are measured from.
-void Simulation::predict(const Poses& start) {
-  const double h = world_.settings.time_step;
+// Implicit Euler: the current state. Trapezoidal rule: the explicit half step IE*(h/2) with the
+// forces of the last implicit stage (sim/integrator.hpp).
+StageState Simulation::stage_start() const {
+  if (world_.settings.integrator == Integrator::trapezoidal)
+    return explicit_half_step(world_, forces_, world_.settings.stage_step());
+  return current_state(world_);
+}
+
+// x̃ = x_s + τ v_s and Q̃ = R_s + (I - exp(-τ ω_s)) R_s for the inertia terms, τ the stage step and s
+// the stage start; the values at the stage start that the damping and torque potentials are
+// measured from.
+void Simulation::predict(const StageState& stage) {
+  const double h = world_.settings.stage_step();
+  const Poses& start = stage.poses;
   world_.terms.inertia.clear();
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
     const RigidBody& body = world_.bodies[i];
     if (body.fixed) continue;
     const Eigen::Matrix3d R = start[i].rotation();
     world_.terms.inertia.push_back({static_cast<int>(i), body.mass, body.second_moment,
-                                    body.position + h * body.velocity,
-                                    R + h * so3::cross(body.angular_velocity) * R, h});
+                                    start[i].x + h * stage.velocity[i],
+                                    predicted_rotation(R, stage.angular_velocity[i], h), h});
   }
   for (ForceTerm& force : world_.terms.forces)
     force.start_rotation = start[static_cast<size_t>(force.body)].rotation();
@@ -271,12 +288,13 @@ void Simulation::predict(const Poses& start) {
     spring.start_length = spring.length(start);
     spring.time_step = h;
   }
-  // q_t of the joint coordinates, unwrapped from the previous step's.
+  // q_s of the joint coordinates, unwrapped from the previous step's.
   for (JointLimitTerm& limit : world_.terms.joint_limits)
     limit.coordinate.reference = limit.coordinate.value(start);
   for (JointMotorTerm& motor : world_.terms.joint_motors) {
     motor.coordinate.reference = motor.coordinate.value(start);
     motor.time_step = h;
+    motor.effort_scale = world_.settings.time_step / h;
   }
   for (JointSpringTerm& spring : world_.terms.joint_springs) {
     spring.coordinate.reference = spring.coordinate.value(start);
@@ -284,22 +302,27 @@ void Simulation::predict(const Poses& start) {
   }
 }
 
-// v = (x_{t+1} - x_t)/h and ω = log(R_{t+1} R_tᵀ)/h (world frame): the velocities implicit
-// Euler's incremental potential is built on (see docs/integrators.md).
-void Simulation::update_velocities(const Poses& start, const Poses& end) {
-  const double h = world_.settings.time_step;
+// v = (x - x_s)/τ and ω = log(R R_sᵀ)/τ (world frame): the velocities the implicit Euler stage's
+// incremental potential is built on (see docs/integrators.md). For the trapezoidal rule, also the
+// smooth forces at the new state, which its next explicit half step applies.
+void Simulation::update_velocities(const StageState& stage, const Poses& end) {
+  const double h = world_.settings.stage_step();
+  Poses recentred = end;
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
     RigidBody& body = world_.bodies[i];
     if (body.fixed) continue;
     // Re-orthonormalise through the quaternion: products of exp() drift by rounding over many
     // steps; this moves R by O(1e-16) per step.
     const Eigen::Matrix3d R = Eigen::Quaterniond(end[i].rotation()).normalized().toRotationMatrix();
-    body.velocity = (end[i].x - start[i].x) / h;
-    body.angular_velocity = so3::log(R * start[i].rotation().transpose()) / h;
+    body.velocity = (end[i].x - stage.poses[i].x) / h;
+    body.angular_velocity = so3::log(R * stage.poses[i].rotation().transpose()) / h;
     body.position = end[i].x;
     body.R0 = R;
     body.omega.setZero();
+    recentred[i] = {end[i].x, R, Eigen::Vector3d::Zero()};
   }
+  if (world_.settings.integrator == Integrator::trapezoidal)
+    forces_ = smooth_forces(world_.terms, recentred);
 }
 
 EnergyReport Simulation::energies() const {

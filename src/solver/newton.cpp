@@ -129,7 +129,12 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     bool cut_by_collision = false;
     if (collision_filter) {
       step_poses(poses, system, d, alpha, trial);
+      // The filter's time of impact is collision detection and the caller times it as such;
+      // moving the line search's start past it keeps it out of line_search, so that the parts
+      // of a step add up.
+      const auto filter_start = Clock::now();
       const double impact = collision_filter(poses, trial);
+      start += Clock::now() - filter_start;
       if (impact <= 0.0) return result;  // already at the separation floor: no progress possible
       if (impact < 1.0) {
         alpha *= 0.8 * impact;

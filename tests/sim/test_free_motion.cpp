@@ -37,14 +37,15 @@ TEST(FreeMotion, FreeFallMatchesClosedFormOfImplicitEuler) {
 }
 
 // Isotropic J = j I: the rotational incremental potential is -j tr(R Q̃ᵀ)/h² with
-// Q̃ = (I + h[ω]x) R_t. Writing R R_tᵀ as a rotation by θ about n,
-//   tr(R R_tᵀ (I + h[ω]x)ᵀ) = 1 + 2 cos θ + 2 h sin θ n·ω,
-// maximal for n = ω/|ω| and tan θ = h|ω|. So each step turns by exactly atan(h|ω_t|) about ω,
-// and the angular velocity becomes atan(h|ω_t|)/h along the same axis.
-TEST(FreeMotion, IsotropicBodyTurnsByAtanPerStep) {
+// Q̃ = (2I - exp(-h[ω]x)) R_t. Writing R R_tᵀ as a rotation by θ about n = ω/|ω| and φ = h|ω|,
+//   tr(R R_tᵀ (2I - exp(-h[ω]x))ᵀ) = 2 (1 + 2 cos θ) - (1 + 2 cos(θ + φ)),
+// stationary where 2 sin θ = sin(θ + φ), i.e. tan θ = sin φ / (2 - cos φ). So each step turns by
+// exactly θ = atan(sin φ / (2 - cos φ)) about ω (θ = φ - φ³/6 + O(φ⁵)... slower than the exact
+// φ), and the angular velocity becomes θ/h along the same axis.
+TEST(FreeMotion, IsotropicBodyTurnsByTheClosedFormPerStep) {
   const double h = 0.1;
   Simulation sim(testing::scene_from_json(json::parse(R"({
-    "time_step": 0.1, "steps": 30, "gravity": [0, 0, 0],
+    "time_step": 0.1, "steps": 30, "gravity": [0, 0, 0], "solver": {"tolerance": 1e-12},
     "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.2}, "density": 500,
                 "orientation": {"axis": [1, 1, 0], "angle": 0.7},
                 "angular_velocity": [0, 3, 4]}]})"))
@@ -52,10 +53,10 @@ TEST(FreeMotion, IsotropicBodyTurnsByAtanPerStep) {
   const Eigen::Vector3d axis = Eigen::Vector3d(0, 3, 4).normalized();
   for (int n = 0; n < 30; ++n) {
     const Eigen::Matrix3d R_start = sim.world().bodies[0].R0;
-    const double speed = sim.world().bodies[0].angular_velocity.norm();
+    const double phi = h * sim.world().bodies[0].angular_velocity.norm();
     ASSERT_TRUE(sim.step().newton.converged);
     const Eigen::Vector3d turn = so3::log(sim.world().bodies[0].R0 * R_start.transpose());
-    const double expected = std::atan(h * speed);
+    const double expected = std::atan(std::sin(phi) / (2.0 - std::cos(phi)));
     EXPECT_NEAR(turn.norm(), expected, 1e-12) << n;
     EXPECT_NEAR(turn.normalized().dot(axis), 1.0, 1e-12) << n;
     EXPECT_NEAR(sim.world().bodies[0].angular_velocity.norm(), expected / h, 1e-10) << n;
@@ -106,9 +107,9 @@ TEST(FreeMotion, TorqueFreeBoxKineticEnergyNeverRises) {
 // linearly with h (log-log slope 1), and so does the drift of |L|.
 TEST(FreeMotion, TorqueFreeBoxDissipationShrinksLinearlyWithStep) {
   const double duration = 2.0;
-  // Over h = 0.01 .. 0.00125 the local slopes are 0.89, 0.94, 0.97: the O(h²) part of the loss is
-  // still visible at h = 0.01, where 30% of the energy goes in 5 s. Fit in the asymptotic range.
-  std::vector<double> steps{0.004, 0.002, 0.001, 0.0005};
+  // Over h = 0.004 .. 0.0005 the fitted slope is 0.92: the O(h²) part of the loss is still
+  // visible there (55% of the energy goes in 5 s at h = 0.01). Fit in the asymptotic range.
+  std::vector<double> steps{0.001, 0.0005, 0.00025, 0.000125};
   std::vector<double> loss_rate, momentum_drift;
   for (double h : steps) {
     const TumbleRun run = run_torque_free_box(h, duration);

@@ -199,18 +199,21 @@ TEST(Joints, DoorStopsAtItsHingeLimit) {
   EXPECT_LT(stats.max_joint_error, 1e-6);
 }
 
-// The discrete rate of a wheel on a hinge through its centre of mass, I the moment about the
-// axis: each implicit-Euler step turns by the θ that makes the incremental potential
-//   (I/h²)(1 - cos θ - hω sin θ) + f(θ)
+// The discrete rate of a wheel on a hinge through its centre of mass (in-plane isotropic, I the
+// moment about the axis): each implicit-Euler step turns by the θ that makes the incremental
+// potential
+//   (I/h²)(cos(θ + φ) - 2 cos θ) + f(θ),   φ = hω
 // stationary (docs/integrators.md, the isotropic closed form), f' the joint effort term; the new
-// rate is θ/h. Without f this is tan θ = hω, the documented numerical dissipation.
+// rate is θ/h. Without f this is tan θ = sin φ / (2 - cos φ), the documented numerical
+// dissipation.
 double next_rate(double omega, double h, double inertia, double effort_slope, double effort) {
-  double theta = std::atan(h * omega);
+  const double phi = h * omega;
+  double theta = std::atan(std::sin(phi) / (2.0 - std::cos(phi)));
   for (int i = 0; i < 50; ++i) {
-    const double g = inertia / (h * h) * (std::sin(theta) - h * omega * std::cos(theta)) +
+    const double g = inertia / (h * h) * (2.0 * std::sin(theta) - std::sin(theta + phi)) +
                      effort_slope * theta - effort;
     const double dg =
-        inertia / (h * h) * (std::cos(theta) + h * omega * std::sin(theta)) + effort_slope;
+        inertia / (h * h) * (2.0 * std::cos(theta) - std::cos(theta + phi)) + effort_slope;
     theta -= g / dg;
   }
   return theta / h;
@@ -233,11 +236,19 @@ TEST(Joints, MotorSpinsTheWheelUpToItsTargetSpeed) {
   print("wheel", stats);
   EXPECT_TRUE(stats.converged);
   EXPECT_NEAR(at_one_second, expected, 1e-6 * expected);
-  EXPECT_NEAR(at_one_second, 0.2 / inertia,
-              0.03 * 0.2 / inertia);  // τ/I t, up to implicit Euler's loss
-  // At the target within the motor's slip speed.
-  EXPECT_NEAR(final_speed, 10.0, 2e-3);
   EXPECT_LT(stats.max_joint_error, 1e-6);
+  // Implicit Euler's own spin-down at 10 rad/s (relative (hω)² per step, 0.4 N m here) exceeds
+  // the motor's 0.2 N m, so it settles below the target; the trapezoidal rule keeps a free spin
+  // exactly, and the motor holds the target within its slip speed.
+  EXPECT_LT(final_speed, 9.0);
+  SceneOverrides trapezoidal;
+  trapezoidal.assignments = {"integrator=trapezoidal"};
+  Simulation second_order(shipped_scene("motor_wheel.json", trapezoidal).world);
+  const RunStats second_order_stats = run(second_order, 300);
+  std::printf("wheel, trapezoidal: ω(3 s) = %.6f rad/s\n",
+              second_order.world().bodies[0].angular_velocity.z());
+  EXPECT_TRUE(second_order_stats.converged);
+  EXPECT_NEAR(second_order.world().bodies[0].angular_velocity.z(), 10.0, 2e-3);
 }
 
 // A wheel on a hinge about z, given by inline JSON with `extra` merged into the joint.

@@ -89,7 +89,7 @@ TEST(Newton, ConvergesQuadraticallyOnAFreeBodyStep) {
   int quadratic_checks = 0;
   for (size_t k = 0; k + 1 < s.size(); ++k) {
     std::printf("iteration %zu: scaled step %.3e\n", k, s[k]);
-    if (s[k] < 1e-2 && s[k + 1] > 1e-15) {
+    if (s[k] < 5e-2 && s[k + 1] > 1e-15) {
       EXPECT_LT(s[k + 1], 10.0 * s[k] * s[k]) << "iteration " << k;
       ++quadratic_checks;
     }

@@ -1,14 +1,14 @@
-// Candidate pairs from bounding boxes: Bullet's dynamic AABB tree (btDbvtBroadphase), with every
-// body a proxy whose box is reset on each query.
+// Candidate pairs from bounding boxes: sort and sweep along one axis, then the exact box test.
 //
-// The tree keeps enlarged ("fat") boxes and removes stale pairs lazily, so the pairs it reports
-// depend on its history. They are a superset of the truly overlapping ones; filtering them by
-// the exact boxes of this query and sorting them makes the result a function of the boxes only.
-// Pairs of two static bodies are excluded by collision filter groups.
+// The result is a function of this query's boxes only (no history): every pair whose closed
+// boxes intersect. Bullet's dynamic AABB tree (btDbvtBroadphase) used before gave the same pairs
+// after filtering, but it creates all n² pairs when its proxies are added (all at one point),
+// keeps stale pairs in its cache for many queries (each one then visits them all) and updates
+// its tree and pair cache on every query: it dominated the contact queries of large scenes
+// (docs/performance.md).
 #pragma once
 
 #include <Eigen/Geometry>
-#include <memory>
 #include <utility>
 #include <vector>
 
@@ -17,16 +17,18 @@ namespace tumble {
 class BroadPhase {
  public:
   explicit BroadPhase(const std::vector<bool>& is_static);
-  ~BroadPhase();
-  BroadPhase(BroadPhase&&) noexcept;
-  BroadPhase& operator=(BroadPhase&&) noexcept;
 
   // Pairs (i, j), i < j, not both static, whose boxes overlap; ascending. One box per body.
   std::vector<std::pair<int, int>> overlapping_pairs(const std::vector<Eigen::AlignedBox3d>& boxes);
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  struct Entry {
+    Eigen::AlignedBox3d box;
+    int body;
+    bool is_static;
+  };
+  std::vector<bool> is_static_;
+  std::vector<Entry> sorted_;  // the boxes in sweep order, kept to reuse its storage
 };
 
 }  // namespace tumble

@@ -27,6 +27,8 @@ struct ForceTerm {
   }
   double force_potential(const Poses& poses) const;
   double torque_work_potential(const Poses& poses) const;
+  // The work potential of the torque for the turn from `from` to `to` (energy report).
+  double torque_work(const Poses& from, const Poses& to) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
 };
 

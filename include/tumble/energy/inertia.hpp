@@ -1,13 +1,11 @@
 // The inertial part of the implicit-Euler incremental potential for one body:
 //   E = m/(2h²) |x - x̃|² + 1/(2h²) tr((R - Q̃) J (R - Q̃)ᵀ)
-// with x̃ = x_t + h v_t, Q̃ = R_t + h [ω_t]x R_t and J = ∫ρ X Xᵀ dV (shape frame). Since
-// tr(R J Rᵀ) = tr J for a rotation, the rotational part equals -tr(R J Q̃ᵀ)/h² + const, a term
-// linear in R (see rotation_linear_derivatives). The full square is used for the value: it is
-// non-negative and loses fewer digits in the line search.
-//
-// Its minimiser without potentials is the free motion of implicit Euler: Ṙ = (R - R_t)/h makes
-// the kinetic energy ½ tr(Ṙ J Ṙᵀ), and the discrete Euler-Lagrange equation of
-// E + V is the backward-Euler step (docs/integrators.md).
+// with J = ∫ρ X Xᵀ dV (shape frame), x̃ = x_t + h v_t and Q̃ = R_t + (I - exp(-h ω_t)) R_t. With
+// the velocity update ω_t = log(R_t R_{t-1}ᵀ)/h, Q̃ = 2 R_t - R_{t-1}: implicit Euler for the
+// rotation matrix as a point of R⁹ with the constant mass matrix J, constrained to SO(3)
+// (docs/integrators.md). Since tr(R J Rᵀ) = tr J for a rotation, the rotational part equals
+// -tr(R J Q̃ᵀ)/h² + const, a term linear in R (see rotation_linear_derivatives). The full square
+// is used for the value: it is non-negative and loses fewer digits in the line search.
 #pragma once
 
 #include <Eigen/Core>
@@ -15,6 +13,14 @@
 #include "tumble/energy/term_derivatives.hpp"
 
 namespace tumble {
+
+// Q̃ = R + (I - exp(-h ω)) R: the rotation one step back along ω, reflected through R. The
+// tangent prediction R + h [ω]x R would differ by h² [ω]x² R / 2, a symmetric part that the
+// stationarity of an anisotropic J does not ignore: it halves the gyroscopic term of Euler's
+// equations (body-frame precession at half its rate, measured against the torque-free
+// reference in tests/sim/test_trapezoidal.cpp).
+Eigen::Matrix3d predicted_rotation(const Eigen::Matrix3d& rotation,
+                                   const Eigen::Vector3d& angular_velocity, double time_step);
 
 struct InertiaTerm {
   int body = 0;

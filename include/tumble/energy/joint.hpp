@@ -139,6 +139,9 @@ struct JointMotorTerm {
   double max_effort = 0.0;     // F, N m or N
   double slip = 1e-5;          // ε, rad or m
   double time_step = 0.0;
+  // The effort bound acts with F times this: the whole step's bounded impulse h F is delivered in
+  // the stage, h/τ = 2 for the trapezoidal rule, whose motors act in its implicit half only.
+  double effort_scale = 1.0;
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;

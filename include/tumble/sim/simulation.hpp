@@ -1,11 +1,13 @@
 // One time step as a readable sequence of stages (MuJoCo-style flat data flow):
-//   predict -> [gather contacts -> Newton (assemble, factorise, solve, line search, re-centre)]
+//   [explicit half step (trapezoidal only)] -> predict ->
+//   [gather contacts -> Newton (assemble, factorise, solve, line search, re-centre)]
 //   repeated while the contact set changes -> update velocities
 // Writing output is the caller's stage (io/output_writer), after each step.
 #pragma once
 
 #include <Eigen/Core>
 
+#include "tumble/sim/integrator.hpp"
 #include "tumble/sim/world.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton.hpp"
@@ -51,21 +53,24 @@ class Simulation {
   int symbolic_analyses() const { return solver_.symbolic_analyses(); }
 
  private:
-  void predict(const Poses& start);
-  void gather_contacts(const Poses& poses, const Poses& start);
-  void solve_with_contacts(Poses& poses, const Poses& start, const CollisionFilter& filter,
+  StageState stage_start() const;
+  void predict(const StageState& stage);
+  void gather_contacts(const Poses& poses, const Poses& stage_start);
+  void solve_with_contacts(Poses& poses, const Poses& stage_start, const CollisionFilter& filter,
                            StepReport& report);
   double joint_error(const Poses& poses) const;
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
   void set_joint_stiffness();
   void update_joint_multipliers(const Poses& poses);
-  void update_velocities(const Poses& start, const Poses& end);
+  void update_velocities(const StageState& stage, const Poses& end);
 
   World world_;
   CollisionWorld collision_;
   std::vector<int> dof_block_;
   NewtonSystem system_;
   CholmodSolver solver_;
+  // Trapezoidal rule: the smooth generalized forces (f, T) on each body at the current state.
+  std::vector<Vector6d> forces_;
 };
 
 }  // namespace tumble

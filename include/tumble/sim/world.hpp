@@ -20,10 +20,23 @@ enum class FailurePolicy {
   continue_  // accept the last iterate, report it on stderr and in run.json, go on
 };
 
+// The time integrator (docs/integrators.md). Both are minimised incremental potentials solved by
+// the same Newton method; they differ in the stage they minimise and in the velocity update.
+enum class Integrator {
+  implicit_euler,  // first order, L-stable: one implicit Euler stage of length h (dissipative)
+  trapezoidal      // second order, symmetric: an explicit half step, then implicit Euler over h/2
+};
+
 struct IntegrationSettings {
   double time_step = 0.01;  // s
+  Integrator integrator = Integrator::implicit_euler;
   NewtonSettings newton;
   FailurePolicy on_failure = FailurePolicy::stop;
+
+  // Length of the implicit Euler stage that Newton solves: h, or h/2 for the trapezoidal rule.
+  double stage_step() const {
+    return integrator == Integrator::trapezoidal ? 0.5 * time_step : time_step;
+  }
 };
 
 // Contact model (energy/contact.hpp): barrier activation distance, stiffness rule, friction.

@@ -36,6 +36,8 @@ struct NewtonSettings {
   int max_line_search_steps = 40;
 };
 
+// Seconds per part of minimize. line_search is the backtracking on the energy without the
+// collision filter, which is collision detection and timed by whoever supplies it.
 struct NewtonTimings {
   double assembly = 0.0;
   double factorization = 0.0;

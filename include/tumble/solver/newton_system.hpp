@@ -3,14 +3,16 @@
 // Unknowns: six per dynamic body, (δx, w), in body order. Fixed bodies and the world have none.
 // The Hessian is block-sparse with dense 6x6 blocks: one per dynamic body on the diagonal and
 // one per pair of dynamic bodies coupled by a term. Its lower triangle is laid out once per
-// coupling set (the pattern handed to CHOLMOD) together with, for every block, the offset of
-// its entries in the value array, so scattering a term is direct indexing, with no triplets,
-// sorting or allocation per iteration.
+// coupling set (the pattern handed to CHOLMOD) together with, per column block, the sorted row
+// blocks below the diagonal, so scattering a term is a short binary search and direct indexing,
+// with no triplets, sorting or allocation per iteration.
+//
+// The contact set is gathered again after every Newton solve, and mostly couples the same
+// bodies as before; build() therefore compares the normalised coupling set with the current one
+// and, when it is unchanged, keeps the layout (and CHOLMOD its symbolic analysis).
 #pragma once
 
 #include <Eigen/Core>
-#include <array>
-#include <map>
 #include <utility>
 #include <vector>
 
@@ -22,7 +24,9 @@ namespace tumble {
 class NewtonSystem {
  public:
   // body_blocks[b] is the DOF block of body b, or -1 when the body has no DOFs (fixed).
-  // couplings: pairs of bodies joined by some term (any order; pairs with a fixed body ignored).
+  // couplings: pairs of bodies joined by some term (any order, repeats allowed; pairs with a
+  // fixed body ignored). Zeroes the values; the pattern is only rebuilt when the blocks or the
+  // set of coupled block pairs differ from the last build.
   void build(const std::vector<int>& body_blocks,
              const std::vector<std::pair<int, int>>& couplings);
 
@@ -39,17 +43,21 @@ class NewtonSystem {
   Eigen::MatrixXd dense_hessian() const;
 
  private:
-  // Offset of entry (row 0, column c) of the lower block (row block r, column block c) in
-  // values_ for each of the block's six columns; rows follow contiguously.
-  struct BlockOffsets {
-    std::array<int, 6> column_offset;
-  };
   void add_block(int row_block, int column_block, const Eigen::Matrix<double, 6, 6>& block);
 
   std::vector<int> dof_block_;
   int blocks_ = 0;
+  bool built_ = false;
   SparsePattern pattern_;
-  std::map<std::pair<int, int>, BlockOffsets> offsets_;  // key (row block >= column block)
+  // Coupled block pairs (column block, row block), row > column, sorted and unique: the key
+  // that decides whether build() must lay the pattern out again.
+  std::vector<std::pair<int, int>> coupled_blocks_;
+  std::vector<std::pair<int, int>> scratch_;  // the candidate key, kept to reuse its storage
+  // Row blocks below the diagonal of column block c: below_rows_[below_starts_[c] ...
+  // below_starts_[c + 1]), ascending; the k-th one starts 6 - j + 6 k entries after the start
+  // of the block column's column j (the diagonal block's rows j..5 come first).
+  std::vector<int> below_starts_;
+  std::vector<int> below_rows_;
   std::vector<double> values_;
   Eigen::VectorXd gradient_;
 };

@@ -42,7 +42,11 @@ Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from,
 double conservative_advancement(const std::function<Separation(double)>& separation,
                                 const BodyMotion* a, double rho_a, const BodyMotion* b,
                                 double rho_b, double min_separation, double t_max) {
-  constexpr int kMaxAdvances = 200;
+  // A body pivoting on a contact keeps its margin while the spin bound |θ|ρ overestimates the
+  // approach of the pivot: each advance is only margin/rate, and reaching the end of the step can
+  // take thousands of them (about 7,000 for a box landing on a corner). At 200 the step was cut
+  // short every time and landings hit contact.max_solves without converging.
+  constexpr int kMaxAdvances = 20000;
   constexpr double kStopFraction = 1e-3;
   const Eigen::Vector3d dx_a = a != nullptr ? a->dx : Eigen::Vector3d::Zero();
   const Eigen::Vector3d dx_b = b != nullptr ? b->dx : Eigen::Vector3d::Zero();

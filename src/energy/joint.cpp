@@ -136,11 +136,11 @@ double JointConstraintTerm::error(const Poses& poses, double length_scale) const
   return std::max(positional, angular);
 }
 
-void JointConstraintTerm::update_multipliers(const Poses& poses) {
+void JointConstraintTerm::update_multipliers(const Poses& poses, double fraction) {
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
   const int n = positional_count();
   for (int i = 0; i < count(); ++i)
-    multipliers[i] += (i < n ? linear_stiffness : angular_stiffness) * c[i];
+    multipliers[i] += fraction * (i < n ? linear_stiffness : angular_stiffness) * c[i];
 }
 
 double JointConstraintTerm::value(const Poses& poses) const {

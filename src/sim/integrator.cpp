@@ -94,4 +94,19 @@ std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses
   return forces;
 }
 
+std::vector<Vector6d> joint_constraint_forces(const EnergyTerms& terms, const Poses& poses) {
+  std::vector<Vector6d> forces(poses.size(), Vector6d::Zero());
+  for (JointConstraintTerm term : terms.joints) {
+    // Without the penalty the term's energy is λ·c(q): its gradient is ∇c(q)ᵀ λ.
+    term.linear_stiffness = 0.0;
+    term.angular_stiffness = 0.0;
+    const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+    for (int side = 0; side < 2; ++side) {
+      const int body = d.bodies[static_cast<size_t>(side)];
+      if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
+    }
+  }
+  return forces;
+}
+
 }  // namespace tumble

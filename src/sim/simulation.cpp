@@ -17,8 +17,11 @@ namespace {
 // residual of one Newton solve to about |Δλ|/k and lets each multiplier update contract the
 // error by about 1/(1 + κ) for a single body.
 constexpr double kJointPenaltyFactor = 1e4;  // κ
-// A step ends when the joint error (EnergyReport::joint_error) is below this.
+// A step ends when the joint error (EnergyReport::joint_error) is below this. The trapezoidal
+// rule needs the tighter one: the residual's work is not dissipated, and at 1e-8 it made a double
+// pendulum gain 4.4% of its energy scale over 10^5 steps (4e-5 at 1e-11).
 constexpr double kJointTolerance = 1e-8;
+constexpr double kTrapezoidalJointTolerance = 1e-11;
 constexpr int kMaxJointIterations = 20;
 // ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
 constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
@@ -54,7 +57,7 @@ StepReport Simulation::step() {
   const Poses start = current_poses(world_);
   StepReport report;
 
-  const StageState stage = stage_start();
+  StageState stage = stage_start();
   predict(stage);
   Poses poses = start;  // Newton starts from the current, collision-free configuration
   auto collision_start = Clock::now();
@@ -74,15 +77,24 @@ StepReport Simulation::step() {
   // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
   // the multipliers; done when the error is below kJointTolerance. The updated multipliers also
   // warm-start the next step, so one round usually suffices.
+  // The trapezoidal rule's explicit half step applies the multipliers too: it is redone with each
+  // update, and at least twice, so that the multipliers of both halves agree.
+  const bool trapezoidal = world_.settings.integrator == Integrator::trapezoidal;
+  const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
+  const double joint_tolerance = trapezoidal ? kTrapezoidalJointTolerance : kJointTolerance;
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
     solve_with_contacts(poses, stage.poses, filter, report);
     if (!report.newton.converged) break;
     const double error = joint_error(poses);
     update_joint_multipliers(poses);
-    if (error <= kJointTolerance) break;
+    if (error <= joint_tolerance && (!recompute_stage || report.joint_iterations > 1)) break;
     if (report.joint_iterations == kMaxJointIterations) {
       report.newton.converged = false;
       break;
+    }
+    if (recompute_stage) {
+      stage = stage_start();
+      predict(stage);
     }
   }
   update_velocities(stage, poses);
@@ -169,7 +181,10 @@ void Simulation::set_joint_stiffness() {
 }
 
 void Simulation::update_joint_multipliers(const Poses& poses) {
-  for (JointConstraintTerm& joint : world_.terms.joints) joint.update_multipliers(poses);
+  // With the trapezoidal rule λ acts in both halves of the step, so a change Δλ moves the residual
+  // about twice as much as k alone predicts: half the update keeps the rounds contracting.
+  const double fraction = world_.settings.integrator == Integrator::trapezoidal ? 0.5 : 1.0;
+  for (JointConstraintTerm& joint : world_.terms.joints) joint.update_multipliers(poses, fraction);
   for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
 }
 
@@ -262,9 +277,10 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& stage_start) {
 // Implicit Euler: the current state. Trapezoidal rule: the explicit half step IE*(h/2) with the
 // forces of the last implicit stage (sim/integrator.hpp).
 StageState Simulation::stage_start() const {
-  if (world_.settings.integrator == Integrator::trapezoidal)
-    return explicit_half_step(world_, forces_, world_.settings.stage_step());
-  return current_state(world_);
+  if (world_.settings.integrator != Integrator::trapezoidal) return current_state(world_);
+  std::vector<Vector6d> forces = joint_constraint_forces(world_.terms, current_poses(world_));
+  for (size_t i = 0; i < forces.size(); ++i) forces[i] += forces_[i];
+  return explicit_half_step(world_, forces, world_.settings.stage_step());
 }
 
 // x̃ = x_s + τ v_s and Q̃ = R_s + (I - exp(-τ ω_s)) R_s for the inertia terms, τ the stage step and s

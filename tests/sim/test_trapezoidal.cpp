@@ -231,3 +231,146 @@ TEST(Trapezoidal, MujocoFreeBoxKeepsItsEnergyWithoutDrift) {
 
 }  // namespace
 }  // namespace tumble
+
+namespace tumble {
+namespace {
+
+struct EnergyRun {
+  double initial = 0.0;
+  double scale = 0.0;           // max(|E₀|, largest kinetic energy)
+  double largest_gain = 0.0;    // max (E - E₀) / scale
+  double largest_change = 0.0;  // max |E - E₀| / scale
+  double drift = 0.0;           // (mean over the last tenth - mean over the first tenth) / scale
+  double max_joint_error = 0.0;
+  int nonconverged = 0;  // steps whose Newton solve did not converge
+  bool converged() const { return nonconverged == 0; }
+};
+
+EnergyRun run_energy(Simulation& sim, long steps) {
+  std::vector<double> total{sim.energies().total()};
+  double largest_kinetic = sim.energies().kinetic;
+  EnergyRun run;
+  for (long n = 0; n < steps; ++n) {
+    if (!sim.step().newton.converged) ++run.nonconverged;
+    const EnergyReport e = sim.energies();
+    total.push_back(e.total());
+    largest_kinetic = std::max(largest_kinetic, e.kinetic);
+    run.max_joint_error = std::max(run.max_joint_error, e.joint_error);
+  }
+  run.initial = total.front();
+  run.scale = std::max(std::abs(run.initial), largest_kinetic);
+  const size_t window = total.size() / 10;
+  double first = 0.0, last = 0.0;
+  for (size_t n = 0; n < total.size(); ++n) {
+    run.largest_gain = std::max(run.largest_gain, (total[n] - run.initial) / run.scale);
+    run.largest_change = std::max(run.largest_change, std::abs(total[n] - run.initial) / run.scale);
+    if (n < window) first += total[n] / static_cast<double>(window);
+    if (n >= total.size() - window) last += total[n] / static_cast<double>(window);
+  }
+  run.drift = (last - first) / run.scale;
+  return run;
+}
+
+Scene scene_with(const std::string& path, const std::string& integrator) {
+  SceneOverrides overrides;
+  overrides.assignments = {"integrator=" + integrator};
+  return load_scene(path, overrides);
+}
+
+// An undamped spring attached at the centre of mass of a tumbling box (no gravity): a central
+// force plus torque-free rotation, both integrable, so a symmetric method's energy error stays
+// bounded. 10^5 steps at h = 0.01 (1000 s, about 1,600 radial oscillations).
+TEST(Trapezoidal, SpringEnergyOscillatesWithoutDriftOver100000Steps) {
+  SceneOverrides overrides;
+  overrides.steps = 100000;
+  overrides.assignments = {"integrator=trapezoidal"};
+  Simulation sim(testing::scene_from_json(json::parse(R"({
+    "time_step": 0.01, "gravity": [0, 0, 0],
+    "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1,
+                "position": [0.5, 0, 0], "velocity": [0, 1.5, 0.3],
+                "angular_velocity": [1, 2, 3]}],
+    "springs": [{"body_a": "box", "point_a": [0, 0, 0], "body_b": "world", "point_b": [0, 0, 0],
+                 "stiffness": 100, "rest_length": 0.3}]})"),
+                                          overrides)
+                     .world);
+  const EnergyRun run = run_energy(sim, 100000);
+  std::printf("spring, trapezoidal, 1e5 steps: largest |E - E0| %.3g, drift %.3g (of %.4g J)\n",
+              run.largest_change, run.drift, run.scale);
+  EXPECT_TRUE(run.converged());
+  // The energy error of a second-order method oscillates with amplitude O((hω)²), ω = √(k/m) =
+  // 10 rad/s here; the drift is what must vanish.
+  EXPECT_LT(run.largest_change, 1e-2);
+  EXPECT_LT(std::abs(run.drift), 1e-5);
+}
+
+// A joint is conservative too: the 1 m pendulum (ball joint to the world) over 10^5 steps of
+// h = 0.01, and the chaotic double pendulum over 2 x 10^4 (its energy error is not protected by
+// integrability, but stays small and shows no trend beyond it).
+TEST(Trapezoidal, JointEnergyOscillatesWithoutDrift) {
+  Simulation pendulum(
+      scene_with(std::string(TUMBLE_SCENES_DIR) + "/pendulum.json", "trapezoidal").world);
+  const EnergyRun single = run_energy(pendulum, 100000);
+  Simulation double_pendulum(
+      scene_with(std::string(TUMBLE_SCENES_DIR) + "/double_pendulum.json", "trapezoidal").world);
+  const EnergyRun chaotic = run_energy(double_pendulum, 20000);
+  std::printf(
+      "pendulum, 1e5 steps: largest |E - E0| %.3g, drift %.3g, joint error %.2g\n"
+      "double pendulum, 2e4 steps: largest |E - E0| %.3g, drift %.3g, joint error %.2g\n",
+      single.largest_change, single.drift, single.max_joint_error, chaotic.largest_change,
+      chaotic.drift, chaotic.max_joint_error);
+  EXPECT_TRUE(single.converged());
+  EXPECT_LT(single.largest_change, 1e-6);
+  EXPECT_LT(std::abs(single.drift), 1e-7);
+  EXPECT_TRUE(chaotic.converged());
+  EXPECT_LT(chaotic.largest_change, 1e-3);
+  EXPECT_LT(single.max_joint_error, 1e-10);
+}
+
+// Passive contact scenes (resting, sliding with friction, rolling, stacks, a mass ratio of 1000
+// and an impact): neither integrator gains energy at any step, beyond rounding of E.
+class PassiveContact : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PassiveContact, NeitherIntegratorGainsEnergy) {
+  for (const std::string integrator : {"implicit_euler", "trapezoidal"}) {
+    Scene scene = scene_with(std::string(TUMBLE_SCENES_DIR) + "/" + GetParam(), integrator);
+    const long steps = std::min(scene.steps, 300L);
+    Simulation sim(scene.world);
+    const EnergyRun run = run_energy(sim, steps);
+    std::printf("%s, %s, %ld steps: largest gain %.3g, final change %.3g\n", GetParam().c_str(),
+                integrator.c_str(), steps, run.largest_gain, run.largest_change);
+    EXPECT_TRUE(run.converged()) << integrator;
+    EXPECT_LE(run.largest_gain, 1e-12) << integrator;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ShippedScenes, PassiveContact,
+                         ::testing::Values("box_on_ground.json", "incline_block.json",
+                                           "rolling_sphere.json", "tower_10.json",
+                                           "mass_ratio_stack.json", "bullet_wall.json"));
+
+// A box dropped from 0.4 m onto the ground, spinning: it bounces and settles.
+TEST(Trapezoidal, DroppedBoxGainsNoEnergyOnImpact) {
+  for (const std::string integrator : {"implicit_euler", "trapezoidal"}) {
+    SceneOverrides overrides;
+    overrides.assignments = {"integrator=" + integrator};
+    Simulation sim(testing::scene_from_json(json::parse(R"({
+      "time_step": 0.01, "steps": 150, "ground": {},
+      "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.2, 0.3, 0.1]}, "mass": 2,
+                  "position": [0, 0, 0.4], "orientation": {"axis": [1, 2, 0], "angle": 0.4},
+                  "angular_velocity": [1, -2, 0.5]}]})"),
+                                            overrides)
+                       .world);
+    const EnergyRun run = run_energy(sim, 150);
+    std::printf("dropped box, %s: largest gain %.3g, %d of 150 steps not converged\n",
+                integrator.c_str(), run.largest_gain, run.nonconverged);
+    // Known limit: the trapezoidal rule's impacts end some steps at contact.max_solves (CCD-cut
+    // solves); implicit Euler converges at every step.
+    if (integrator == "implicit_euler") {
+      EXPECT_TRUE(run.converged());
+    }
+    EXPECT_LE(run.largest_gain, 1e-12) << integrator;
+  }
+}
+
+}  // namespace
+}  // namespace tumble

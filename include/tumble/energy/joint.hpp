@@ -86,7 +86,9 @@ struct JointConstraintTerm {
   Eigen::Matrix<double, 6, 1> residuals(const Poses& poses) const;
   // max(|positional|/length_scale, |angular|): the joint error reported in energy.csv.
   double error(const Poses& poses, double length_scale) const;
-  void update_multipliers(const Poses& poses);  // λ <- λ + k c
+  // λ <- λ + β k c; β = 1 for implicit Euler, ½ for the trapezoidal rule, where λ also acts in
+  // the explicit half step (sim/integrator.hpp).
+  void update_multipliers(const Poses& poses, double fraction = 1.0);
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;

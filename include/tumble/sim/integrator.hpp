@@ -61,4 +61,10 @@ Eigen::Vector3d explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotat
 // end of a step they give the damping force of that stage.
 std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses);
 
+// The joints' constraint forces -∇c(q)ᵀ λ at `poses` for their current multipliers λ: the
+// trapezoidal rule applies them in the explicit half step with the direction at the step's start
+// and the multipliers of the step's own augmented-Lagrangian solve, so that the constraint
+// impulse is split evenly between the directions at both ends, as in RATTLE.
+std::vector<Vector6d> joint_constraint_forces(const EnergyTerms& terms, const Poses& poses);
+
 }  // namespace tumble

@@ -11,7 +11,8 @@
 // contact reports.
 //
 //   compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]
-//                   [--engines tumble,bullet,bullet50,mujoco,mujoco_stiff] [--pile-boxes N]
+//                   [--engines tumble,tumble_trapezoidal,bullet,bullet50,mujoco,mujoco_stiff]
+//                   [--pile-boxes N]
 //                   [--timeout S] [--quick] [--trace] [--output docs/benchmarks.md]
 //
 // Exit code 0 when the table was produced (whatever the engines scored), 1 on a usage or
@@ -373,7 +374,14 @@ struct EngineInfo {
 
 std::vector<EngineInfo> all_engines() {
   std::vector<EngineInfo> engines = {
-      {"tumble", "Tumble", [](const SceneSpec& s, double h) { return make_tumble(s, h); }},
+      {"tumble", "Tumble, implicit Euler",
+       [](const SceneSpec& s, double h) {
+         return make_tumble(s, h, tumble::Integrator::implicit_euler);
+       }},
+      {"tumble_trapezoidal", "Tumble, trapezoidal",
+       [](const SceneSpec& s, double h) {
+         return make_tumble(s, h, tumble::Integrator::trapezoidal);
+       }},
       {"bullet", "Bullet SI, 10 it.",
        [](const SceneSpec& s, double h) { return make_bullet(s, h, 10); }},
       {"bullet50", "Bullet SI, 50 it.",
@@ -585,7 +593,7 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
     const Attempt& a = o.attempts[static_cast<std::size_t>(o.passed)];
     const RunResult& r = a.result;
     std::string label = step_text(a.h);
-    if (o.engine->name == "tumble" && r.nonconverged > 0)
+    if (o.engine->name.rfind("tumble", 0) == 0 && r.nonconverged > 0)
       label += " (not converged: " + std::to_string(r.nonconverged) + " step" +
                (r.nonconverged > 1 ? "s" : "") + ")";
     md << label << " | " << num(r.step_seconds / r.simulated, 3) << " | "
@@ -648,7 +656,9 @@ std::vector<std::string> split(const std::string& text) {
 int usage(const char* message) {
   std::cerr << "compare_engines: " << message
             << "\nusage: compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]"
-               " [--engines tumble,bullet,bullet50,mujoco] [--pile-boxes N] [--timeout S]"
+               " [--engines tumble,tumble_trapezoidal,bullet,bullet50,mujoco,mujoco_stiff] "
+               "[--pile-boxes N]"
+               " [--timeout S]"
                " [--quick] [--output FILE]\n";
   return 1;
 }

@@ -7,6 +7,8 @@
 // states, so every engine is judged by the same code.
 #pragma once
 
+#include "tumble/sim/world.hpp"
+
 #include <Eigen/Core>
 #include <memory>
 #include <string>
@@ -67,7 +69,8 @@ class Engine {
   virtual long nonconverged() const { return 0; }
 };
 
-std::unique_ptr<Engine> make_tumble(const SceneSpec& scene, double h);
+std::unique_ptr<Engine> make_tumble(const SceneSpec& scene, double h,
+                                    tumble::Integrator integrator);
 std::unique_ptr<Engine> make_bullet(const SceneSpec& scene, double h, int iterations);
 std::string bullet_version();
 #ifdef TUMBLE_COMPARE_MUJOCO

@@ -12,12 +12,13 @@ namespace compare {
 
 namespace {
 
-tumble::World tumble_world(const SceneSpec& scene, double h) {
+tumble::World tumble_world(const SceneSpec& scene, double h, tumble::Integrator integrator) {
   tumble::World world;
   world.gravity = scene.gravity;
   if (scene.ground) world.ground = tumble::GroundPlane{};
   world.ground_friction = scene.friction;
   world.settings.time_step = h;
+  world.settings.integrator = integrator;
   double length_scale = 0.0;
   for (std::size_t i = 0; i < scene.bodies.size(); ++i) {
     const BodySpec& spec = scene.bodies[i];
@@ -56,7 +57,8 @@ tumble::World tumble_world(const SceneSpec& scene, double h) {
 
 class TumbleEngine final : public Engine {
  public:
-  TumbleEngine(const SceneSpec& scene, double h) : sim_(tumble_world(scene, h)) {}
+  TumbleEngine(const SceneSpec& scene, double h, tumble::Integrator integrator)
+      : sim_(tumble_world(scene, h, integrator)) {}
 
   void step() override {
     const tumble::StepReport report = sim_.step();
@@ -84,8 +86,9 @@ class TumbleEngine final : public Engine {
 
 }  // namespace
 
-std::unique_ptr<Engine> make_tumble(const SceneSpec& scene, double h) {
-  return std::make_unique<TumbleEngine>(scene, h);
+std::unique_ptr<Engine> make_tumble(const SceneSpec& scene, double h,
+                                    tumble::Integrator integrator) {
+  return std::make_unique<TumbleEngine>(scene, h, integrator);
 }
 
 struct Referee::Impl {
@@ -95,7 +98,8 @@ struct Referee::Impl {
 };
 
 Referee::Referee(const SceneSpec& scene)
-    : impl_(std::make_unique<Impl>(tumble_world(scene, 0.01))) {}
+    : impl_(std::make_unique<Impl>(tumble_world(scene, 0.01, tumble::Integrator::implicit_euler))) {
+}
 Referee::~Referee() = default;
 
 double Referee::min_distance(const std::vector<BodyState>& states) const {

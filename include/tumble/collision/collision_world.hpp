@@ -4,8 +4,9 @@
 // Why not Bullet's manifolds: they merge points across calls and hold at most 4, so cached
 // contacts go stale between Newton iterations; and at a positive gap Bullet reports one point per
 // pair, which cannot hold a resting face (note, "History", "Measured"). So Bullet supplies the
-// pairs (btDbvtBroadphase), the separating direction and closest points (GJK, EPA) and the
-// margin-free cores; contact sets are built from the shapes' own features (convex_pair.hpp).
+// separating direction and closest points (GJK, EPA) and the margin-free cores; candidate pairs
+// come from a sort and sweep over the bounding boxes (broad_phase.hpp), and contact sets are
+// built from the shapes' own features (convex_pair.hpp).
 //
 // What each pair gives (A, B as in Contact; the normal points from B to A):
 //   ground    every core point within the activation distance: box / hull vertices, the sphere
@@ -24,8 +25,8 @@
 // pair A is the lower index, in a mesh pair A is the convex body. Pairs of two non-moving things
 // (fixed bodies, the ground) are skipped.
 //
-// Not thread-safe: queries reuse the broadphase's tree (mutable state that does not affect the
-// results).
+// Not thread-safe: queries reuse the broad phase's sweep buffer (mutable state that does not
+// affect the results).
 #pragma once
 
 #include <Eigen/Core>

@@ -75,10 +75,10 @@ StepReport Simulation::step() {
     return t;
   };
   // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
-  // the multipliers; done when the error is below kJointTolerance. The updated multipliers also
-  // warm-start the next step, so one round usually suffices.
-  // The trapezoidal rule's explicit half step applies the multipliers too: it is redone with each
-  // update, and at least twice, so that the multipliers of both halves agree.
+  // the multipliers; done when the error is below the integrator's joint tolerance. The updated
+  // multipliers also warm-start the next step, so one round usually suffices. The trapezoidal
+  // rule's explicit half step applies the multipliers too: it is redone after each update, and
+  // every step takes at least two rounds, so that both halves use the same multipliers.
   const bool trapezoidal = world_.settings.integrator == Integrator::trapezoidal;
   const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
   const double joint_tolerance = trapezoidal ? kTrapezoidalJointTolerance : kJointTolerance;

@@ -3,7 +3,6 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
-#include <stdexcept>
 
 #include "tumble/sim/world.hpp"
 #include "tumble/so3.hpp"
@@ -28,19 +27,23 @@ StageState explicit_half_step(const World& world, const std::vector<Vector6d>& f
     const Eigen::Matrix3d R_half = so3::exp(tau * body.angular_velocity) * R;
     half.poses[i] = {body.position + tau * body.velocity, R_half, Eigen::Vector3d::Zero()};
     half.velocity[i] = body.velocity + tau / body.mass * forces[i].head<3>();
-    half.angular_velocity[i] = explicit_half_step_angular_velocity(R, R_half, body.second_moment,
-                                                                   forces[i].tail<3>(), tau);
+    const HalfStepVelocity spin = explicit_half_step_angular_velocity(R, R_half, body.second_moment,
+                                                                      forces[i].tail<3>(), tau);
+    half.angular_velocity[i] = spin.angular_velocity;
+    half.exact = half.exact && spin.exact;
   }
   return half;
 }
 
-Eigen::Vector3d explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotation,
-                                                    const Eigen::Matrix3d& half_rotation,
-                                                    const Eigen::Matrix3d& second_moment,
-                                                    const Eigen::Vector3d& torque, double tau) {
+HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotation,
+                                                     const Eigen::Matrix3d& half_rotation,
+                                                     const Eigen::Matrix3d& second_moment,
+                                                     const Eigen::Vector3d& torque, double tau) {
   // (T2) in ψ = -τ ω_½:  tr([e_j]x M exp(ψ)) = 2 tr([e_j]x M) + τ² T_j, solved by Newton's method
-  // on the three components of ψ (Sec. 5 derivatives of exp), from the guess ψ = -τ ω, which
-  // the linearisation of (T2) gives up to O(τ²).
+  // on the three components of ψ (Sec. 5 derivatives of exp), from the guess ψ = -τ ω, which the
+  // linearisation of (T2) gives up to O(τ²). The left side is bounded by the size of M, so for a
+  // torque impulse τ² |T| beyond about tr J there is no root: the steps then backtrack on |r|
+  // and end at the least-squares point, reported as not converged.
   const Eigen::Matrix3d M = rotation * second_moment * half_rotation.transpose();
   std::array<Eigen::Matrix3d, 3> ej_M;
   Eigen::Vector3d rhs;
@@ -48,25 +51,36 @@ Eigen::Vector3d explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotat
     ej_M[static_cast<size_t>(j)] = so3::cross(Eigen::Vector3d::Unit(j)) * M;
     rhs[j] = 2.0 * ej_M[static_cast<size_t>(j)].trace() + tau * tau * torque[j];
   }
-  Eigen::Vector3d psi = -so3::log(half_rotation * rotation.transpose());
-  constexpr int kMaxIterations = 30;
-  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+  auto residual_at = [&](const Eigen::Vector3d& psi) {
     const Eigen::Matrix3d E = so3::exp(psi);
+    Eigen::Vector3d r;
+    for (int j = 0; j < 3; ++j) r[j] = (ej_M[static_cast<size_t>(j)] * E).trace() - rhs[j];
+    return r;
+  };
+  const double scale = std::max(M.norm(), tau * tau * torque.norm());
+  Eigen::Vector3d psi = -so3::log(half_rotation * rotation.transpose());
+  Eigen::Vector3d residual = residual_at(psi);
+  constexpr int kMaxIterations = 50;
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    if (residual.norm() <= 1e-14 * scale) return {-psi / tau, true};
     const so3::Mat3Array dE = so3::exp_gradient(psi);
-    Eigen::Vector3d residual;
     Eigen::Matrix3d jacobian;
-    for (int j = 0; j < 3; ++j) {
-      const Eigen::Matrix3d& A = ej_M[static_cast<size_t>(j)];
-      residual[j] = (A * E).trace() - rhs[j];
-      for (int k = 0; k < 3; ++k) jacobian(j, k) = (A * dE[static_cast<size_t>(k)]).trace();
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k)
+        jacobian(j, k) = (ej_M[static_cast<size_t>(j)] * dE[static_cast<size_t>(k)]).trace();
+    const Eigen::Vector3d step = jacobian.completeOrthogonalDecomposition().solve(-residual);
+    double length = 1.0;
+    Eigen::Vector3d next = psi + step, next_residual = residual_at(next);
+    for (int halvings = 0; next_residual.norm() >= residual.norm() && halvings < 30; ++halvings) {
+      length *= 0.5;
+      next = psi + length * step;
+      next_residual = residual_at(next);
     }
-    const Eigen::Vector3d step = jacobian.partialPivLu().solve(-residual);
-    psi += step;
-    if (step.norm() <= 1e-15 * std::max(1.0, psi.norm())) return -psi / tau;
+    if (next_residual.norm() >= residual.norm()) break;  // no descent: a least-squares point
+    psi = next;
+    residual = next_residual;
   }
-  throw std::runtime_error(
-      "trapezoidal explicit half step: the angular velocity equation (T2) did not converge "
-      "(time step far too large for the body's rotation)");
+  return {-psi / tau, residual.norm() <= 1e-12 * scale};
 }
 
 std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses) {

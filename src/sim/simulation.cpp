@@ -97,6 +97,7 @@ StepReport Simulation::step() {
       predict(stage);
     }
   }
+  if (!stage.exact) report.newton.converged = false;  // trapezoidal: see explicit_half_step
   update_velocities(stage, poses);
 
   for (const ForceTerm& force : world_.terms.forces)

@@ -33,7 +33,9 @@ TEST(Trapezoidal, ExplicitHalfStepIsTheAdjointOfImplicitEuler) {
   const Eigen::Matrix3d R = so3::exp(Eigen::Vector3d(0.3, -0.8, 0.5));
   const Eigen::Vector3d omega(2.0, -1.0, 3.0), torque(0.4, 0.1, -0.3);
   const Eigen::Matrix3d R_half = so3::exp(tau * omega) * R;
-  const Eigen::Vector3d omega_half = explicit_half_step_angular_velocity(R, R_half, J, torque, tau);
+  const HalfStepVelocity half = explicit_half_step_angular_velocity(R, R_half, J, torque, tau);
+  ASSERT_TRUE(half.exact);
+  const Eigen::Vector3d omega_half = half.angular_velocity;
   InertiaTerm backward;
   backward.mass = 1.0;
   backward.second_moment = J;
@@ -45,6 +47,17 @@ TEST(Trapezoidal, ExplicitHalfStepIsTheAdjointOfImplicitEuler) {
   EXPECT_LT((gradient - torque).norm(), 1e-12 * (1.0 + torque.norm())) << gradient.transpose();
 }
 
+// A torque impulse far beyond what the backward stage's inertia term can balance has no exact
+// half step: the result is flagged, not thrown or silently accepted.
+TEST(Trapezoidal, ExplicitHalfStepFlagsATorqueImpulseItCannotBalance) {
+  const Eigen::Matrix3d J = Eigen::Vector3d(0.7, 0.3, 0.1).asDiagonal();
+  const HalfStepVelocity half = explicit_half_step_angular_velocity(
+      Eigen::Matrix3d::Identity(), Eigen::Matrix3d::Identity(), J, Eigen::Vector3d(0.0, 0.0, 1e4),
+      0.05);  // τ²|T| = 25 against tr J = 1.1
+  EXPECT_FALSE(half.exact);
+  EXPECT_TRUE(half.angular_velocity.allFinite());
+}
+
 // For an isotropic free body the trapezoidal rule is exact: the half step's ω_½ is the velocity
 // from which the backward implicit-Euler stage turns by exactly τ|ω| (tan θ = sin φ/(2 - cos φ)
 // with θ = τ|ω|, φ = τ|ω_½|, the closed form of test_free_motion.cpp), and so does the forward
@@ -53,9 +66,11 @@ TEST(Trapezoidal, IsotropicFreeBodyTurnsExactly) {
   const Eigen::Vector3d omega(0.0, 3.0, 4.0);
   const double tau = 0.05;
   const Eigen::Matrix3d R = so3::exp(Eigen::Vector3d(0.2, 0.1, -0.4));
-  const Eigen::Vector3d half = explicit_half_step_angular_velocity(
+  const HalfStepVelocity spin = explicit_half_step_angular_velocity(
       R, so3::exp(tau * omega) * R, 0.2 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(),
       tau);
+  ASSERT_TRUE(spin.exact);
+  const Eigen::Vector3d half = spin.angular_velocity;
   const double phi = tau * half.norm();
   EXPECT_NEAR(std::atan(std::sin(phi) / (2.0 - std::cos(phi))), tau * omega.norm(), 1e-14);
   EXPECT_NEAR(half.normalized().dot(omega.normalized()), 1.0, 1e-14);

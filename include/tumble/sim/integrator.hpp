@@ -29,6 +29,9 @@ struct StageState {
   Poses poses;
   std::vector<Eigen::Vector3d> velocity;          // m/s
   std::vector<Eigen::Vector3d> angular_velocity;  // rad/s, world frame
+  // False when the explicit half step of some body has no exact solution (see (T2)): the step
+  // is then reported as not converged.
+  bool exact = true;
 };
 
 StageState current_state(const World& world);
@@ -44,11 +47,17 @@ StageState explicit_half_step(const World& world, const std::vector<Vector6d>& f
 //   (T2)  tr([e_j]x M (2I - exp(-τ ω_½))) = -τ² T_j,   M = R J R_½ᵀ,   j = 1, 2, 3,
 // three equations for the three components of ω_½, solved by Newton's method. For an isotropic
 // free body it gives tan-like growth of |ω_½| so that the following implicit stage turns by
-// exactly τ|ω|: the trapezoidal rule turns such a body by exactly h|ω| per step.
-Eigen::Vector3d explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotation,
-                                                    const Eigen::Matrix3d& half_rotation,
-                                                    const Eigen::Matrix3d& second_moment,
-                                                    const Eigen::Vector3d& torque, double tau);
+// exactly τ|ω|: the trapezoidal rule turns such a body by exactly h|ω| per step. The left side
+// is bounded by |M|, so a torque impulse τ²|T| much beyond tr J has no solution (a time step too
+// large for the torque): the result is then the least-squares point, with exact = false.
+struct HalfStepVelocity {
+  Eigen::Vector3d angular_velocity;
+  bool exact = true;
+};
+HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rotation,
+                                                     const Eigen::Matrix3d& half_rotation,
+                                                     const Eigen::Matrix3d& second_moment,
+                                                     const Eigen::Vector3d& torque, double tau);
 
 // The generalized force (f, T) on every body at `poses` from the smooth potentials: gravity,
 // constant forces and torques (T exactly the applied torque), springs with their dampers and

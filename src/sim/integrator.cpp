@@ -1,6 +1,6 @@
 #include "tumble/sim/integrator.hpp"
 
-#include <Eigen/LU>
+#include <Eigen/QR>
 #include <algorithm>
 #include <array>
 

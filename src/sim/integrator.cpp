@@ -18,6 +18,18 @@ StageState current_state(const World& world) {
   return state;
 }
 
+StageState state_one_stage_back(const World& world, double tau) {
+  StageState back = current_state(world);
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    const RigidBody& body = world.bodies[i];
+    if (body.fixed) continue;
+    back.poses[i] = {body.position - tau * body.velocity,
+                     so3::exp(-tau * body.angular_velocity) * back.poses[i].rotation(),
+                     Eigen::Vector3d::Zero()};
+  }
+  return back;
+}
+
 StageState explicit_half_step(const World& world, const std::vector<Vector6d>& forces, double tau) {
   StageState half = current_state(world);
   for (size_t i = 0; i < world.bodies.size(); ++i) {

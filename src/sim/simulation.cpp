@@ -43,10 +43,11 @@ Simulation::Simulation(World world)
   // The initial contact set, so that the energy report of the initial state has its barrier energy.
   const Poses start = current_poses(world_);
   gather_contacts(start, start);
-  // The trapezoidal rule starts from the forces of the initial state, with the dissipation
-  // potentials referenced to it (zero damping force).
+  // The trapezoidal rule starts from the forces of the initial state. The dampers are referenced
+  // to the state one stage back along the initial velocities, so that f_0 holds the damping force
+  // -c l̇_0 of a body that starts moving (without it the rule is first order for damped systems).
   if (world_.settings.integrator == Integrator::trapezoidal) {
-    predict(current_state(world_));
+    predict(state_one_stage_back(world_, world_.settings.stage_step()));
     forces_ = smooth_forces(world_.terms, start);
   }
 }
@@ -276,7 +277,8 @@ void Simulation::gather_contacts(const Poses& poses, const Poses& stage_start) {
 }
 
 // Implicit Euler: the current state. Trapezoidal rule: the explicit half step IE*(h/2) with the
-// forces of the last implicit stage (sim/integrator.hpp).
+// smooth forces of the last implicit stage and the joints' constraint forces at the current
+// configuration with the current multipliers (sim/integrator.hpp).
 StageState Simulation::stage_start() const {
   if (world_.settings.integrator != Integrator::trapezoidal) return current_state(world_);
   std::vector<Vector6d> forces = joint_constraint_forces(world_.terms, current_poses(world_));

@@ -40,7 +40,7 @@ TEST(FreeMotion, FreeFallMatchesClosedFormOfImplicitEuler) {
 // Q̃ = (2I - exp(-h[ω]x)) R_t. Writing R R_tᵀ as a rotation by θ about n = ω/|ω| and φ = h|ω|,
 //   tr(R R_tᵀ (2I - exp(-h[ω]x))ᵀ) = 2 (1 + 2 cos θ) - (1 + 2 cos(θ + φ)),
 // stationary where 2 sin θ = sin(θ + φ), i.e. tan θ = sin φ / (2 - cos φ). So each step turns by
-// exactly θ = atan(sin φ / (2 - cos φ)) about ω (θ = φ - φ³/6 + O(φ⁵)... slower than the exact
+// exactly θ = atan(sin φ / (2 - cos φ)) about ω (θ = φ - φ³ + O(φ⁵), slower than the exact
 // φ), and the angular velocity becomes θ/h along the same axis.
 TEST(FreeMotion, IsotropicBodyTurnsByTheClosedFormPerStep) {
   const double h = 0.1;

@@ -318,8 +318,50 @@ TEST(Trapezoidal, SpringEnergyOscillatesWithoutDriftOver100000Steps) {
   EXPECT_LT(std::abs(run.drift), 1e-5);
 }
 
+// A damped spring along x, starting moving (m = 1, k = 100, c = 2, rest length 0.3, from
+// x = 0.5 with v = 1 m/s; no gravity): m ẍ = -k (x - L) - c ẋ has the closed form
+// x = L + e^{-γt} (A cos ω_d t + B sin ω_d t). The largest error over 1 s shrinks as h² for the
+// trapezoidal rule (the damper's force is in the first explicit half step too) and as h for
+// implicit Euler.
+double damped_spring_error(const std::string& integrator, double h) {
+  SceneOverrides overrides;
+  overrides.time_step = h;
+  overrides.duration = 1.0;
+  overrides.assignments = {"integrator=" + integrator};
+  const Scene scene = testing::scene_from_json(json::parse(R"({
+    "gravity": [0, 0, 0],
+    "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.05}, "mass": 1,
+                "position": [0.5, 0, 0], "velocity": [1, 0, 0]}],
+    "springs": [{"body_a": "ball", "point_a": [0, 0, 0], "body_b": "world", "point_b": [0, 0, 0],
+                 "stiffness": 100, "rest_length": 0.3, "damping": 2}]})"),
+                                               overrides);
+  Simulation sim(scene.world);
+  const double gamma = 1.0, omega_d = std::sqrt(100.0 - gamma * gamma);
+  const double A = 0.2, B = (1.0 + gamma * A) / omega_d;
+  double error = 0.0;
+  for (long n = 1; n <= scene.steps; ++n) {
+    EXPECT_TRUE(sim.step().newton.converged);
+    const double t = static_cast<double>(n) * h;
+    const double exact =
+        0.3 + std::exp(-gamma * t) * (A * std::cos(omega_d * t) + B * std::sin(omega_d * t));
+    error = std::max(error, std::abs(sim.world().bodies[0].position.x() - exact));
+  }
+  return error;
+}
+
+TEST(Trapezoidal, DampedSpringIsSecondOrderFromAMovingStart) {
+  for (const std::string integrator : {"trapezoidal", "implicit_euler"}) {
+    const double coarse = damped_spring_error(integrator, 0.0025);
+    const double fine = damped_spring_error(integrator, 0.00125);
+    const double order = std::log2(coarse / fine);
+    std::printf("damped spring, %s: errors %.3g, %.3g; order %.3f\n", integrator.c_str(), coarse,
+                fine, order);
+    EXPECT_NEAR(order, integrator == "trapezoidal" ? 2.0 : 1.0, 0.15) << integrator;
+  }
+}
+
 // A joint is conservative too: the 1 m pendulum (ball joint to the world) over 10^5 steps of
-// h = 0.01, and the chaotic double pendulum over 2 x 10^4 (its energy error is not protected by
+// h = 0.001, and the chaotic double pendulum over 2 x 10^4 (its energy error is not protected by
 // integrability, but stays small and shows no trend beyond it).
 TEST(Trapezoidal, JointEnergyOscillatesWithoutDrift) {
   Simulation pendulum(
@@ -338,6 +380,8 @@ TEST(Trapezoidal, JointEnergyOscillatesWithoutDrift) {
   EXPECT_LT(std::abs(single.drift), 1e-7);
   EXPECT_TRUE(chaotic.converged());
   EXPECT_LT(chaotic.largest_change, 1e-3);
+  EXPECT_LT(std::abs(chaotic.drift), 1e-4);
+  EXPECT_LT(chaotic.max_joint_error, 1e-10);
   EXPECT_LT(single.max_joint_error, 1e-10);
 }
 

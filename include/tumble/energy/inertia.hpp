@@ -17,8 +17,8 @@ namespace tumble {
 // Q̃ = R + (I - exp(-h ω)) R: the rotation one step back along ω, reflected through R. The
 // tangent prediction R + h [ω]x R would differ by h² [ω]x² R / 2, a symmetric part that the
 // stationarity of an anisotropic J does not ignore: it halves the gyroscopic term of Euler's
-// equations (body-frame precession at half its rate, measured against the torque-free
-// reference in tests/sim/test_trapezoidal.cpp).
+// equations (body-frame precession at half its rate; docs/integrators.md, "Change from the
+// first formulation").
 Eigen::Matrix3d predicted_rotation(const Eigen::Matrix3d& rotation,
                                    const Eigen::Vector3d& angular_velocity, double time_step);
 

@@ -36,6 +36,11 @@ struct StageState {
 
 StageState current_state(const World& world);
 
+// The current state moved back by one stage step τ along each body's velocities,
+// (x - τ v, exp(-τ ω) R): the reference of the dissipation potentials when the trapezoidal rule
+// evaluates its first forces, so that a damper's force is -c l̇ there too.
+StageState state_one_stage_back(const World& world, double tau);
+
 // IE*(τ) from the current state, given the generalized force F = (f, T) on every body at the
 // current state (force and world torque, N and N·m; smooth_forces below):
 //   x_½ = x + τ v,  v_½ = v + τ f/m,  R_½ = exp(τ ω) R,  ω_½ from (T2) below.
@@ -61,13 +66,12 @@ HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rota
 
 // The generalized force (f, T) on every body at `poses` from the smooth potentials: gravity,
 // constant forces and torques (T exactly the applied torque), springs with their dampers and
-// joint drives. These are the forces the trapezoidal rule averages over the step. Contact
-// (barrier and friction) and the joints' constraints, limits and motors are left out: they act
-// only in the implicit stage, like reaction forces, because the trapezoidal rule does not damp
-// stiff modes and, applied to hard constraints (an index-3 problem), lets their multipliers
-// oscillate and grow (Hairer and Wanner, Solving ODEs II, Sec. VII.1).
-// Dampers and drives are evaluated with the references of the last implicit stage, so at the
-// end of a step they give the damping force of that stage.
+// joint drives. These are the forces the trapezoidal rule averages over the step. Left out:
+// contact (barrier and friction), joint limits and motors, which act only in the implicit stage
+// (the trapezoidal rule does not damp stiff modes: a barrier in both halves rings and gains
+// energy), and the joints' constraints, which joint_constraint_forces adds with the multipliers
+// of the current step. Dampers and drives are evaluated with the references of the last implicit
+// stage, so at the end of a step they give the damping force of that stage.
 std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses);
 
 // The joints' constraint forces -∇c(q)ᵀ λ at `poses` for their current multipliers λ: the

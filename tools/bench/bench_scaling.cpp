@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_worlds.hpp"
 #include "tumble/body/mass_properties.hpp"
 #include "tumble/sim/simulation.hpp"
 #include "tumble/so3.hpp"
@@ -38,6 +39,9 @@
 #include "tumble/solver/newton_system.hpp"
 
 namespace {
+
+using tumble_bench::box_body;
+using tumble_bench::spring_grid;
 
 // The parts of a step (wall clock, as the simulation times them), then the step divided by its
 // Newton iterations: the cost per iteration, which does not depend on how many iterations a size
@@ -51,17 +55,6 @@ constexpr size_t kCpu = 8;
 using PartTimes = std::array<double, kParts.size()>;
 // scene -> N -> one entry per repetition.
 std::map<std::string, std::map<int, std::vector<PartTimes>>> g_results;
-
-tumble::RigidBody box_body(const std::string& name, const Eigen::Vector3d& size) {
-  const tumble::MassProperties box = tumble::box_mass_properties(size, 1000.0);
-  tumble::RigidBody body;
-  body.name = name;
-  body.shape = tumble::BoxShape{size};
-  body.mass = box.mass;
-  body.second_moment = box.second_moment;
-  body.inertia = box.inertia;
-  return body;
-}
 
 // One stack of two boxes: `origin` is the position of its bottom box's centre of mass.
 void add_stack(tumble::World& world, const Eigen::Vector3d& origin) {
@@ -111,41 +104,6 @@ tumble::World resting_stacks(int bodies) {
       body.position += offset;
       world.bodies.push_back(body);
     }
-  }
-  tumble::add_gravity_terms(world);
-  return world;
-}
-
-// As bench_springs: a square grid of 0.1 m boxes joined by springs, its top row hung from world
-// points.
-tumble::World spring_grid(int bodies) {
-  tumble::World world;
-  world.gravity = Eigen::Vector3d(0, 0, -9.81);
-  world.settings.time_step = 0.01;
-  world.settings.newton.length_scale = 0.1;
-  const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(bodies))));
-  const double spacing = 0.3;
-  for (int i = 0; i < bodies; ++i) {
-    tumble::RigidBody body = box_body("b" + std::to_string(i), Eigen::Vector3d(0.1, 0.1, 0.1));
-    body.position = Eigen::Vector3d(spacing * (i % side), 0.05 * (i % 3), -spacing * (i / side));
-    world.bodies.push_back(body);
-  }
-  auto spring = [&](int a, int b, const Eigen::Vector3d& world_point) {
-    tumble::SpringTerm s;
-    s.a = {a, Eigen::Vector3d(0.05, 0.05, 0.05)};
-    s.b = b == tumble::kWorld ? tumble::PointAttachment{tumble::kWorld, world_point}
-                              : tumble::PointAttachment{b, Eigen::Vector3d(-0.05, -0.05, -0.05)};
-    s.stiffness = 2000.0;
-    s.rest_length = 0.15;
-    s.damping = 1.0;
-    world.terms.springs.push_back(s);
-  };
-  for (int i = 0; i < bodies; ++i) {
-    if (i % side + 1 < side && i + 1 < bodies) spring(i, i + 1, Eigen::Vector3d::Zero());
-    if (i + side < bodies) spring(i, i + side, Eigen::Vector3d::Zero());
-    if (i < side)
-      spring(i, tumble::kWorld,
-             world.bodies[static_cast<size_t>(i)].position + Eigen::Vector3d(0, 0, 0.3));
   }
   tumble::add_gravity_terms(world);
   return world;

@@ -8,50 +8,13 @@
 
 #include <cmath>
 
+#include "bench_worlds.hpp"
 #include "tumble/body/mass_properties.hpp"
 #include "tumble/sim/simulation.hpp"
 
 namespace {
 
-tumble::World spring_grid(int bodies) {
-  tumble::World world;
-  world.gravity = Eigen::Vector3d(0, 0, -9.81);
-  world.settings.time_step = 0.01;
-  const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(bodies))));
-  const double spacing = 0.3;
-  const tumble::MassProperties box =
-      tumble::box_mass_properties(Eigen::Vector3d(0.1, 0.1, 0.1), 1000.0);
-  for (int i = 0; i < bodies; ++i) {
-    tumble::RigidBody body;
-    body.name = "b" + std::to_string(i);
-    body.shape = tumble::BoxShape{Eigen::Vector3d(0.1, 0.1, 0.1)};
-    body.mass = box.mass;
-    body.second_moment = box.second_moment;
-    body.inertia = box.inertia;
-    body.position = Eigen::Vector3d(spacing * (i % side), 0.05 * (i % 3), -spacing * (i / side));
-    world.bodies.push_back(body);
-  }
-  auto spring = [&](int a, int b, const Eigen::Vector3d& world_point) {
-    tumble::SpringTerm s;
-    s.a = {a, Eigen::Vector3d(0.05, 0.05, 0.05)};
-    s.b = b == tumble::kWorld ? tumble::PointAttachment{tumble::kWorld, world_point}
-                              : tumble::PointAttachment{b, Eigen::Vector3d(-0.05, -0.05, -0.05)};
-    s.stiffness = 2000.0;
-    s.rest_length = 0.15;
-    s.damping = 1.0;
-    world.terms.springs.push_back(s);
-  };
-  for (int i = 0; i < bodies; ++i) {
-    if (i % side + 1 < side && i + 1 < bodies) spring(i, i + 1, Eigen::Vector3d::Zero());
-    if (i + side < bodies) spring(i, i + side, Eigen::Vector3d::Zero());
-    if (i < side)
-      spring(i, tumble::kWorld,
-             world.bodies[static_cast<size_t>(i)].position + Eigen::Vector3d(0, 0, 0.3));
-  }
-  tumble::add_gravity_terms(world);
-  world.settings.newton.length_scale = 0.1;
-  return world;
-}
+using tumble_bench::spring_grid;
 
 void BM_SpringGrid(benchmark::State& state) {
   const int bodies = static_cast<int>(state.range(0));

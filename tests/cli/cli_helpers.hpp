@@ -25,6 +25,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 extern char** environ;
@@ -207,5 +208,34 @@ inline Result wait_cli(Process& process,
   result.err = read_text(process.stderr_path);
   return result;
 }
+
+// A fixture with a fresh temporary root per test and root/capture for the spawned processes'
+// stdout and stderr. The root is removed after a passing test and kept (and printed) after a
+// failing one.
+class TemporaryRootTest : public ::testing::Test {
+ protected:
+  explicit TemporaryRootTest(std::string prefix) : prefix_(std::move(prefix)) {}
+  void SetUp() override {
+    std::string pattern = ::testing::TempDir() + prefix_ + "_XXXXXX";
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr) << pattern << ": " << std::strerror(errno);
+    root_ = pattern;
+    capture_ = root_ / "capture";
+    fs::create_directories(capture_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) {
+      std::error_code ignored;
+      fs::remove_all(root_, ignored);
+    } else {
+      std::printf("(test files kept in %s)\n", root_.c_str());
+    }
+  }
+
+  fs::path root_, capture_;
+  int runs_ = 0;
+
+ private:
+  std::string prefix_;
+};
 
 }  // namespace tumble_cli_test

@@ -52,24 +52,13 @@ std::string scene(const std::string& name) {
 
 // Each test gets root/work (the CLI's working directory, where a default "out/" would appear)
 // and root/capture (stdout/stderr of the spawned processes).
-class Cli : public ::testing::Test {
+class Cli : public TemporaryRootTest {
  protected:
+  Cli() : TemporaryRootTest("tumble_cli") {}
   void SetUp() override {
-    std::string pattern = ::testing::TempDir() + "tumble_cli_XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr) << pattern << ": " << std::strerror(errno);
-    root_ = pattern;
+    TemporaryRootTest::SetUp();
     work_ = root_ / "work";
-    capture_ = root_ / "capture";
     fs::create_directories(work_);
-    fs::create_directories(capture_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) {
-      std::error_code ignored;
-      fs::remove_all(root_, ignored);
-    } else {
-      std::printf("(test files kept in %s)\n", root_.c_str());
-    }
   }
 
   Process start(const std::vector<std::string>& args) {
@@ -90,8 +79,7 @@ class Cli : public ::testing::Test {
   }
   bool work_is_empty() const { return fs::is_empty(work_); }
 
-  fs::path root_, work_, capture_;
-  int runs_ = 0;
+  fs::path work_;
 };
 
 json read_json(const fs::path& path) {

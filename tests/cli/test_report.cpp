@@ -142,23 +142,9 @@ class ScopedPath {
 };
 
 // Each test gets a fresh temporary root (the CLI's working directory) and root/capture.
-class Report : public ::testing::Test {
+class Report : public TemporaryRootTest {
  protected:
-  void SetUp() override {
-    std::string pattern = ::testing::TempDir() + "tumble_report_XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr) << pattern << ": " << std::strerror(errno);
-    root_ = pattern;
-    capture_ = root_ / "capture";
-    fs::create_directories(capture_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) {
-      std::error_code ignored;
-      fs::remove_all(root_, ignored);
-    } else {
-      std::printf("(test files kept in %s)\n", root_.c_str());
-    }
-  }
+  Report() : TemporaryRootTest("tumble_report") {}
   Result cli(const std::vector<std::string>& args) {
     Process process = spawn_cli(args, root_, capture_, "run" + std::to_string(++runs_));
     return wait_cli(process, std::chrono::seconds(120));
@@ -181,9 +167,6 @@ class Report : public ::testing::Test {
     EXPECT_NE(r.err.find(fragment), std::string::npos) << "expected \"" << fragment << "\" in\n"
                                                        << r.err;
   }
-
-  fs::path root_, capture_;
-  int runs_ = 0;
 };
 
 // ---- end to end --------------------------------------------------------------------------

@@ -6,7 +6,8 @@ include(GoogleTest)
 file(GLOB_RECURSE TUMBLE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_executable(tumble_tests ${TUMBLE_TEST_SOURCES})
 target_link_libraries(tumble_tests PRIVATE tumble tumble_warnings GTest::gtest GTest::gtest_main
-                                           CHOLMOD::CHOLMOD tumble_bullet nlohmann_json::nlohmann_json)
+                                           CHOLMOD::CHOLMOD tumble_bullet nlohmann_json::nlohmann_json
+                                           tumble_scenegen)
 target_compile_definitions(tumble_tests PRIVATE
   TUMBLE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"

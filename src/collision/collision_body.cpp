@@ -20,6 +20,15 @@ CollisionBody make_collision_body(const RigidBody& body) {
   } else {
     ConvexCollisionShape shape = make_convex_collision_shape(body.shape);
     out.bounding_radius = bounding_radius(shape, body.center_of_mass);
+    // The largest ball about the centre of mass inside the shape: its core's face planes (a point
+    // or segment core has none) plus the rounding radius.
+    double inscribed = shape.polytope.faces.empty() ? 0.0 : std::numeric_limits<double>::infinity();
+    for (const PolytopeFace& face : shape.polytope.faces)
+      inscribed =
+          std::min(inscribed,
+                   face.normal.dot(shape.polytope.vertices[static_cast<size_t>(face.vertices[0])] -
+                                   body.center_of_mass));
+    out.inscribed_radius = std::max(0.0, inscribed) + shape.radius;
     out.geometry = std::move(shape);
   }
   return out;

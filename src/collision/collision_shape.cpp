@@ -47,6 +47,16 @@ Eigen::Vector3d rim_point(const ConvexCollisionShape& c, double angle, double z)
 
 }  // namespace
 
+ConvexPolytope cylinder_prism(double radius, double height) {
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < kCylinderSides; ++k) {
+    const double angle = 2.0 * std::numbers::pi * k / kCylinderSides;
+    for (double z : {-0.5 * height, 0.5 * height})
+      points.emplace_back(radius * std::cos(angle), radius * std::sin(angle), z);
+  }
+  return polytope_from_convex_mesh(convex_hull(points));
+}
+
 void BulletShapeDeleter::operator()(btConvexShape* shape) const {
   delete shape;
 }
@@ -76,15 +86,9 @@ ConvexCollisionShape make_convex_collision_shape(const Shape& shape) {
           out.bullet_core.reset(box);
           return out;
         } else if constexpr (std::is_same_v<T, CylinderShape>) {
-          ConvexCollisionShape out;
-          out.kind = CoreKind::cylinder;
-          out.cylinder_radius = s.radius;
-          out.cylinder_half_height = 0.5 * s.height;
-          out.extent = std::hypot(s.radius, 0.5 * s.height);
-          auto* cylinder = new btCylinderShapeZ(btVector3(s.radius, s.radius, 0.5 * s.height));
-          cylinder->setMargin(0.0);
-          out.bullet_core.reset(cylinder);
-          return out;
+          // The inscribed prism (docs/contact.md, "Cylinders"): the barrier, the distances and
+          // the time of impact must all see one geometry, and the barrier needs faces and edges.
+          return polytope_shape(cylinder_prism(s.radius, s.height), CoreKind::polytope, 0.0);
         } else if constexpr (std::is_same_v<T, ConvexHullShape>) {
           return polytope_shape(polytope_from_convex_mesh(convex_hull(s.hull.vertices)),
                                 CoreKind::polytope, 0.0);

@@ -9,6 +9,7 @@
 #include "tumble/collision/broad_phase.hpp"
 #include "tumble/collision/collision_body.hpp"
 #include "tumble/collision/conservative_advancement.hpp"
+#include "tumble/collision/primitive_pairs.hpp"
 
 namespace tumble {
 namespace {
@@ -28,6 +29,28 @@ Contact to_contact(const WorldContact& w, int body_a, const Placement* a,
   c.normal = w.normal;
   c.radius = radius;
   c.gap = w.gap;
+  return c;
+}
+
+// A primitive pair as a Contact (points and edges into the shape frames of their bodies).
+Contact to_contact(const PrimitivePair& p, int body_a, const Placement* a,
+                   const Eigen::Vector3d& x_a, int body_b, const Placement* b,
+                   const Eigen::Vector3d& x_b, double radius) {
+  Contact c =
+      to_contact(WorldContact{p.pa, p.pb, p.normal, p.gap}, body_a, a, x_a, body_b, b, x_b, radius);
+  c.distance = p.distance;
+  for (int i = 0; i < c.distance.count(); ++i) {
+    AttachedVector& v = c.distance.vectors[static_cast<size_t>(i)];
+    const Placement* placement = v.side == 0 ? a : b;
+    if (placement == nullptr) continue;
+    v.local = placement->rotation.transpose() *
+              (v.direction ? v.local : Eigen::Vector3d(v.local - (v.side == 0 ? x_a : x_b)));
+  }
+  if (p.mollifier_threshold > 0.0) {
+    c.edge_a = a != nullptr ? Eigen::Vector3d(a->rotation.transpose() * p.edge_a) : p.edge_a;
+    c.edge_b = b != nullptr ? Eigen::Vector3d(b->rotation.transpose() * p.edge_b) : p.edge_b;
+    c.mollifier_threshold = p.mollifier_threshold;
+  }
   return c;
 }
 
@@ -153,6 +176,59 @@ std::vector<Contact> CollisionWorld::contacts(const Poses& poses,
   return out;
 }
 
+std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
+                                                   double activation_distance) const {
+  const Impl& w = *impl_;
+  w.check(poses);
+  const std::vector<Placement> placements = w.placements(poses);
+  std::vector<Contact> out;
+  std::vector<PrimitivePair> found;
+  auto emit = [&](int a, int b, double radius) {
+    const Placement* pb = b == kWorld ? nullptr : &placements[static_cast<size_t>(b)];
+    const Eigen::Vector3d xb =
+        b == kWorld ? Eigen::Vector3d::Zero() : poses[static_cast<size_t>(b)].x;
+    for (const PrimitivePair& p : found)
+      out.push_back(to_contact(p, a, &placements[static_cast<size_t>(a)],
+                               poses[static_cast<size_t>(a)].x, b, pb, xb, radius));
+    found.clear();
+  };
+  if (w.ground) {
+    for (size_t i = 0; i < w.bodies.size(); ++i) {
+      const CollisionBody& body = w.bodies[i];
+      if (body.is_static) continue;
+      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >=
+          activation_distance)
+        continue;
+      const ConvexCollisionShape& shape = *body.convex();
+      ground_primitive_pairs(shape.polytope, placements[i], shape.radius, *w.ground,
+                             activation_distance, found);
+      emit(static_cast<int>(i), kWorld, shape.radius);
+    }
+  }
+  const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
+  std::vector<int> triangles;
+  for (auto pair : w.pairs(boxes, activation_distance)) {
+    const auto [a, b] = w.oriented(pair);
+    const ConvexCollisionShape& A = *w.bodies[static_cast<size_t>(a)].convex();
+    const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
+    const Placement& pa = placements[static_cast<size_t>(a)];
+    const Placement& pb = placements[static_cast<size_t>(b)];
+    if (const StaticMesh* mesh = B.mesh()) {
+      triangles.clear();
+      nearby_triangles(A, pa, *mesh, pb, activation_distance, triangles);
+      for (int t : triangles)
+        primitive_pairs(A.polytope, pa, mesh->triangle(t).polytope, pb, A.radius,
+                        activation_distance, found);
+      emit(a, b, A.radius);
+    } else {
+      const double radius = A.radius + B.convex()->radius;
+      primitive_pairs(A.polytope, pa, B.convex()->polytope, pb, radius, activation_distance, found);
+      emit(a, b, radius);
+    }
+  }
+  return out;
+}
+
 double CollisionWorld::min_distance(const Poses& poses, double max_distance) const {
   const Impl& w = *impl_;
   w.check(poses);
@@ -184,6 +260,14 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
 
 double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
                                       double min_separation) const {
+  const std::vector<double> t = times_of_impact(from, to, min_separation, nullptr, false);
+  return t.empty() ? 1.0 : *std::min_element(t.begin(), t.end());
+}
+
+std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Poses& to,
+                                                    double min_separation,
+                                                    std::vector<std::pair<int, int>>* candidates,
+                                                    bool discrete) const {
   const Impl& w = *impl_;
   w.check(from);
   w.check(to);
@@ -199,11 +283,17 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
     return placement_of(motions[i].at(s), w.bodies[i].center_of_mass);
   };
   auto motion_of = [&](size_t i) { return moves[i] ? &motions[i] : nullptr; };
+  // Largest displacement of any point of body i over the step.
+  auto reach = [&](size_t i) {
+    return moves[i] ? motions[i].dx.norm() + motions[i].theta.norm() * w.bodies[i].bounding_radius
+                    : 0.0;
+  };
 
-  double t = 1.0;
+  std::vector<double> times(n, 1.0);
   if (w.ground) {
     const GroundPlane& g = *w.ground;
-    for (size_t i = 0; i < n && t > 0.0; ++i) {
+    for (size_t i = 0; i < n; ++i) {
+      double& t = times[i];
       const CollisionBody& body = w.bodies[i];
       if (body.is_static || !moves[i]) {
         if (!body.is_static &&
@@ -215,6 +305,7 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
       const double low = std::min(g.normal.dot(from[i].x), g.normal.dot(to[i].x)) - g.height -
                          body.bounding_radius;
       if (low > min_separation) continue;
+      if (discrete && reach(i) < w.bodies[i].inscribed_radius) continue;
       const ConvexCollisionShape& shape = *body.convex();
       auto separation = [&](double s) {
         Separation sep;
@@ -238,10 +329,20 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
   }
   std::vector<int> triangles;
   for (auto pair : w.pairs(swept, min_separation)) {
-    if (t <= 0.0) break;
     const auto [a, b] = w.oriented(pair);
     const size_t ia = static_cast<size_t>(a);
     const size_t ib = static_cast<size_t>(b);
+    // The pair's time of impact along the common path; both bodies get it, and the pair is a
+    // candidate (the caller keeps its bodies on one step length).
+    double t = 1.0;
+    if (candidates != nullptr) candidates->emplace_back(a, b);
+    if (discrete && reach(ia) + reach(ib) <
+                        std::min(w.bodies[ia].inscribed_radius, w.bodies[ib].inscribed_radius))
+      continue;
+    auto settle = [&] {
+      times[ia] = std::min(times[ia], t);
+      times[ib] = std::min(times[ib], t);
+    };
     if (!moves[ia] && !moves[ib]) {
       // Neither moves: the pair only matters if it is already too close.
       const Placement pa = placement_at(ia, 0.0);
@@ -252,7 +353,10 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
                                 min_separation)
                     .distance
               : convex_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].convex(), pb).distance;
-      if (d < min_separation) t = 0.0;
+      if (d < min_separation) {
+        t = 0.0;
+        settle();
+      }
       continue;
     }
     const ConvexCollisionShape& A = *w.bodies[ia].convex();
@@ -281,8 +385,9 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
       t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
                                                rho_b, min_separation, t));
     }
+    settle();
   }
-  return t;
+  return times;
 }
 
 }  // namespace tumble

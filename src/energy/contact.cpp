@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "tumble/math/psd_projection.hpp"
+
 namespace tumble {
 
 double log_barrier(double d, const BarrierParameters& p) {
@@ -26,6 +28,12 @@ double log_barrier_second_derivative(double d, const BarrierParameters& p) {
   return -p.stiffness * (2.0 * std::log(d / p.activation_distance) + 4.0 * s / d - s * s / (d * d));
 }
 
+Mollifier edge_mollifier(double x, double threshold) {
+  if (x >= threshold) return {};
+  const double r = x / threshold;
+  return {(2.0 - r) * r, (2.0 - 2.0 * r) / threshold, -2.0 / (threshold * threshold)};
+}
+
 Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& n) {
   // Start from the world axis least aligned with n, so the basis is well conditioned.
   Eigen::Index axis = 0;
@@ -37,16 +45,122 @@ Eigen::Matrix<double, 3, 2> tangent_basis(const Eigen::Vector3d& n) {
   return T;
 }
 
-double ContactTerm::gap(const Poses& poses) const {
-  return normal.dot(attachment_position(poses, a) - attachment_position(poses, b)) - radius;
+namespace {
+
+// c = e_a · e_b of the world edge vectors, with its gradient and Hessian over the rotations of
+// both bodies (slots 3-5 and 9-11). |e_a| and |e_b| are fixed, so the mollifier's
+// x = |e_a × e_b|² = |e_a|²|e_b|² - c² depends on the configuration through c alone.
+struct EdgeCosine {
+  double value = 0.0;
+  Eigen::Matrix<double, 12, 1> gradient = Eigen::Matrix<double, 12, 1>::Zero();
+  Eigen::Matrix<double, 12, 12> hessian = Eigen::Matrix<double, 12, 12>::Zero();
+};
+
+EdgeCosine edge_cosine(const Poses& poses, const BarrierTerm& t) {
+  struct Side {
+    bool moves = false;
+    RotationKinematics k;
+    Eigen::Vector3d local = Eigen::Vector3d::Zero();
+    Eigen::Vector3d world = Eigen::Vector3d::Zero();
+  };
+  auto side = [&](int body, const Eigen::Vector3d& edge) {
+    Side s;
+    s.local = edge;
+    s.world = edge;
+    if (body == kWorld) return s;
+    s.moves = true;
+    s.k = rotation_kinematics(poses[static_cast<size_t>(body)]);
+    s.world = s.k.rotation * edge;
+    return s;
+  };
+  const Side A = side(t.bodies[0], t.edge_a);
+  const Side B = side(t.bodies[1], t.edge_b);
+  EdgeCosine c;
+  c.value = A.world.dot(B.world);
+  for (size_t j = 0; j < 3; ++j) {
+    const int aj = 3 + static_cast<int>(j);
+    const int bj = 9 + static_cast<int>(j);
+    if (A.moves) c.gradient[aj] = (A.k.gradient[j] * A.local).dot(B.world);
+    if (B.moves) c.gradient[bj] = (B.k.gradient[j] * B.local).dot(A.world);
+    for (size_t k = 0; k < 3; ++k) {
+      const int ak = 3 + static_cast<int>(k);
+      const int bk = 9 + static_cast<int>(k);
+      if (A.moves) c.hessian(aj, ak) = (A.k.hessian[j][k] * A.local).dot(B.world);
+      if (B.moves) c.hessian(bj, bk) = (B.k.hessian[j][k] * B.local).dot(A.world);
+      if (A.moves && B.moves) {
+        c.hessian(aj, bk) = (A.k.gradient[j] * A.local).dot(B.k.gradient[k] * B.local);
+        c.hessian(bk, aj) = c.hessian(aj, bk);
+      }
+    }
+  }
+  return c;
+}
+
+double edge_cross_squared(const Poses& poses, const BarrierTerm& t) {
+  auto world = [&](int body, const Eigen::Vector3d& edge) {
+    return body == kWorld ? edge
+                          : Eigen::Vector3d(poses[static_cast<size_t>(body)].rotation() * edge);
+  };
+  return world(t.bodies[0], t.edge_a).cross(world(t.bodies[1], t.edge_b)).squaredNorm();
+}
+
+}  // namespace
+
+double BarrierTerm::value(const Poses& poses) const {
+  const double v = log_barrier(gap(poses), barrier);
+  if (mollifier_threshold <= 0.0 || v == 0.0) return v;
+  return edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold).value * v;
+}
+
+double BarrierTerm::normal_force(const Poses& poses) const {
+  const double f = -log_barrier_derivative(gap(poses), barrier);
+  if (mollifier_threshold <= 0.0) return f;
+  return edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold).value * f;
+}
+
+TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) const {
+  // b(d(q)): ∇b = b' ∇d, ∇²b = b'' ∇d ∇dᵀ + b' ∇²d.
+  const double d = gap(poses);
+  const double b1 = log_barrier_derivative(d, barrier);
+  const double b2 = log_barrier_second_derivative(d, barrier);
+  TermDerivatives out = distance.derivatives(poses, bodies);
+  const Eigen::Matrix<double, 12, 1> gd = out.gradient;
+  out.gradient = b1 * gd;
+  out.hessian = b2 * gd * gd.transpose() + b1 * out.hessian;
+  if (mollifier_threshold > 0.0) {
+    // m(x) b(d): g = m g_b + b m' ∇x,
+    // H = m H_b + m' (g_b ∇xᵀ + ∇x g_bᵀ) + b (m'' ∇x ∇xᵀ + m' ∇²x), with x = |e_a|²|e_b|² - c²,
+    // ∇x = -2c ∇c and ∇²x = -2 (∇c ∇cᵀ + c ∇²c).
+    const EdgeCosine c = edge_cosine(poses, *this);
+    const Mollifier m = edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold);
+    const double bv = log_barrier(d, barrier);
+    const Eigen::Matrix<double, 12, 1> gx = -2.0 * c.value * c.gradient;
+    const Eigen::Matrix<double, 12, 12> Hx =
+        -2.0 * (c.gradient * c.gradient.transpose() + c.value * c.hessian);
+    const Eigen::Matrix<double, 12, 1> gb = out.gradient;
+    out.gradient = m.value * gb + bv * m.first * gx;
+    out.hessian = m.value * out.hessian + m.first * (gb * gx.transpose() + gx * gb.transpose()) +
+                  bv * (m.second * gx * gx.transpose() + m.first * Hx);
+  }
+  out.hessian = 0.5 * (out.hessian + out.hessian.transpose());
+  // b' ∇²d is indefinite wherever the distance is not convex in the DOFs (rotations): the whole
+  // 12x12 block is projected.
+  if (kind == HessianKind::projected) out.hessian = project_psd<12>(out.hessian);
+  for (int s = 0; s < 2; ++s)
+    if (bodies[static_cast<size_t>(s)] == kWorld) {
+      out.gradient.segment<6>(6 * s).setZero();
+      out.hessian.middleRows<6>(6 * s).setZero();
+      out.hessian.middleCols<6>(6 * s).setZero();
+    }
+  return out;
 }
 
 namespace {
 
 // Tangential slip u of the material contact points during the step.
-Eigen::Vector2d slip(const ContactTerm& c, const Poses& poses) {
+Eigen::Vector2d slip(const FrictionTerm& c, const Poses& poses) {
   const Eigen::Vector3d separation =
-      attachment_position(poses, c.friction_a) - attachment_position(poses, c.friction_b);
+      attachment_position(poses, c.a) - attachment_position(poses, c.b);
   return c.tangent.transpose() * (separation - c.start_separation);
 }
 
@@ -58,28 +172,19 @@ double friction_potential(double y, double eps) {
 
 }  // namespace
 
-double ContactTerm::value(const Poses& poses) const {
-  double v = log_barrier(gap(poses), barrier);
-  if (friction_coefficient > 0.0 && normal_force > 0.0)
-    v += friction_coefficient * normal_force *
-         friction_potential(slip(*this, poses).norm(), slip_distance);
-  return v;
+double FrictionTerm::value(const Poses& poses) const {
+  if (coefficient <= 0.0 || normal_force <= 0.0) return 0.0;
+  return coefficient * normal_force * friction_potential(slip(*this, poses).norm(), slip_distance);
 }
 
-TermDerivatives ContactTerm::derivatives(const Poses& poses, HessianKind kind) const {
-  // Barrier: a function of d = p_a - p_b through n·d, convex in d (b'' > 0 below d̂).
-  const double d = gap(poses);
-  TermDerivatives out = point_pair_derivatives(
-      poses, a, b, log_barrier_derivative(d, barrier) * normal,
-      log_barrier_second_derivative(d, barrier) * normal * normal.transpose(), kind);
-  if (friction_coefficient <= 0.0 || normal_force <= 0.0) return out;
-
-  // Friction: D(u) = μλ f0(|u|), u = Tᵀ(s - s_t). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
+TermDerivatives FrictionTerm::derivatives(const Poses& poses, HessianKind kind) const {
+  if (coefficient <= 0.0 || normal_force <= 0.0) return {};
+  // D(u) = μλ f0(|u|), u = Tᵀ(s - s_t). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
   // f1/y = 2/ε - y/ε², and ∇²_u D = μλ [(f1/y) I - (y/ε²) û ûᵀ] (eigenvalues 2/ε - 2y/ε² and
   // 2/ε - y/ε², both >= 0); for y >= ε, ∇_u D = μλ û and ∇²_u D = μλ/y (I - û ûᵀ). Convex in u.
   const Eigen::Vector2d u = slip(*this, poses);
   const double y = u.norm();
-  const double scale = friction_coefficient * normal_force;
+  const double scale = coefficient * normal_force;
   Eigen::Vector2d g_u;
   Eigen::Matrix2d H_u;
   if (y < slip_distance) {
@@ -93,15 +198,8 @@ TermDerivatives ContactTerm::derivatives(const Poses& poses, HessianKind kind) c
     g_u = scale * direction;
     H_u = scale / y * (Eigen::Matrix2d::Identity() - direction * direction.transpose());
   }
-  const TermDerivatives friction = point_pair_derivatives(
-      poses, friction_a, friction_b, tangent * g_u, tangent * H_u * tangent.transpose(), kind);
-  // Both parts act on the same pair of bodies, in the same slots.
-  out.gradient += friction.gradient;
-  out.hessian += friction.hessian;
-  for (int s = 0; s < 2; ++s)
-    if (out.bodies[static_cast<size_t>(s)] == kWorld)
-      out.bodies[static_cast<size_t>(s)] = friction.bodies[static_cast<size_t>(s)];
-  return out;
+  return point_pair_derivatives(poses, a, b, tangent * g_u, tangent * H_u * tangent.transpose(),
+                                kind);
 }
 
 }  // namespace tumble

@@ -39,14 +39,13 @@ Simulation::Simulation(World world)
     couplings.emplace_back(spring.a.body, spring.b.body);
   couple_joints(couplings);
   system_.build(dof_block_, couplings);
+  contacts_ = std::make_unique<ContactStage>(world_, collision_, dof_block_, couplings);
   set_joint_stiffness();
-  // The initial contact set, so that the energy report of the initial state has its barrier energy.
-  const Poses start = current_poses(world_);
-  gather_contacts(start, start);
   // The trapezoidal rule starts from the forces of the initial state. The dampers are referenced
   // to the state one stage back along the initial velocities, so that f_0 holds the damping force
   // -c l̇_0 of a body that starts moving (without it the rule is first order for damped systems).
   if (world_.settings.integrator == Integrator::trapezoidal) {
+    const Poses start = current_poses(world_);
     predict(state_one_stage_back(world_, world_.settings.stage_step()));
     forces_ = smooth_forces(world_.terms, start);
   }
@@ -61,20 +60,8 @@ StepReport Simulation::step() {
   StageState stage = stage_start();
   predict(stage);
   Poses poses = start;  // Newton starts from the current, collision-free configuration
-  auto collision_start = Clock::now();
-  gather_contacts(poses, stage.poses);
-  report.collision_seconds += std::chrono::duration<double>(Clock::now() - collision_start).count();
-  // CCD filter: a Newton step may close every gap to at most a tenth of the smallest gap (within
-  // d̂) at its start, as IPC's CCD line search does; an absolute floor would stop a fast body
-  // short of the equilibrium gap of its barrier, which can be far below any fixed floor.
-  const double activation = world_.contact.activation_distance;
-  const CollisionFilter filter = [&](const Poses& from, const Poses& to) {
-    const auto t0 = Clock::now();
-    const double nearest = std::min(activation, collision_.min_distance(from, activation));
-    const double t = collision_.time_of_impact(from, to, 0.1 * std::max(nearest, 0.0));
-    report.collision_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    return t;
-  };
+  contacts_->reset_collision_seconds();
+  contacts_->begin_step(poses, stage.poses, world_.terms.friction);
   // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
   // the multipliers; done when the error is below the integrator's joint tolerance. The updated
   // multipliers also warm-start the next step, so one round usually suffices. The trapezoidal
@@ -84,7 +71,7 @@ StepReport Simulation::step() {
   const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
   const double joint_tolerance = trapezoidal ? kTrapezoidalJointTolerance : kJointTolerance;
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
-    solve_with_contacts(poses, stage.poses, filter, report);
+    solve(poses, stage.poses, report);
     if (!report.newton.converged) break;
     const double error = joint_error(poses);
     update_joint_multipliers(poses);
@@ -99,7 +86,16 @@ StepReport Simulation::step() {
     }
   }
   if (!stage.exact) report.newton.converged = false;  // trapezoidal: see explicit_half_step
+  // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
+  // by construction (the line search rejects an infinite energy); should one still not be, the
+  // step ends where it began, as not converged.
+  if (!valid_state(poses)) {
+    poses = start;
+    report.newton.converged = false;
+    report.invalid_state = true;
+  }
   update_velocities(stage, poses);
+  report.collision_seconds = contacts_->collision_seconds();
 
   for (const ForceTerm& force : world_.terms.forces)
     world_.torque_work += force.torque_work(start, poses);
@@ -110,41 +106,46 @@ StepReport Simulation::step() {
   return report;
 }
 
-// Newton on the frozen contact set, then the contact set of the solution; the solve is done when
-// a solve with the updated set starts at its own solution (one iteration, step below
-// tolerance), or when there is no contact before and after.
-void Simulation::solve_with_contacts(Poses& poses, const Poses& stage_start,
-                                     const CollisionFilter& filter, StepReport& report) {
-  using Clock = std::chrono::steady_clock;
-  report.newton.converged = false;
+// Newton on the stage's incremental potential, the barrier on the true geometry; then friction
+// lagged again at the solution (normal forces, tangent bases and material points of its pairs)
+// and solved again, until a solve starts at its own solution (one iteration), at most
+// contact.max_solves solves (docs/contact.md, "Friction").
+void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& report) {
+  NewtonResult& total = report.newton;
   for (int solves = 1;; ++solves) {
     ++report.solves;
-    const bool had_contacts = !world_.terms.contacts.empty();
     const NewtonResult solve =
-        minimize(world_.terms, world_.settings.newton, poses, system_, solver_, filter);
-    report.newton.iterations += solve.iterations;
-    report.newton.projected_iterations += solve.projected_iterations;
-    report.newton.line_search_steps += solve.line_search_steps;
-    report.newton.recenterings += solve.recenterings;
-    report.newton.gradient_norm = solve.gradient_norm;
-    report.newton.step_sizes.insert(report.newton.step_sizes.end(), solve.step_sizes.begin(),
-                                    solve.step_sizes.end());
-    report.newton.timings.assembly += solve.timings.assembly;
-    report.newton.timings.factorization += solve.timings.factorization;
-    report.newton.timings.solve += solve.timings.solve;
-    report.newton.timings.line_search += solve.timings.line_search;
-    if (!solve.converged && !solve.collision_limited) break;
-    const auto collision_start = Clock::now();
-    gather_contacts(poses, stage_start);
-    report.collision_seconds +=
-        std::chrono::duration<double>(Clock::now() - collision_start).count();
-    if (solve.converged &&
-        (solve.iterations <= 1 || (!had_contacts && world_.terms.contacts.empty()))) {
-      report.newton.converged = true;
-      break;
+        minimize(world_.terms, world_.settings.newton, poses, system_, solver_, contacts_.get());
+    total.converged = solve.converged;
+    total.invalid = total.invalid || solve.invalid;
+    total.iterations += solve.iterations;
+    total.projected_iterations += solve.projected_iterations;
+    total.line_search_steps += solve.line_search_steps;
+    total.recenterings += solve.recenterings;
+    total.step_bound_cuts += solve.step_bound_cuts;
+    total.gradient_norm = solve.gradient_norm;
+    total.step_sizes.insert(total.step_sizes.end(), solve.step_sizes.begin(),
+                            solve.step_sizes.end());
+    total.timings.assembly += solve.timings.assembly;
+    total.timings.factorization += solve.timings.factorization;
+    total.timings.solve += solve.timings.solve;
+    total.timings.line_search += solve.timings.line_search;
+    if (!solve.converged) return;
+    const bool had_friction = !world_.terms.friction.empty();
+    if (solves > 1 && solve.iterations <= 1) return;
+    contacts_->begin_step(poses, stage_start, world_.terms.friction);
+    if (!had_friction && world_.terms.friction.empty()) return;
+    if (solves == world_.contact.max_solves) {
+      total.converged = false;
+      return;
     }
-    if (solves == world_.contact.max_solves) break;
   }
+}
+
+bool Simulation::valid_state(const Poses& poses) const {
+  for (const BodyPose& pose : poses)
+    if (!pose.x.allFinite() || !pose.R0.allFinite() || !pose.omega.allFinite()) return false;
+  return std::isfinite(contacts_->value(poses));
 }
 
 void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) const {
@@ -199,81 +200,6 @@ double Simulation::joint_error(const Poses& poses) const {
     error = std::max(error, limit.error(poses) /
                                 (limit.coordinate.type == JointType::slider ? length_scale : 1.0));
   return error;
-}
-
-namespace {
-// Radius of the rounded part of a shape (sphere, capsule): the material contact point lies this
-// far from the feature point along the contact normal.
-double rounding_radius(const RigidBody& body) {
-  if (const auto* sphere = std::get_if<SphereShape>(&body.shape)) return sphere->radius;
-  if (const auto* capsule = std::get_if<CapsuleShape>(&body.shape)) return capsule->radius;
-  return 0.0;
-}
-}  // namespace
-
-// Contact terms for the contact set at `poses`: barrier stiffness by the documented rule,
-// friction lagged at this configuration (normal force -b'(d), tangent basis of n), slip measured
-// from the material contact points' positions at the start of the implicit stage.
-void Simulation::gather_contacts(const Poses& poses, const Poses& stage_start) {
-  const ContactSettings& settings = world_.contact;
-  const double h = world_.settings.stage_step();
-  const double g_ref = std::max(world_.gravity.norm(), 1.0);
-  std::vector<ContactTerm>& terms = world_.terms.contacts;
-  terms.clear();
-  std::vector<std::pair<int, int>> couplings;
-  for (const SpringTerm& spring : world_.terms.springs)
-    couplings.emplace_back(spring.a.body, spring.b.body);
-  auto dynamic_mass = [&](int body) {
-    return body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed
-               ? 0.0
-               : world_.bodies[static_cast<size_t>(body)].mass;
-  };
-  auto friction_of = [&](int body) {
-    return body == kWorld ? world_.ground_friction
-                          : world_.bodies[static_cast<size_t>(body)].friction;
-  };
-  for (const Contact& contact : collision_.contacts(poses, settings.activation_distance)) {
-    ContactTerm term;
-    term.a = {contact.body_a, contact.point_a};
-    term.b = {contact.body_b, contact.point_b};
-    term.normal = contact.normal;
-    term.radius = contact.radius;
-    term.barrier.activation_distance = settings.activation_distance;
-    term.barrier.stiffness =
-        settings.barrier_stiffness > 0.0
-            ? settings.barrier_stiffness
-            : 2.5e-3 * (dynamic_mass(contact.body_a) + dynamic_mass(contact.body_b)) * g_ref /
-                  settings.activation_distance;
-    // Material contact points: the feature points moved onto the surfaces (body frame).
-    term.friction_a = term.a;
-    term.friction_b = term.b;
-    double radius_a = 0.0;
-    if (contact.body_a != kWorld) {
-      radius_a = std::min(rounding_radius(world_.bodies[static_cast<size_t>(contact.body_a)]),
-                          contact.radius);
-      term.friction_a.point -=
-          radius_a *
-          (poses[static_cast<size_t>(contact.body_a)].rotation().transpose() * contact.normal);
-    }
-    const double radius_b = contact.radius - radius_a;
-    if (contact.body_b != kWorld)
-      term.friction_b.point +=
-          radius_b *
-          (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
-    else
-      term.friction_b.point += radius_b * contact.normal;
-    term.start_separation = attachment_position(stage_start, term.friction_a) -
-                            attachment_position(stage_start, term.friction_b);
-    term.tangent = tangent_basis(contact.normal);
-    term.friction_coefficient =
-        std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
-    term.normal_force = -log_barrier_derivative(term.gap(poses), term.barrier);
-    term.slip_distance = settings.slip_speed * h;
-    terms.push_back(term);
-    couplings.emplace_back(contact.body_a, contact.body_b);
-  }
-  couple_joints(couplings);
-  system_.build(dof_block_, couplings);
 }
 
 // Implicit Euler: the current state. Trapezoidal rule: the explicit half step IE*(h/2) with the
@@ -361,10 +287,9 @@ EnergyReport Simulation::energies() const {
   for (const SpringTerm& term : world_.terms.springs) e.spring += term.potential(poses);
   for (const ForceTerm& term : world_.terms.forces) e.force += term.force_potential(poses);
   e.force += world_.torque_work;
-  for (const ContactTerm& term : world_.terms.contacts) {
-    const double barrier = term.barrier_energy(poses);
-    e.contact += barrier;
-    if (term.gap(poses) < term.barrier.activation_distance) ++e.contacts;
+  for (const BarrierTerm& term : contacts_->barrier_terms(poses)) {
+    e.contact += term.value(poses);
+    ++e.contacts;
   }
   for (const JointSpringTerm& term : world_.terms.joint_springs) e.joint += term.potential(poses);
   e.joint_error = joint_error(poses);

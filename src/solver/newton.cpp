@@ -52,29 +52,56 @@ void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind,
   terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); });
 }
 
+namespace {
+
+void assemble_all(const EnergyTerms& terms, const ConfigurationTerms* configuration_terms,
+                  const Poses& poses, HessianKind kind, NewtonSystem& system) {
+  assemble(terms, poses, kind, system);
+  if (configuration_terms != nullptr) configuration_terms->add_derivatives(poses, kind, system);
+}
+
+// OpenBLAS "factorises" a matrix holding NaN: check before factorising.
+bool finite_system(const NewtonSystem& system) {
+  if (!system.gradient().allFinite()) return false;
+  for (double v : system.hessian_values())
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+}  // namespace
+
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
-                      const CollisionFilter& collision_filter) {
+                      ConfigurationTerms* configuration_terms) {
   NewtonResult result;
   if (system.blocks() == 0) {
     result.converged = true;
     return result;
   }
-  solver.set_pattern(system.pattern());
   const bool fixed_reference = settings.parametrization == Parametrization::fixed_reference;
   Poses trial = poses;
-  double energy = terms.value(poses);
+  auto energy_at = [&](const Poses& q) {
+    return terms.value(q) + (configuration_terms != nullptr ? configuration_terms->value(q) : 0.0);
+  };
+  double energy = energy_at(poses);
+  std::vector<double> factors;
 
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
+    if (configuration_terms != nullptr) configuration_terms->update(poses, system);
+    solver.set_pattern(system.pattern());
     // The exact Hessian first: where it is positive definite (always near a minimum, since the
     // inertia blocks are) Newton converges quadratically. Where the Cholesky factorisation
     // reports it indefinite, the per-term PSD-projected Hessian replaces it; should rounding make
     // even that fail, a growing diagonal shift (relative to the largest diagonal entry) turns the
     // step towards gradient descent.
     auto start = Clock::now();
-    assemble(terms, poses, HessianKind::exact, system);
+    assemble_all(terms, configuration_terms, poses, HessianKind::exact, system);
     result.gradient_norm = system.gradient().norm();
     result.timings.assembly += seconds_since(start);
+    if (!finite_system(system)) {
+      result.invalid = true;
+      return result;
+    }
 
     start = Clock::now();
     double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
@@ -83,7 +110,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     if (!factorized) {
       ++result.projected_iterations;
       start = Clock::now();
-      assemble(terms, poses, HessianKind::projected, system);
+      assemble_all(terms, configuration_terms, poses, HessianKind::projected, system);
       result.timings.assembly += seconds_since(start);
       start = Clock::now();
       // At most 12 decades of shift; a matrix that still does not factorise holds NaN or Inf
@@ -126,28 +153,33 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
                                                     settings.rotation_bound));
       }
     }
-    bool cut_by_collision = false;
-    if (collision_filter) {
+    // The time-of-impact bound scales each block of the direction on its own.
+    Eigen::VectorXd direction = d;
+    if (configuration_terms != nullptr) {
       step_poses(poses, system, d, alpha, trial);
-      // The filter's time of impact is collision detection and the caller times it as such;
-      // moving the line search's start past it keeps it out of line_search, so that the parts
-      // of a step add up.
-      const auto filter_start = Clock::now();
-      const double impact = collision_filter(poses, trial);
-      start += Clock::now() - filter_start;
-      if (impact <= 0.0) return result;  // already at the separation floor: no progress possible
-      if (impact < 1.0) {
-        alpha *= 0.8 * impact;
-        cut_by_collision = true;
-      }
+      // The bound is collision detection and the caller times it as such; moving the line
+      // search's start past it keeps it out of line_search, so that the parts of a step add up.
+      const auto bound_start = Clock::now();
+      factors.assign(static_cast<size_t>(system.blocks()), 1.0);
+      configuration_terms->step_bounds(poses, trial, factors);
+      start += Clock::now() - bound_start;
+      if (*std::max_element(factors.begin(), factors.end()) <= 0.0)
+        return result;  // already at the separation floor: no progress possible
+      if (*std::min_element(factors.begin(), factors.end()) < 1.0) ++result.step_bound_cuts;
+      for (int b = 0; b < system.blocks(); ++b)
+        direction.segment<6>(6 * b) *= factors[static_cast<size_t>(b)];
     }
-    const double slope = system.gradient().dot(d);  // < 0 for a descent direction
+    // A descent direction: H is block diagonal across bodies that no term couples, and blocks
+    // are scaled alike within each coupled group (see ConfigurationTerms::step_bounds).
+    const double slope = system.gradient().dot(direction);  // < 0 for a descent direction
     const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
     double trial_energy = 0.0;
     int halvings = 0;
     for (;; ++halvings) {
-      step_poses(poses, system, d, alpha, trial);
-      trial_energy = terms.value(trial);
+      step_poses(poses, system, direction, alpha, trial);
+      trial_energy = configuration_terms == nullptr || configuration_terms->admissible(trial)
+                         ? energy_at(trial)
+                         : std::numeric_limits<double>::infinity();
       if (trial_energy <= energy + 1e-4 * alpha * slope + rounding) break;
       if (halvings == settings.max_line_search_steps) break;
       alpha *= 0.5;
@@ -166,10 +198,6 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       if (fixed_reference && pose.omega.norm() < (1.0 - 1e-9) * settings.rotation_bound) continue;
       if (fixed_reference && !pose.at_identity()) ++result.recenterings;
       recenter(pose);
-    }
-    if (cut_by_collision && accepted) {
-      result.collision_limited = true;
-      return result;
     }
     // A shifted system's step is short because of the shift, not because the gradient vanished,
     // so it never counts as converged.

@@ -203,30 +203,36 @@ TEST(CylinderContacts, CylinderStandingOnABox) {
   expect_consistent(poses, contacts);
 }
 
+// A cylinder lying on a box with a face of its prism down (the prism's face normals are at
+// (k + 1/2) π/16 about its axis), a sphere on the opposite face: the barrier's pairs are the four
+// corners of the bottom face over the box; the sphere's centre is over the top face, and within
+// d̂ of the two neighbouring faces' shared edges (each face counts its own distance).
 TEST(CylinderContacts, CylinderLyingOnABoxAndNearASphere) {
   const double r = 0.05, h = 0.2;
   const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.1)}),
                               body_with(CylinderShape{r, h}), body_with(SphereShape{0.04})},
                              std::nullopt);
-  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) * rot_z(0.2);
-  const Eigen::Vector3d cyl(0.0, 0.0, 0.05 + r + 2e-4);
-  const Eigen::Vector3d sphere = cyl + Eigen::Vector3d(0, 0, r + 0.04 + 5e-4);
+  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) *
+                            rot_z(-std::numbers::pi / 2 - std::numbers::pi / 32);
+  const double apothem = r * std::cos(std::numbers::pi / 32);
+  const Eigen::Vector3d cyl(0.0, 0.0, 0.05 + apothem + 2e-4);
+  const Eigen::Vector3d sphere = cyl + Eigen::Vector3d(0, 0, apothem + 0.04 + 5e-4);
   const Poses poses{pose_at(Eigen::Vector3d::Zero()), pose_at(cyl, R), pose_at(sphere)};
-  const auto contacts = world.contacts(poses, kActivation);
-  int box_cylinder = 0, cylinder_sphere = 0;
-  for (const Contact& c : contacts) {
+  int box_cylinder = 0, cylinder_sphere = 0, sphere_over_face = 0;
+  for (const Contact& c : world.barrier_pairs(poses, kActivation)) {
     if (c.body_a == 0 && c.body_b == 1) {
       ++box_cylinder;
       EXPECT_NEAR(c.gap, 2e-4, 1e-12);
     }
     if (c.body_a == 1 && c.body_b == 2) {
       ++cylinder_sphere;
-      EXPECT_NEAR(c.gap, 5e-4, 1e-12);
+      EXPECT_GE(c.gap, 5e-4 - 1e-12);
+      if (std::abs(c.gap - 5e-4) < 1e-12) ++sphere_over_face;
     }
   }
-  EXPECT_EQ(box_cylinder, 2);
-  EXPECT_EQ(cylinder_sphere, 1);
-  expect_consistent(poses, contacts);
+  EXPECT_EQ(box_cylinder, 4);
+  EXPECT_EQ(cylinder_sphere, 3);
+  EXPECT_EQ(sphere_over_face, 1);
 }
 
 TEST(CylinderContacts, CylinderSinkingIntoATurnedBox) {

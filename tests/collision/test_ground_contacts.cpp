@@ -2,6 +2,8 @@
 // Expected gaps are heights of shape points computed here from the poses.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 #include <numbers>
 
@@ -124,36 +126,33 @@ TEST(GroundContacts, CylinderStandingGivesItsRim) {
   EXPECT_LT((mean / static_cast<double>(contacts.size())).head<2>().norm(), 1e-12);
 }
 
-TEST(GroundContacts, CylinderTiltedTouchesAtTheExactRimPoint) {
-  const double r = 0.1, h = 0.3, tilt = 0.2;
-  const CollisionWorld world({body_with(CylinderShape{r, h})}, GroundPlane{});
-  const Eigen::Matrix3d R = rot(Eigen::Vector3d(1, 1, 0), tilt) * rot_z(0.05);
-  // Lowest point of a cylinder tilted by `tilt`: centre - h/2 cos(tilt) - r sin(tilt).
-  const double centre_z = h / 2 * std::cos(tilt) + r * std::sin(tilt) + 4e-4;
-  const Poses poses{pose_at(Eigen::Vector3d(0, 0, centre_z), R)};
-  const auto contacts = world.contacts(poses, kActivation);
-  ASSERT_GE(contacts.size(), 1u);
-  EXPECT_NEAR(min_gap(contacts), 4e-4, 1e-15);
-  for (const Contact& c : contacts) {
-    EXPECT_NEAR(c.point_a.head<2>().norm(), r, 1e-15);
-    EXPECT_NEAR(std::abs(c.point_a.z()), h / 2, 1e-15);
-  }
-  expect_consistent(poses, contacts);
-  EXPECT_NEAR(world.min_distance(poses, 1.0), 4e-4, 1e-15);
-}
-
-TEST(GroundContacts, CylinderLyingGivesBothRimEnds) {
+// A cylinder collides as its inscribed 32-sided prism: the lowest point is the lowest of the
+// prism's 64 vertices (computed here from their angles), within r (1 - cos(π/32)) above the true
+// cylinder's, for tilted and lying orientations.
+TEST(GroundContacts, CylinderCollidesAsItsInscribedPrism) {
   const double r = 0.1, h = 0.3;
   const CollisionWorld world({body_with(CylinderShape{r, h})}, GroundPlane{});
-  const Eigen::Matrix3d R = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) * rot_z(0.123);
-  const Poses poses{pose_at(Eigen::Vector3d(0, 0, r + 6e-4), R)};
-  // The nearest body-fixed rim points are 4.2 and 7.0 degrees from the bottom, 2.7e-4 and higher
-  // above the exact ones: an activation of 8e-4 leaves only the two exact lowest rim points.
-  const auto contacts = world.contacts(poses, 8e-4);
-  ASSERT_EQ(contacts.size(), 2u);
-  for (const Contact& c : contacts) EXPECT_NEAR(c.gap, 6e-4, 1e-15);
-  EXPECT_NEAR(std::abs(contacts[0].point_a.z() - contacts[1].point_a.z()), h, 1e-15);
-  expect_consistent(poses, contacts);
+  for (const Eigen::Matrix3d& R :
+       {Eigen::Matrix3d(rot(Eigen::Vector3d(1, 1, 0), 0.2) * rot_z(0.05)),
+        Eigen::Matrix3d(rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2) * rot_z(0.123))}) {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 32; ++k)
+      for (double z : {-h / 2, h / 2}) {
+        const double angle = 2 * std::numbers::pi * k / 32;
+        lowest = std::min(lowest,
+                          (R * Eigen::Vector3d(r * std::cos(angle), r * std::sin(angle), z)).z());
+      }
+    // The true cylinder's lowest point, for the bound.
+    const Eigen::Vector3d axis = R.col(2);
+    const double exact = -(h / 2 * std::abs(axis.z()) + r * std::sqrt(1 - axis.z() * axis.z()));
+    EXPECT_GE(lowest, exact - 1e-15);
+    EXPECT_LE(lowest, exact + r * (1 - std::cos(std::numbers::pi / 32)));
+    const Poses poses{pose_at(Eigen::Vector3d(0, 0, -lowest + 4e-4), R)};
+    const auto pairs = world.barrier_pairs(poses, kActivation);
+    ASSERT_GE(pairs.size(), 1u);
+    EXPECT_NEAR(min_gap(pairs), 4e-4, 1e-14);
+    EXPECT_NEAR(world.min_distance(poses, 1.0), 4e-4, 1e-14);
+  }
 }
 
 TEST(GroundContacts, ConvexHullRestsOnItsFace) {

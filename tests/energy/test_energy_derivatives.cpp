@@ -8,6 +8,7 @@
 
 #include "derivative_check.hpp"
 #include "tumble/energy/energy_terms.hpp"
+#include "tumble/math/psd_projection.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble {
@@ -72,37 +73,130 @@ TEST_P(EnergyDerivatives, SpringToWorldPointAndZeroRestLength) {
   check_derivatives(zero_length, poses);
 }
 
-// Barrier and friction of a contact point, with both friction regimes (sticking |u| < ε and
-// sliding |u| >= ε), between two bodies and against the ground.
+// A primitive distance as an energy term, for the derivative check.
+struct DistanceTerm {
+  PrimitiveDistance distance;
+  std::array<int, 2> bodies;
+  double value(const Poses& poses) const { return distance.value(poses, bodies); }
+  TermDerivatives derivatives(const Poses& poses, HessianKind kind) const {
+    TermDerivatives d = distance.derivatives(poses, bodies);
+    if (kind == HessianKind::projected) d.hessian = project_psd<12>(d.hessian);
+    return d;
+  }
+};
+
+// Every distance kind with random attached vectors, between two bodies and with side b the world.
+std::vector<PrimitiveDistance> random_distances() {
+  auto point = [](int side) { return AttachedVector{side, false, random_vector(0.3)}; };
+  auto direction = [](int side, bool unit) {
+    const Eigen::Vector3d d = random_vector(1.0);
+    return AttachedVector{side, true, unit ? Eigen::Vector3d(d.normalized()) : d};
+  };
+  std::vector<PrimitiveDistance> out;
+  PrimitiveDistance d;
+  d.kind = PairKind::point_point;
+  d.vectors = {point(0), point(1), {}, {}};
+  out.push_back(d);
+  for (int p_side : {0, 1}) {
+    d.kind = PairKind::point_edge;
+    d.vectors = {point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
+    out.push_back(d);
+    d.kind = PairKind::point_face;
+    d.vectors = {point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
+    out.push_back(d);
+  }
+  d.kind = PairKind::edge_edge;
+  d.vectors = {point(0), direction(0, false), point(1), direction(1, false)};
+  d.sign = -1.0;
+  out.push_back(d);
+  return out;
+}
+
+TEST_P(EnergyDerivatives, PrimitiveDistances) {
+  for (int trial = 0; trial < 3; ++trial) {
+    const Poses poses = random_poses(2, GetParam());
+    for (const PrimitiveDistance& d : random_distances()) {
+      SCOPED_TRACE(static_cast<int>(d.kind));
+      check_derivatives(DistanceTerm{d, {0, 1}}, poses);
+      check_derivatives(DistanceTerm{d, {0, kWorld}}, poses);
+      check_derivatives(DistanceTerm{d, {kWorld, 1}}, poses);
+    }
+  }
+}
+
+// The barrier of a primitive pair (each kind), between two bodies and against the world, and
+// friction in both regimes (sticking |u| < ε and sliding |u| >= ε).
 TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
+  for (int trial = 0; trial < 3; ++trial) {
+    const Poses poses = random_poses(2, GetParam());
+    for (const PrimitiveDistance& d : random_distances()) {
+      for (const std::array<int, 2> bodies : {std::array<int, 2>{0, 1}, {0, kWorld}}) {
+        BarrierTerm term;
+        term.bodies = bodies;
+        term.distance = d;
+        // Place the radius so that the current gap is inside (0, d̂), where central differences
+        // of step 1e-5 resolve the barrier's curvature.
+        term.barrier = {0.1, 50.0};
+        term.radius = d.value(poses, bodies) - 0.04;
+        check_derivatives(term, poses, 5e-6);
+      }
+    }
+    FrictionTerm friction;
+    friction.a = {0, random_vector(0.2)};
+    friction.b = {1, random_vector(0.2)};
+    friction.tangent = tangent_basis(random_vector(1.0).normalized());
+    friction.coefficient = 0.6;
+    friction.normal_force = 3.0;
+    const Eigen::Vector3d separation =
+        attachment_position(poses, friction.a) - attachment_position(poses, friction.b);
+    for (double slip : {0.3, 5.0}) {  // in units of ε
+      friction.slip_distance = 5e-2;  // several FD steps across the smoothing scale
+      friction.start_separation =
+          separation - slip * friction.slip_distance * friction.tangent.col(0);
+      check_derivatives(friction, poses, 5e-6);
+    }
+    FrictionTerm to_ground = friction;
+    to_ground.b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};
+    check_derivatives(to_ground, poses, 5e-6);
+  }
+}
+
+// An edge–edge pair inside the mollifier's band: m(x) b(d) with x = |R_a e_a × R_b e_b|², the
+// edges nearly parallel (x a fraction of ε_x), between two bodies and against a fixed edge.
+TEST_P(EnergyDerivatives, MollifiedEdgeEdgeBarrier) {
   for (int trial = 0; trial < 4; ++trial) {
     const Poses poses = random_poses(2, GetParam());
-    ContactTerm term;
-    term.a = {0, random_vector(0.2)};
-    term.b = {1, random_vector(0.2)};
-    term.normal = random_vector(1.0).normalized();
-    term.barrier = {1e-2, 50.0};
-    // Place the radius so that the current gap is inside (0, d̂).
-    const double raw =
-        term.normal.dot(attachment_position(poses, term.a) - attachment_position(poses, term.b));
-    term.radius = raw - 4e-3;
-    term.friction_a = {0, random_vector(0.2)};
-    term.friction_b = {1, random_vector(0.2)};
-    term.tangent = tangent_basis(term.normal);
-    term.friction_coefficient = 0.6;
-    term.normal_force = 3.0;
-    const Eigen::Vector3d separation =
-        attachment_position(poses, term.friction_a) - attachment_position(poses, term.friction_b);
-    for (double slip : {0.3, 5.0}) {  // in units of ε
-      term.slip_distance = 5e-2;      // several FD steps across the smoothing scale
-      term.start_separation = separation - slip * term.slip_distance * term.tangent.col(0);
+    // World edges at a fifth of the band's angle, expressed in each body's frame.
+    const Eigen::Vector3d u = random_vector(1.0).normalized() * 0.3;
+    const double angle = 0.2 * std::asin(std::sqrt(kMollifierFraction));
+    const Eigen::Vector3d v =
+        Eigen::AngleAxisd(angle, u.unitOrthogonal()) * Eigen::Vector3d(u.normalized() * 0.2);
+    for (const std::array<int, 2> bodies : {std::array<int, 2>{0, 1}, {0, kWorld}}) {
+      BarrierTerm term;
+      term.bodies = bodies;
+      term.distance.kind = PairKind::edge_edge;
+      // The closest points of the two lines 0.05 apart along their common normal, as in contact
+      // (a far-off point would make the distance of nearly parallel lines ill-conditioned).
+      const Eigen::Vector3d pa = poses[0].x + random_vector(0.3);
+      const Eigen::Vector3d pb = pa - 0.05 * u.cross(v).normalized();
+      auto local = [&](int body, const Eigen::Vector3d& world, bool direction) {
+        if (body == kWorld) return world;
+        const BodyPose& pose = poses[static_cast<size_t>(body)];
+        return Eigen::Vector3d(pose.rotation().transpose() *
+                               (direction ? world : Eigen::Vector3d(world - pose.x)));
+      };
+      term.distance.vectors = {AttachedVector{0, false, local(0, pa, false)},
+                               AttachedVector{0, true, local(0, u, true)},
+                               AttachedVector{1, false, local(bodies[1], pb, false)},
+                               AttachedVector{1, true, local(bodies[1], v, true)}};
+      term.edge_a = term.distance.vectors[1].local;
+      term.edge_b = term.distance.vectors[3].local;
+      term.mollifier_threshold = kMollifierFraction * u.squaredNorm() * v.squaredNorm();
+      term.barrier = {0.1, 50.0};
+      term.radius = term.distance.value(poses, bodies) - 0.04;
+      ASSERT_LT(u.cross(v).squaredNorm(), term.mollifier_threshold);
       check_derivatives(term, poses, 5e-6);
     }
-    ContactTerm ground = term;
-    ground.b = {kWorld, Eigen::Vector3d(0, 0, -1)};
-    ground.friction_b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};
-    ground.radius = ground.normal.dot(attachment_position(poses, ground.a) - ground.b.point) - 7e-3;
-    check_derivatives(ground, poses, 5e-6);
   }
 }
 

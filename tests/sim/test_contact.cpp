@@ -191,7 +191,8 @@ TEST(Contact, JointedBodiesDoNotCollideWithEachOther) {
   const auto sim = run(load_scene(path));
   // The chain fell onto the ground and rests there: its contacts are all with the ground.
   EXPECT_GT(sim->energies().contacts, 0);
-  for (const ContactTerm& contact : sim->world().terms.contacts) EXPECT_EQ(contact.b.body, kWorld);
+  for (const BarrierTerm& pair : sim->contacts().barrier_terms(current_poses(sim->world())))
+    EXPECT_EQ(pair.bodies[1], kWorld);
   EXPECT_LT(sim->world().bodies[0].position.z(), 0.05);
 }
 

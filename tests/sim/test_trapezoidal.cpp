@@ -422,11 +422,9 @@ TEST(Trapezoidal, DroppedBoxGainsNoEnergyOnImpact) {
     const EnergyRun run = run_energy(sim, 150);
     std::printf("dropped box, %s: largest gain %.3g, %d of 150 steps not converged\n",
                 integrator.c_str(), run.largest_gain, run.nonconverged);
-    // Known limit: the trapezoidal rule's impacts end some steps at contact.max_solves (CCD-cut
-    // solves); implicit Euler converges at every step.
-    if (integrator == "implicit_euler") {
-      EXPECT_TRUE(run.converged());
-    }
+    // Both converge at every step since the barrier acts on the true geometry (issue 11; before,
+    // the trapezoidal rule's impacts ended 5 steps at contact.max_solves).
+    EXPECT_TRUE(run.converged()) << integrator;
     EXPECT_LE(run.largest_gain, 1e-12) << integrator;
   }
 }

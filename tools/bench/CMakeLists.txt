@@ -5,7 +5,7 @@ file(GLOB TUMBLE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ben
 foreach(source ${TUMBLE_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE tumble tumble_warnings benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE tumble tumble_warnings tumble_scenegen benchmark::benchmark)
 endforeach()
 
 # compare_engines: Tumble side by side with Bullet's own dynamics (btDiscreteDynamicsWorld,

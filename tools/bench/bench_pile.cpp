@@ -1,14 +1,20 @@
 // A pile of N boxes (0.2 m, in layers 1 cm apart, slightly rotated) dropped on the ground at
 // h = 1/60 s: steps per second, Newton iterations and solves per step, and the time split
 // between collision detection (contact queries, time of impact), assembly, factorisation, solve
-// and line search. The first steps are measured, while the layers land and settle.
+// and line search. The first steps are measured, while the layers land and settle. The same for
+// random mixed piles of 50 and 300 bodies (BM_RandomPile).
 //
 //   build/tools/bench/bench_pile --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
+#include <filesystem>
+#include <fstream>
+
+#include "random_scenes.hpp"
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
 #include "tumble/so3.hpp"
 
@@ -44,15 +50,16 @@ tumble::World box_pile(int bodies) {
   return world;
 }
 
-void BM_BoxPile(benchmark::State& state) {
-  const int bodies = static_cast<int>(state.range(0));
-  const int steps = bodies >= 5000 ? 3 : bodies >= 1000 ? 10 : 60;
+// Steps `steps` of the world made by `make`, once per benchmark iteration; the counters are per
+// simulated step.
+template <class MakeWorld>
+void measure(benchmark::State& state, const MakeWorld& make, int steps) {
   long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0;
   double collision = 0.0;
   tumble::NewtonTimings timings;
   for (auto _ : state) {
     state.PauseTiming();
-    tumble::Simulation sim(box_pile(bodies));
+    tumble::Simulation sim(make());
     state.ResumeTiming();
     for (int n = 0; n < steps; ++n) {
       const tumble::StepReport report = sim.step();
@@ -81,6 +88,38 @@ void BM_BoxPile(benchmark::State& state) {
   state.counters["line_search_ms"] = timings.line_search * per_step;
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
 }
+
+void BM_BoxPile(benchmark::State& state) {
+  const int bodies = static_cast<int>(state.range(0));
+  measure(
+      state, [&] { return box_pile(bodies); },
+      bodies >= 5000   ? 3
+      : bodies >= 1000 ? 10
+                       : 60);
+}
+
+// A random mixed pile (tools/scenegen: all shape types, random sizes, orientations, spins,
+// densities, in a bin), seed range(1), loaded through the scene reader; its first 60 steps at
+// h = 1/60 s, while it lands.
+void BM_RandomPile(benchmark::State& state) {
+  tumble::scenegen::PileSettings settings;
+  settings.bodies = static_cast<int>(state.range(0));
+  settings.seed = static_cast<std::uint64_t>(state.range(1));
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() /
+      ("tumble_bench_pile_" + std::to_string(settings.seed) + ".json");
+  std::ofstream(path) << tumble::scenegen::random_pile(settings).dump();
+  measure(
+      state, [&] { return tumble::load_scene(path.string()).world; }, 60);
+  std::filesystem::remove(path);
+}
+BENCHMARK(BM_RandomPile)
+    ->Args({50, 1})
+    ->Args({300, 1})
+    ->Args({300, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+
 BENCHMARK(BM_BoxPile)->Arg(100)->Arg(1000)->Arg(5000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace

@@ -204,7 +204,7 @@ void run_factorization(benchmark::State& state) {
     std::vector<std::pair<int, int>> couplings;
     for (const tumble::SpringTerm& spring : world.terms.springs)
       couplings.emplace_back(spring.a.body, spring.b.body);
-    for (const tumble::ContactTerm& contact : world.terms.contacts)
+    for (const tumble::FrictionTerm& contact : world.terms.friction)
       couplings.emplace_back(contact.a.body, contact.b.body);
     // The springs' damping is measured from the start of a step, which the step sets.
     const tumble::Poses poses = tumble::current_poses(world);

@@ -24,6 +24,9 @@ struct CollisionBody {
   bool is_static = false;  // fixed bodies
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();
   double bounding_radius = 0.0;  // about the centre of mass
+  // Radius of the largest ball about the centre of mass inside the body (0 for a static mesh):
+  // a motion shorter than this cannot carry another body through it.
+  double inscribed_radius = 0.0;
   std::variant<ConvexCollisionShape, StaticMesh> geometry;
 
   const ConvexCollisionShape* convex() const {

@@ -7,7 +7,7 @@
 //   BoxShape              box polytope                       0
 //   ConvexHullShape       hull polytope (coplanar faces merged)  0
 //   MeshShape (dynamic)   polytope of the mesh's convex hull     0   (as MuJoCo does)
-//   CylinderShape         cylinder (exact, analytic)         0
+//   CylinderShape         inscribed 32-sided prism           0
 //
 // Bullet keeps spheres and capsules as a point / segment plus a margin and puts margins around
 // (hulls) or inside (boxes) polytopes (note, "Margins"). All Bullet cores here have margin 0, so
@@ -42,6 +42,11 @@ enum class CoreKind { point, segment, polytope, cylinder };
 // Cylinder caps are approximated, for contact generation only, by this many rim points fixed in
 // the body (plus the exact support point of the rim): see support_feature.
 inline constexpr int kCylinderRimPoints = 32;
+
+// A cylinder collides as the prism inscribed in it with this many sides (axis z, centred): its
+// surface lies within r (1 - cos(π/32)) = 0.48% of the radius of the true cylinder's.
+inline constexpr int kCylinderSides = 32;
+ConvexPolytope cylinder_prism(double radius, double height);
 
 struct BulletShapeDeleter {
   void operator()(btConvexShape* shape) const;

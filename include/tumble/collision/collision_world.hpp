@@ -37,6 +37,7 @@
 
 #include "tumble/body/rigid_body.hpp"
 #include "tumble/collision/ground_plane.hpp"
+#include "tumble/energy/primitive_distance.hpp"
 #include "tumble/energy/term_derivatives.hpp"
 
 namespace tumble {
@@ -56,6 +57,13 @@ struct Contact {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   double radius = 0.0;
   double gap = 0.0;  // exact signed distance of the two features at the query configuration
+  // Primitive pairs (barrier_pairs): the distance function of the pair's region, its vectors in
+  // the shape frames (relative to the centre of mass; world on a kWorld side), and for edge–edge
+  // pairs the edge vectors (shape frames) and the mollifier's ε_x (0 for every other pair).
+  PrimitiveDistance distance;
+  Eigen::Vector3d edge_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d edge_b = Eigen::Vector3d::Zero();
+  double mollifier_threshold = 0.0;
 };
 
 class CollisionWorld {
@@ -74,6 +82,10 @@ class CollisionWorld {
   // same contacts in the same order). poses.size() must equal the number of bodies.
   std::vector<Contact> contacts(const Poses& poses, double activation_distance) const;
 
+  // Every primitive pair (collision/primitive_pairs.hpp) with gap < activation_distance: what
+  // the contact barrier acts on. Stateless and deterministic, like contacts().
+  std::vector<Contact> barrier_pairs(const Poses& poses, double activation_distance) const;
+
   // Smallest exact signed distance over the candidate pairs (at least one moving body, the
   // ground included) whose boxes come within max_distance; +infinity if there are none.
   double min_distance(const Poses& poses, double max_distance) const;
@@ -89,6 +101,15 @@ class CollisionWorld {
   // hard-coded 0.001 tolerance includes margins, they give up silently after 64 iterations and
   // clamp the rotation per sub-step to pi/4 (note, "Distances and time of impact").
   double time_of_impact(const Poses& from, const Poses& to, double min_separation) const;
+  // The same per body: times[i] <= the time of impact of every pair (and the ground) that body i
+  // is part of, along the common path. Pairs whose swept boxes meet are appended to
+  // `candidates`: only bodies that move with one step length keep to that path. With `discrete`,
+  // a pair (or a body and the ground) whose points all move less than the smaller inscribed
+  // radius is left out (time 1): it cannot pass through the other, so an exact check of the
+  // end configuration (min_distance) decides for it.
+  std::vector<double> times_of_impact(const Poses& from, const Poses& to, double min_separation,
+                                      std::vector<std::pair<int, int>>* candidates,
+                                      bool discrete) const;
 
  private:
   struct Impl;

@@ -1,21 +1,24 @@
-// Contact between two body features (or a body and the ground): a smooth log barrier on the gap
-// that keeps bodies apart, and lagged, smoothed Coulomb friction. One term per contact point.
+// Contact energy terms: a smooth log barrier on the distance of one primitive pair
+// (collision/primitive_pairs.hpp), and lagged, smoothed Coulomb friction.
 //
 // Barrier (IPC: Li et al., "Incremental Potential Contact", 2020, eq. 6), with d̂ the activation
 // distance and κ the barrier stiffness:
 //     b(d) = -κ (d - d̂)² ln(d / d̂)   for 0 < d < d̂,   0 for d >= d̂,   +∞ for d <= 0
-// It is C² at d̂ (b, b' and b'' vanish there) and grows without bound as d -> 0, so a line search
-// on the true energy never accepts an interpenetrating configuration. The gap is the one of the
-// frozen contact: d(q) = n·(p_a(q) - p_b(q)) - r with body-attached points p_a, p_b, the world
-// normal n and the rounding radius r fixed for the Newton solve (the contact set is recomputed
-// between solves).
+// It is C² at d̂ (b, b' and b'' vanish there) and grows without bound as d -> 0. The barrier's
+// distance is the true one: the contact stage (sim/contact_stage.hpp) finds the primitive pairs
+// and their closest points again at every Newton iterate and line-search trial. A BarrierTerm is
+// one pair with the distance function of its closest-point region (energy/primitive_distance.hpp)
+// minus the rounding radius r: at the configuration where it was found it is the distance, with
+// its exact gradient and Hessian (the closest points sliding, the normal turning).
+// Edge–edge pairs carry IPC's mollifier: the term is m(x) b(d), x = |e_a × e_b|² with body-fixed
+// edge vectors, exact in x (value, gradient and Hessian).
 //
 // Friction (IPC, eq. 14-16, lagged): with T a tangent basis of n, the tangential relative
 // displacement of the two material contact points during the step is
 //     u(q) = Tᵀ [(c_a(q) - c_b(q)) - (c_a(q_t) - c_b(q_t))]
 // and the dissipation potential is D = μ λ f0(|u|), λ the lagged normal force -b'(d) of the
-// contact set's query configuration. f0 smooths the static-dynamic transition over the slip
-// distance ε = ε_v h: f0' = f1 with
+// step's start configuration. f0 smooths the static-dynamic transition over the slip distance
+// ε = ε_v h: f0' = f1 with
 //     f1(y) = 2 y/ε - y²/ε²  for y < ε,   1 for y >= ε
 // so the friction force μ λ f1(|u|) reaches the Coulomb bound μλ at slip speed ε_v; below it the
 // contact sticks with stiffness 2 μ λ / ε (creep speed below ε_v).
@@ -23,7 +26,10 @@
 
 #include <Eigen/Core>
 
+#include <array>
+
 #include "tumble/energy/point_pair.hpp"
+#include "tumble/energy/primitive_distance.hpp"
 
 namespace tumble {
 
@@ -37,25 +43,45 @@ double log_barrier(double d, const BarrierParameters& p);
 double log_barrier_derivative(double d, const BarrierParameters& p);
 double log_barrier_second_derivative(double d, const BarrierParameters& p);
 
-struct ContactTerm {
-  PointAttachment a;  // barrier points (a sphere's centre, a box corner, ...)
-  PointAttachment b;
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // world, from b towards a
-  double radius = 0.0;                                // rounding radius subtracted from the gap
-  BarrierParameters barrier;
+// IPC's edge–edge mollifier (Sec. 4.3) m(x) = (2 - x/ε_x) x/ε_x below ε_x, 1 above, and its
+// derivatives in x; ε_x = kMollifierFraction |e_a|² |e_b|², so edges closer to parallel than
+// asin(√1e-3) ≈ 1.8° are faded out (IPC's value).
+inline constexpr double kMollifierFraction = 1e-3;
+struct Mollifier {
+  double value = 1.0;
+  double first = 0.0;
+  double second = 0.0;
+};
+Mollifier edge_mollifier(double x, double threshold);
 
-  // Friction: material contact points (on the surfaces), tangent basis, lagged normal force.
-  PointAttachment friction_a;
-  PointAttachment friction_b;
+struct BarrierTerm {
+  std::array<int, 2> bodies{kWorld, kWorld};  // sides a and b
+  PrimitiveDistance distance;                 // of the pair's region, exact derivatives
+  double radius = 0.0;                        // rounding radius subtracted from the distance
+  BarrierParameters barrier;
+  // Edge–edge pairs: edge vectors in the shape frames of a and b, and the mollifier's ε_x
+  // (0: no mollifier).
+  Eigen::Vector3d edge_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d edge_b = Eigen::Vector3d::Zero();
+  double mollifier_threshold = 0.0;
+
+  double gap(const Poses& poses) const { return distance.value(poses, bodies) - radius; }
+  double value(const Poses& poses) const;
+  TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  // The normal force -m(x) b'(d) that the pair carries (what friction is lagged on).
+  double normal_force(const Poses& poses) const;
+};
+
+struct FrictionTerm {
+  PointAttachment a;  // material contact points (on the surfaces)
+  PointAttachment b;
   Eigen::Matrix<double, 3, 2> tangent = Eigen::Matrix<double, 3, 2>::Zero();
   Eigen::Vector3d start_separation = Eigen::Vector3d::Zero();  // c_a(q_t) - c_b(q_t)
-  double friction_coefficient = 0.0;                           // μ
+  double coefficient = 0.0;                                    // μ
   double normal_force = 0.0;                                   // λ, lagged
   double slip_distance = 1e-7;                                 // ε = ε_v h, m
 
-  double gap(const Poses& poses) const;
   double value(const Poses& poses) const;
-  double barrier_energy(const Poses& poses) const { return log_barrier(gap(poses), barrier); }
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
 };
 

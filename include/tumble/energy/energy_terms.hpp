@@ -18,7 +18,7 @@ struct EnergyTerms {
   std::vector<GravityTerm> gravity;
   std::vector<ForceTerm> forces;
   std::vector<SpringTerm> springs;
-  std::vector<ContactTerm> contacts;  // rebuilt from the contact set of every Newton solve
+  std::vector<FrictionTerm> friction;  // lagged: rebuilt at the start of every step
   std::vector<JointConstraintTerm> joints;
   std::vector<JointLimitTerm> joint_limits;
   std::vector<JointMotorTerm> joint_motors;
@@ -30,7 +30,7 @@ struct EnergyTerms {
     for (const GravityTerm& term : gravity) visit(term);
     for (const ForceTerm& term : forces) visit(term);
     for (const SpringTerm& term : springs) visit(term);
-    for (const ContactTerm& term : contacts) visit(term);
+    for (const FrictionTerm& term : friction) visit(term);
     for (const JointConstraintTerm& term : joints) visit(term);
     for (const JointLimitTerm& term : joint_limits) visit(term);
     for (const JointMotorTerm& term : joint_motors) visit(term);

@@ -1,12 +1,16 @@
 // One time step as a readable sequence of stages (MuJoCo-style flat data flow):
 //   [explicit half step (trapezoidal only)] -> predict ->
-//   [gather contacts -> Newton (assemble, factorise, solve, line search, re-centre)]
-//   repeated while the contact set changes -> update velocities
+//   lagged friction -> Newton (primitive pairs at the iterate, assemble, factorise, solve,
+//   time of impact, line search on the true geometry, re-centre), per joint multiplier round ->
+//   update velocities
 // Writing output is the caller's stage (io/output_writer), after each step.
 #pragma once
 
 #include <Eigen/Core>
 
+#include <memory>
+
+#include "tumble/sim/contact_stage.hpp"
 #include "tumble/sim/integrator.hpp"
 #include "tumble/sim/world.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
@@ -17,11 +21,12 @@ namespace tumble {
 
 struct StepReport {
   NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
-  int solves = 0;       // Newton solves (contact-set updates) in the step
+  int solves = 0;       // Newton solves in the step (friction updates and joint multiplier rounds)
+  bool invalid_state = false;  // the solve ended in an invalid state; the step was undone
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   double seconds = 0.0;
-  double collision_seconds = 0.0;  // contact queries and time of impact
+  double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
 
 struct EnergyReport {
@@ -29,8 +34,8 @@ struct EnergyReport {
   double gravity = 0.0;
   double spring = 0.0;
   double force = 0.0;    // -F·p of constant forces plus the accumulated work of constant torques
-  double contact = 0.0;  // barrier energy of the active contacts
-  int contacts = 0;      // active contacts (gap below the activation distance)
+  double contact = 0.0;  // barrier energy of the primitive pairs
+  int contacts = 0;      // primitive pairs with gap below the activation distance
   double min_gap = 0.0;  // smallest signed distance between bodies/ground (inf: none nearby)
   double joint = 0.0;    // stored energy of the joints' PD drives, ½ k_p (q - q*)²
   // Largest joint violation: positional residuals divided by solver.length_scale, angular
@@ -46,18 +51,20 @@ struct EnergyReport {
 class Simulation {
  public:
   explicit Simulation(World world);
+  Simulation(const Simulation&) = delete;  // the contact stage refers to the world
+  Simulation& operator=(const Simulation&) = delete;
 
   StepReport step();
   const World& world() const { return world_; }
+  const ContactStage& contacts() const { return *contacts_; }
   EnergyReport energies() const;
   int symbolic_analyses() const { return solver_.symbolic_analyses(); }
 
  private:
   StageState stage_start() const;
   void predict(const StageState& stage);
-  void gather_contacts(const Poses& poses, const Poses& stage_start);
-  void solve_with_contacts(Poses& poses, const Poses& stage_start, const CollisionFilter& filter,
-                           StepReport& report);
+  void solve(Poses& poses, const Poses& stage_start, StepReport& report);
+  bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
   void set_joint_stiffness();
@@ -66,6 +73,7 @@ class Simulation {
 
   World world_;
   CollisionWorld collision_;
+  std::unique_ptr<ContactStage> contacts_;
   std::vector<int> dof_block_;
   NewtonSystem system_;
   CholmodSolver solver_;

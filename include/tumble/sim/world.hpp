@@ -47,7 +47,10 @@ struct ContactSettings {
   // 1e-2 d̂ whatever its mass (docs/contact.md).
   double barrier_stiffness = 0.0;
   double slip_speed = 1e-5;  // ε_v, m/s: friction is static below this relative speed
-  int max_solves = 30;       // Newton solves per step while the contact set changes
+  // Newton solves per step while the lagged friction changes (its normal forces are taken again
+  // at each solution until a solve starts at its own solution; the fixed point converges
+  // linearly, at about 0.3 per update on a tumbling box landing).
+  int max_solves = 30;
 };
 
 struct World {

@@ -16,7 +16,6 @@
 // tolerance². A step that does not converge within `max_iterations` is reported in the result.
 #pragma once
 
-#include <functional>
 #include <vector>
 
 #include "tumble/energy/energy_terms.hpp"
@@ -51,24 +50,43 @@ struct NewtonResult {
   int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
   int line_search_steps = 0;       // backtracking halvings over all iterations
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
-  bool collision_limited = false;  // a step was cut short by the collision filter (see minimize)
+  int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
+  bool invalid = false;            // a non-finite gradient or Hessian stopped the solve
   double gradient_norm = 0.0;      // |g| at the last assembled configuration
   std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)
   NewtonTimings timings;
 };
 
-// Largest fraction t in (0, 1] of the straight step from one configuration to another that is
-// free of collisions (time of impact); 1 when nothing is hit.
-using CollisionFilter = std::function<double(const Poses& from, const Poses& to)>;
+// Terms whose set depends on the configuration: the contact barrier on the true geometry
+// (sim/contact_stage.hpp). minimize rebuilds them at every iterate, evaluates their energy on the
+// geometry of every line-search trial, and first cuts every step to a fraction of its time of
+// impact, so that every iterate is intersection-free (IPC's CCD-filtered line search).
+class ConfigurationTerms {
+ public:
+  virtual ~ConfigurationTerms() = default;
+  // Rebuilds the terms at an iterate; lays out the system's pattern again if their couplings
+  // changed.
+  virtual void update(const Poses& poses, NewtonSystem& system) = 0;
+  // Adds the derivatives of the terms of the last update.
+  virtual void add_derivatives(const Poses& poses, HessianKind kind,
+                               NewtonSystem& system) const = 0;
+  // Their energy at any configuration, on that configuration's geometry (+inf where it is not
+  // intersection-free).
+  virtual double value(const Poses& poses) const = 0;
+  // The fraction in [0, 1] of the straight step from -> to that the line search may take, per DOF
+  // block (bodies that cannot meet during the step may take different fractions). `factors` has
+  // one entry per block, 1 on entry.
+  virtual void step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) = 0;
+  // Whether the line search may accept a trial configuration of the last bounded step.
+  virtual bool admissible(const Poses& trial) const = 0;
+};
 
-// Minimises terms.value over the DOFs of the bodies with system.dof_block(b) >= 0, starting
-// from and updating `poses`. The system's pattern must cover every coupling of `terms`.
-// With a collision filter, every Newton step is first cut to 0.8 of its time of impact (IPC's
-// CCD-filtered line search); a cut step ends the solve with collision_limited set, so that the
-// caller can gather the contacts of the new configuration and solve again.
+// Minimises terms.value (+ configuration_terms->value) over the DOFs of the bodies with
+// system.dof_block(b) >= 0, starting from and updating `poses`. The system's pattern must cover
+// every coupling of `terms` (configuration terms extend it themselves).
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
-                      const CollisionFilter& collision_filter = {});
+                      ConfigurationTerms* configuration_terms = nullptr);
 
 // Assembles the gradient and Hessian of `terms` at `poses` into `system`.
 void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system);

@@ -1,0 +1,75 @@
+// The contact stage of a step (docs/contact.md): the barrier on the true geometry inside Newton,
+// and the friction lagged at the start of the step.
+//
+//   begin_step(q_t)     friction terms of the primitive pairs at the step's start: normal force
+//                       λ = -m b'(d) there, tangent basis of their normal, material points
+//   update(q_k)         at every Newton iterate: the primitive pairs with gap < d̂ at q_k, one
+//                       BarrierTerm each (stiffness by the documented rule)
+//   value(q)            at every line-search trial: the barrier energy of q's own pairs
+//   step_bounds(q, q')  conservative time of impact of the step per group of bodies, so that
+//                       every iterate keeps each gap above a tenth of the smallest gap at its
+//                       start (a body far from the others is not held back by their contacts)
+#pragma once
+
+#include <utility>
+#include <vector>
+
+#include "tumble/collision/collision_world.hpp"
+#include "tumble/energy/contact.hpp"
+#include "tumble/solver/newton.hpp"
+
+namespace tumble {
+
+struct World;
+
+// A Newton step may close every gap to at most this fraction of the smallest gap (within d̂) at
+// its start, as IPC's CCD line search does (an absolute floor would stop a fast body short of
+// the equilibrium gap of its barrier, which can be far below any fixed floor).
+inline constexpr double kSeparationFloorFraction = 0.1;
+// The step is then cut to this fraction of its time of impact, so that it stops short of the
+// floor rather than on it.
+inline constexpr double kImpactStepFraction = 0.8;
+
+class ContactStage final : public ConfigurationTerms {
+ public:
+  // `base_couplings`: the body pairs of the persistent terms (springs, joints), which every
+  // pattern must also cover. World and collision world must outlive the stage.
+  ContactStage(const World& world, const CollisionWorld& collision, std::vector<int> dof_block,
+               std::vector<std::pair<int, int>> base_couplings);
+
+  // Friction terms of the pairs at `poses` (the start of the implicit stage), slip measured
+  // from `stage_start`; written to `friction`.
+  void begin_step(const Poses& poses, const Poses& stage_start,
+                  std::vector<FrictionTerm>& friction);
+
+  void update(const Poses& poses, NewtonSystem& system) override;
+  void add_derivatives(const Poses& poses, HessianKind kind, NewtonSystem& system) const override;
+  double value(const Poses& poses) const override;
+  // The time of impact of every body, the same for the bodies of each group that the Newton
+  // system couples or whose swept volumes meet; cut to kImpactStepFraction of it.
+  void step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) override;
+  // The trial keeps every exact distance (min_distance) above the floor of the last bound.
+  bool admissible(const Poses& trial) const override;
+
+  // Barrier terms at `poses` (each pair's gap, normal and stiffness).
+  std::vector<BarrierTerm> barrier_terms(const Poses& poses) const;
+  // Seconds spent in collision queries (pairs and time of impact) since the last reset.
+  double collision_seconds() const { return collision_seconds_; }
+  void reset_collision_seconds() { collision_seconds_ = 0.0; }
+
+ private:
+  BarrierTerm barrier_term(const Contact& contact) const;
+  void build_pattern(const std::vector<std::pair<int, int>>& extra, NewtonSystem& system);
+
+  const World& world_;
+  const CollisionWorld& collision_;
+  std::vector<int> dof_block_;
+  std::vector<std::pair<int, int>> base_couplings_;  // persistent terms and the lagged friction
+  size_t persistent_couplings_ = 0;
+  std::vector<BarrierTerm> terms_;              // at the last update
+  std::vector<std::pair<int, int>> couplings_;  // of the last update's pattern
+  double floor_ = 0.0;                          // separation floor of the last step bound, m
+  double collision_seconds_ = 0.0;
+};
+
+}  // namespace tumble

@@ -1,0 +1,263 @@
+#include "tumble/collision/primitive_pairs.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+
+#include "tumble/collision/feature_distance.hpp"
+
+namespace tumble {
+namespace {
+
+// A core in world coordinates: vertices and face polygons.
+struct WorldCore {
+  const ConvexPolytope* polytope = nullptr;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::vector<Eigen::Vector3d>> faces;
+  std::vector<Eigen::Vector3d> normals;
+
+  WorldCore(const ConvexPolytope& p, const Placement& placement) : polytope(&p) {
+    vertices.reserve(p.vertices.size());
+    for (const Eigen::Vector3d& v : p.vertices) vertices.push_back(placement.to_world(v));
+    // A flat polytope's back face is its front face seen from behind: the same distances.
+    const size_t face_count = p.flat ? std::min<size_t>(1, p.faces.size()) : p.faces.size();
+    for (size_t f = 0; f < face_count; ++f) {
+      std::vector<Eigen::Vector3d> polygon;
+      for (int v : p.faces[f].vertices) polygon.push_back(vertices[static_cast<size_t>(v)]);
+      faces.push_back(std::move(polygon));
+      normals.push_back(placement.rotation * p.faces[f].normal);
+    }
+  }
+  bool vertex_active(size_t i) const {
+    return polytope->vertex_active.empty() || polytope->vertex_active[i];
+  }
+  bool edge_active(size_t i) const {
+    return polytope->edge_active.empty() || polytope->edge_active[i];
+  }
+  Eigen::Vector3d edge_start(size_t i) const {
+    return vertices[static_cast<size_t>(polytope->edges[i][0])];
+  }
+  Eigen::Vector3d edge_end(size_t i) const {
+    return vertices[static_cast<size_t>(polytope->edges[i][1])];
+  }
+};
+
+AttachedVector point_on(int side, const Eigen::Vector3d& p) {
+  return {side, false, p};
+}
+AttachedVector direction_on(int side, const Eigen::Vector3d& d) {
+  return {side, true, d};
+}
+
+PrimitiveDistance point_point(int p_side, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+  PrimitiveDistance d;
+  d.kind = PairKind::point_point;
+  // p on side a first.
+  d.vectors[0] = point_on(0, p_side == 0 ? p : q);
+  d.vectors[1] = point_on(1, p_side == 0 ? q : p);
+  return d;
+}
+
+PrimitiveDistance point_edge(int p_side, const Eigen::Vector3d& p, const Eigen::Vector3d& e0,
+                             const Eigen::Vector3d& e1) {
+  PrimitiveDistance d;
+  d.kind = PairKind::point_edge;
+  d.vectors[0] = point_on(p_side, p);
+  d.vectors[1] = point_on(1 - p_side, e0);
+  d.vectors[2] = direction_on(1 - p_side, (e1 - e0).normalized());
+  return d;
+}
+
+PrimitiveDistance point_face(int p_side, const Eigen::Vector3d& p, const Eigen::Vector3d& o,
+                             const Eigen::Vector3d& n) {
+  PrimitiveDistance d;
+  d.kind = PairKind::point_face;
+  d.vectors[0] = point_on(p_side, p);
+  d.vectors[1] = point_on(1 - p_side, o);
+  d.vectors[2] = direction_on(1 - p_side, n);
+  return d;
+}
+
+// Appends the pair (pa on A, pb on B) if its gap is below the activation distance.
+bool add_pair(const Eigen::Vector3d& pa, const Eigen::Vector3d& pb, const PrimitiveDistance& f,
+              double radius, double activation, std::vector<PrimitivePair>& out) {
+  const Eigen::Vector3d s = pa - pb;
+  const double distance = s.norm();
+  const double gap = distance - radius;
+  if (gap >= activation) return false;
+  PrimitivePair pair;
+  pair.pa = pa;
+  pair.pb = pb;
+  // At zero distance the direction is undefined; the gap (<= 0) makes the energy infinite anyway.
+  pair.normal = distance > 0.0 ? Eigen::Vector3d(s / distance) : Eigen::Vector3d::UnitZ();
+  pair.gap = gap;
+  pair.distance = f;
+  out.push_back(pair);
+  return true;
+}
+
+// The distance function of the closest pair of a point (side p_side) and a segment (other side).
+PrimitiveDistance point_segment(int p_side, const Eigen::Vector3d& p, const Eigen::Vector3d& e0,
+                                const Eigen::Vector3d& e1, const SegmentClosest& c) {
+  if (c.t <= 0.0) return point_point(p_side, p, e0);
+  if (c.t >= 1.0) return point_point(p_side, p, e1);
+  return point_edge(p_side, p, e0, e1);
+}
+
+// Vertices of `from` (side `side`) against the faces of `to`.
+void vertex_face_pairs(const WorldCore& from, const WorldCore& to, int side, double radius,
+                       double activation, std::vector<PrimitivePair>& out) {
+  const double reach = activation + radius;
+  for (size_t v = 0; v < from.vertices.size(); ++v) {
+    if (!from.vertex_active(v)) continue;
+    const Eigen::Vector3d& p = from.vertices[v];
+    for (size_t f = 0; f < to.faces.size(); ++f) {
+      // The distance to the polygon is at least the distance to its plane.
+      if (std::abs(to.normals[f].dot(p - to.faces[f][0])) >= reach) continue;
+      const std::vector<Eigen::Vector3d>& polygon = to.faces[f];
+      const PolygonClosest c = closest_point_on_polygon(p, polygon, to.normals[f]);
+      const size_t k = static_cast<size_t>(c.index);
+      PrimitiveDistance d;
+      if (c.region == PairKind::point_face) {
+        // Unsigned: a point behind the face's plane (near its boundary) measures from behind.
+        const double sign = to.normals[f].dot(p - polygon[0]) >= 0.0 ? 1.0 : -1.0;
+        d = point_face(side, p, polygon[0], sign * to.normals[f]);
+      } else if (c.region == PairKind::point_edge) {
+        d = point_edge(side, p, polygon[k], polygon[(k + 1) % polygon.size()]);
+      } else {
+        d = point_point(side, p, polygon[k]);
+      }
+      if (side == 0)
+        add_pair(p, c.point, d, radius, activation, out);
+      else
+        add_pair(c.point, p, d, radius, activation, out);
+    }
+  }
+}
+
+// Vertices of `from` (side `side`) against the edges (segments) of a faceless `to` (a capsule).
+void vertex_edge_pairs(const WorldCore& from, const WorldCore& to, int side, double radius,
+                       double activation, std::vector<PrimitivePair>& out) {
+  for (const Eigen::Vector3d& p : from.vertices) {
+    for (size_t e = 0; e < to.polytope->edges.size(); ++e) {
+      const Eigen::Vector3d e0 = to.edge_start(e), e1 = to.edge_end(e);
+      const SegmentClosest c = closest_segments(p, p, e0, e1);
+      const PrimitiveDistance d = point_segment(side, p, e0, e1, c);
+      if (side == 0)
+        add_pair(p, c.q, d, radius, activation, out);
+      else
+        add_pair(c.q, p, d, radius, activation, out);
+    }
+  }
+}
+
+void edge_edge_pairs(const WorldCore& a, const WorldCore& b, double radius, double activation,
+                     std::vector<PrimitivePair>& out) {
+  const double reach = activation + radius;
+  for (size_t i = 0; i < a.polytope->edges.size(); ++i) {
+    if (!a.edge_active(i)) continue;
+    const Eigen::Vector3d a0 = a.edge_start(i);
+    const Eigen::Vector3d a1 = a.edge_end(i);
+    const Eigen::Vector3d ea = a1 - a0;
+    for (size_t j = 0; j < b.polytope->edges.size(); ++j) {
+      if (!b.edge_active(j)) continue;
+      const Eigen::Vector3d b0 = b.edge_start(j);
+      const Eigen::Vector3d b1 = b.edge_end(j);
+      const Eigen::Vector3d eb = b1 - b0;
+      // Bounding spheres of the two segments.
+      if ((0.5 * (a0 + a1 - b0 - b1)).norm() >= 0.5 * (ea.norm() + eb.norm()) + reach) continue;
+      const Eigen::Vector3d w = ea.cross(eb);
+      if (w.squaredNorm() == 0.0) continue;  // parallel: the mollifier is 0
+      const SegmentClosest c = closest_segments(a0, a1, b0, b1);
+      const bool a_inside = c.s > 0.0 && c.s < 1.0;
+      const bool b_inside = c.t > 0.0 && c.t < 1.0;
+      PrimitiveDistance d;
+      if (a_inside && b_inside) {
+        d.kind = PairKind::edge_edge;
+        d.vectors = {point_on(0, a0), direction_on(0, ea), point_on(1, b0), direction_on(1, eb)};
+        d.sign = (c.p - c.q).dot(w) >= 0.0 ? 1.0 : -1.0;
+      } else if (a_inside) {
+        d = point_edge(1, c.q, a0, a1);
+      } else if (b_inside) {
+        d = point_edge(0, c.p, b0, b1);
+      } else {
+        d = point_point(0, c.p, c.q);
+      }
+      if (!add_pair(c.p, c.q, d, radius, activation, out)) continue;
+      out.back().edge_a = ea;
+      out.back().edge_b = eb;
+      out.back().mollifier_threshold = kMollifierFraction * ea.squaredNorm() * eb.squaredNorm();
+    }
+  }
+}
+
+}  // namespace
+
+PolygonClosest closest_point_on_polygon(const Eigen::Vector3d& p,
+                                        const std::vector<Eigen::Vector3d>& polygon,
+                                        const Eigen::Vector3d& normal) {
+  const size_t n = polygon.size();
+  bool inside = true;
+  for (size_t k = 0; k < n && inside; ++k) {
+    const Eigen::Vector3d& v = polygon[k];
+    inside = (polygon[(k + 1) % n] - v).cross(p - v).dot(normal) >= 0.0;
+  }
+  if (inside) return {p - normal * normal.dot(p - polygon[0]), PairKind::point_face, 0};
+  PolygonClosest best{polygon[0], PairKind::point_point, 0};
+  double best2 = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < n; ++k) {
+    const SegmentClosest c = closest_segments(p, p, polygon[k], polygon[(k + 1) % n]);
+    const double d2 = (p - c.q).squaredNorm();
+    if (d2 >= best2) continue;
+    best2 = d2;
+    if (c.t <= 0.0)
+      best = {polygon[k], PairKind::point_point, static_cast<int>(k)};
+    else if (c.t >= 1.0)
+      best = {polygon[(k + 1) % n], PairKind::point_point, static_cast<int>((k + 1) % n)};
+    else
+      best = {c.q, PairKind::point_edge, static_cast<int>(k)};
+  }
+  return best;
+}
+
+void primitive_pairs(const ConvexPolytope& a, const Placement& pa, const ConvexPolytope& b,
+                     const Placement& pb, double radius, double activation,
+                     std::vector<PrimitivePair>& out) {
+  const WorldCore A(a, pa);
+  const WorldCore B(b, pb);
+  const bool a_faces = !A.faces.empty();
+  const bool b_faces = !B.faces.empty();
+  if (b_faces) vertex_face_pairs(A, B, 0, radius, activation, out);
+  if (a_faces) vertex_face_pairs(B, A, 1, radius, activation, out);
+  // Cores without faces: a point or a segment (sphere, capsule).
+  if (!a_faces && !b_faces) {
+    if (a.edges.empty() && b.edges.empty()) {
+      // Two sphere centres.
+      add_pair(A.vertices[0], B.vertices[0], point_point(0, A.vertices[0], B.vertices[0]), radius,
+               activation, out);
+    } else {
+      if (!b.edges.empty()) vertex_edge_pairs(A, B, 0, radius, activation, out);
+      if (!a.edges.empty()) vertex_edge_pairs(B, A, 1, radius, activation, out);
+    }
+  }
+  if (!a.edges.empty() && !b.edges.empty()) edge_edge_pairs(A, B, radius, activation, out);
+}
+
+void ground_primitive_pairs(const ConvexPolytope& a, const Placement& pa, double radius,
+                            const GroundPlane& ground, double activation,
+                            std::vector<PrimitivePair>& out) {
+  for (const Eigen::Vector3d& v : a.vertices) {
+    const Eigen::Vector3d p = pa.to_world(v);
+    const double height = ground.normal.dot(p) - ground.height;
+    if (height - radius >= activation) continue;
+    PrimitivePair pair;
+    pair.pa = p;
+    pair.pb = p - height * ground.normal;
+    pair.normal = ground.normal;
+    pair.gap = height - radius;
+    pair.distance = point_face(0, p, ground.height * ground.normal, ground.normal);
+    out.push_back(pair);
+  }
+}
+
+}  // namespace tumble

@@ -1,0 +1,183 @@
+#include "tumble/sim/contact_stage.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "tumble/sim/world.hpp"
+
+namespace tumble {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Radius of the rounded part of a shape (sphere, capsule): the material contact point lies this
+// far from the core point along the contact normal.
+double rounding_radius(const RigidBody& body) {
+  if (const auto* sphere = std::get_if<SphereShape>(&body.shape)) return sphere->radius;
+  if (const auto* capsule = std::get_if<CapsuleShape>(&body.shape)) return capsule->radius;
+  return 0.0;
+}
+
+}  // namespace
+
+ContactStage::ContactStage(const World& world, const CollisionWorld& collision,
+                           std::vector<int> dof_block,
+                           std::vector<std::pair<int, int>> base_couplings)
+    : world_(world),
+      collision_(collision),
+      dof_block_(std::move(dof_block)),
+      base_couplings_(std::move(base_couplings)),
+      persistent_couplings_(base_couplings_.size()) {}
+
+BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
+  const ContactSettings& settings = world_.contact;
+  auto dynamic_mass = [&](int body) {
+    return body == kWorld || world_.bodies[static_cast<size_t>(body)].fixed
+               ? 0.0
+               : world_.bodies[static_cast<size_t>(body)].mass;
+  };
+  BarrierTerm term;
+  term.bodies = {contact.body_a, contact.body_b};
+  term.distance = contact.distance;
+  term.radius = contact.radius;
+  term.edge_a = contact.edge_a;
+  term.edge_b = contact.edge_b;
+  term.mollifier_threshold = contact.mollifier_threshold;
+  term.barrier.activation_distance = settings.activation_distance;
+  // The stiffness rule of docs/contact.md.
+  term.barrier.stiffness =
+      settings.barrier_stiffness > 0.0
+          ? settings.barrier_stiffness
+          : 2.5e-3 * (dynamic_mass(contact.body_a) + dynamic_mass(contact.body_b)) *
+                std::max(world_.gravity.norm(), 1.0) / settings.activation_distance;
+  return term;
+}
+
+std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
+  std::vector<BarrierTerm> out;
+  for (const Contact& c : collision_.barrier_pairs(poses, world_.contact.activation_distance))
+    out.push_back(barrier_term(c));
+  return out;
+}
+
+void ContactStage::build_pattern(const std::vector<std::pair<int, int>>& extra,
+                                 NewtonSystem& system) {
+  couplings_ = base_couplings_;
+  couplings_.insert(couplings_.end(), extra.begin(), extra.end());
+  system.build(dof_block_, couplings_);
+}
+
+void ContactStage::begin_step(const Poses& poses, const Poses& stage_start,
+                              std::vector<FrictionTerm>& friction) {
+  const auto start = Clock::now();
+  const double h = world_.settings.stage_step();
+  auto friction_of = [&](int body) {
+    return body == kWorld ? world_.ground_friction
+                          : world_.bodies[static_cast<size_t>(body)].friction;
+  };
+  friction.clear();
+  base_couplings_.resize(persistent_couplings_);
+  for (const Contact& contact :
+       collision_.barrier_pairs(poses, world_.contact.activation_distance)) {
+    const double mu = std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
+    const double force = barrier_term(contact).normal_force(poses);
+    if (mu <= 0.0 || force <= 0.0) continue;
+    FrictionTerm term;
+    // Material contact points: the closest core points moved onto the surfaces (shape frame).
+    term.a = {contact.body_a, contact.point_a};
+    term.b = {contact.body_b, contact.point_b};
+    double radius_a = 0.0;
+    if (contact.body_a != kWorld) {
+      const size_t a = static_cast<size_t>(contact.body_a);
+      radius_a = std::min(rounding_radius(world_.bodies[a]), contact.radius);
+      term.a.point -= radius_a * (poses[a].rotation().transpose() * contact.normal);
+    }
+    const double radius_b = contact.radius - radius_a;
+    if (contact.body_b != kWorld)
+      term.b.point +=
+          radius_b *
+          (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
+    else
+      term.b.point += radius_b * contact.normal;
+    term.start_separation =
+        attachment_position(stage_start, term.a) - attachment_position(stage_start, term.b);
+    term.tangent = tangent_basis(contact.normal);
+    term.coefficient = mu;
+    term.normal_force = force;
+    term.slip_distance = world_.contact.slip_speed * h;
+    friction.push_back(term);
+    base_couplings_.emplace_back(contact.body_a, contact.body_b);
+  }
+  collision_seconds_ += seconds_since(start);
+}
+
+void ContactStage::update(const Poses& poses, NewtonSystem& system) {
+  const auto start = Clock::now();
+  terms_ = barrier_terms(poses);
+  std::vector<std::pair<int, int>> couplings;
+  couplings.reserve(terms_.size());
+  for (const BarrierTerm& term : terms_) couplings.emplace_back(term.bodies[0], term.bodies[1]);
+  collision_seconds_ += seconds_since(start);
+  build_pattern(couplings, system);
+}
+
+void ContactStage::add_derivatives(const Poses& poses, HessianKind kind,
+                                   NewtonSystem& system) const {
+  for (const BarrierTerm& term : terms_) system.add(term.derivatives(poses, kind));
+}
+
+double ContactStage::value(const Poses& poses) const {
+  double total = 0.0;
+  for (const BarrierTerm& term : barrier_terms(poses)) total += term.value(poses);
+  return total;
+}
+
+void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) {
+  const auto start = Clock::now();
+  const double activation = world_.contact.activation_distance;
+  const double nearest = std::min(activation, collision_.min_distance(from, activation));
+  std::vector<std::pair<int, int>> groups = couplings_;
+  floor_ = kSeparationFloorFraction * std::max(nearest, 0.0);
+  const std::vector<double> times = collision_.times_of_impact(from, to, floor_, &groups, true);
+  // Groups: union-find over the couplings and the candidate pairs (kWorld and fixed bodies join
+  // nothing).
+  std::vector<int> parent(times.size());
+  for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+  auto root = [&](int i) {
+    while (parent[static_cast<size_t>(i)] != i)
+      i = parent[static_cast<size_t>(i)] =
+          parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    return i;
+  };
+  for (const auto& [a, b] : groups) {
+    if (a < 0 || b < 0 || dof_block_[static_cast<size_t>(a)] < 0 ||
+        dof_block_[static_cast<size_t>(b)] < 0)
+      continue;
+    parent[static_cast<size_t>(root(a))] = root(b);
+  }
+  std::vector<double> group_time(times.size(), 1.0);
+  for (size_t i = 0; i < times.size(); ++i) {
+    double& t = group_time[static_cast<size_t>(root(static_cast<int>(i)))];
+    t = std::min(t, times[i]);
+  }
+  for (size_t i = 0; i < times.size(); ++i) {
+    const int block = dof_block_[i];
+    if (block < 0) continue;
+    const double t = group_time[static_cast<size_t>(root(static_cast<int>(i)))];
+    factors[static_cast<size_t>(block)] = t < 1.0 ? kImpactStepFraction * t : 1.0;
+  }
+  collision_seconds_ += seconds_since(start);
+}
+
+bool ContactStage::admissible(const Poses& trial) const {
+  const auto start = Clock::now();
+  const bool ok = collision_.min_distance(trial, world_.contact.activation_distance) > floor_;
+  const_cast<ContactStage*>(this)->collision_seconds_ += seconds_since(start);
+  return ok;
+}
+
+}  // namespace tumble

@@ -1,0 +1,106 @@
+// Random piles nobody placed by hand (tools/scenegen/random_scenes.hpp): mixed shapes and each
+// shape type alone, random sizes, orientations, spins, densities and materials, dropped into a
+// bin, under implicit Euler. What must hold at every step: the step is valid (every gap positive,
+// the energy finite) and, with the step's Newton iterations, what the closing notes report.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "random_scenes.hpp"
+#include "scene_fixture.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace tumble {
+namespace {
+
+using scenegen::PileSettings;
+using scenegen::PileShapes;
+
+struct PileRun {
+  int steps = 0;
+  int nonconverged = 0;
+  double min_gap = 1e9;
+  bool finite = true;
+  double worst_rise = 0.0;  // largest step-to-step rise of the total energy, J
+  std::vector<int> iterations;
+};
+
+PileRun run_pile(const PileSettings& settings) {
+  Scene scene = testing::scene_from_json(scenegen::random_pile(settings));
+  Simulation sim(std::move(scene.world));
+  PileRun out;
+  double previous = sim.energies().total();
+  for (long n = 0; n < scene.steps; ++n) {
+    const StepReport report = sim.step();
+    const EnergyReport e = sim.energies();
+    ++out.steps;
+    out.nonconverged += report.newton.converged ? 0 : 1;
+    out.iterations.push_back(report.newton.iterations);
+    out.min_gap = std::min(out.min_gap, e.min_gap);
+    out.finite = out.finite && std::isfinite(e.total());
+    out.worst_rise = std::max(out.worst_rise, e.total() - previous);
+    previous = e.total();
+  }
+  return out;
+}
+
+int median(std::vector<int> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+struct PileCase {
+  PileShapes shapes;
+  std::uint64_t seed;
+  int bodies;
+};
+
+class RandomPile : public ::testing::TestWithParam<PileCase> {};
+
+// Every state is valid: the barrier on the true geometry and the time-of-impact bound keep every
+// gap positive, and the energy finite. The other figures are printed for the closing notes.
+TEST_P(RandomPile, EveryStateIsValid) {
+  PileSettings settings;
+  settings.shapes = GetParam().shapes;
+  settings.seed = GetParam().seed;
+  settings.bodies = GetParam().bodies;
+  settings.duration = 0.6;
+  const PileRun run = run_pile(settings);
+  std::printf(
+      "pile seed %llu: %d of %d steps not converged, median %d Newton iterations, min gap "
+      "%.3g m, largest energy rise %.3g J\n",
+      static_cast<unsigned long long>(settings.seed), run.nonconverged, run.steps,
+      median(run.iterations), run.min_gap, run.worst_rise);
+  EXPECT_GT(run.min_gap, 0.0);
+  EXPECT_TRUE(run.finite);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Seeds, RandomPile,
+    ::testing::Values(PileCase{PileShapes::mixed, 1, 12}, PileCase{PileShapes::mixed, 2, 12},
+                      PileCase{PileShapes::boxes, 3, 8}, PileCase{PileShapes::spheres, 4, 8},
+                      PileCase{PileShapes::capsules, 5, 8}, PileCase{PileShapes::cylinders, 6, 8},
+                      PileCase{PileShapes::hulls, 7, 8}));
+
+// The generator: the same seed gives the same scene; different seeds differ; every scene loads
+// (bodies apart at the start) whatever the seed.
+TEST(RandomPileGenerator, IsReproducibleAndLoads) {
+  PileSettings a;
+  a.seed = 11;
+  EXPECT_EQ(scenegen::random_pile(a), scenegen::random_pile(a));
+  PileSettings b = a;
+  b.seed = 12;
+  EXPECT_NE(scenegen::random_pile(a), scenegen::random_pile(b));
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    PileSettings s;
+    s.seed = seed;
+    s.bodies = 50;
+    EXPECT_NO_THROW(testing::scene_from_json(scenegen::random_pile(s))) << "seed " << seed;
+  }
+}
+
+}  // namespace
+}  // namespace tumble

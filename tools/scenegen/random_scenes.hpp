@@ -1,0 +1,33 @@
+// Random scenes with fixed seeds, for the tests and the benchmarks (and `tools/gen_scene`): the
+// scenes nobody hand-placed. Each returns a scene document in the format of docs/scenes.md.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace tumble::scenegen {
+
+// Shape kinds of a pile: one kind, or a mix of all five.
+enum class PileShapes { mixed, boxes, spheres, capsules, cylinders, hulls };
+
+struct PileSettings {
+  int bodies = 50;
+  std::uint64_t seed = 1;
+  PileShapes shapes = PileShapes::mixed;
+  bool walls = true;              // a bin of four fixed walls on the ground
+  double time_step = 1.0 / 60.0;  // s
+  double duration = 3.0;          // s
+  double max_spin = 2.0;          // rad/s, per component of the initial angular velocity
+};
+
+// A pile dropped from a jittered grid onto the ground (inside the bin): boxes of random sizes
+// (0.04-0.18 m per side), spheres (radius 0.03-0.1 m), capsules (radius 0.02-0.06 m, length
+// 0.05-0.2 m), cylinders (radius 0.03-0.1 m, height 0.04-0.2 m) and convex hulls of 10 random
+// points (in an ellipsoid of semi-axes 0.04-0.1 m); uniformly random orientations, spins up to
+// max_spin, densities 300-3000 kg/m³, friction materials 0.2-0.9; on_failure "continue".
+nlohmann::json random_pile(const PileSettings& settings);
+
+PileShapes parse_pile_shapes(const std::string& name);  // throws std::invalid_argument
+
+}  // namespace tumble::scenegen

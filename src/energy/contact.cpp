@@ -146,13 +146,7 @@ TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) c
   // b' ∇²d is indefinite wherever the distance is not convex in the DOFs (rotations): the whole
   // 12x12 block is projected.
   if (kind == HessianKind::projected) out.hessian = project_psd<12>(out.hessian);
-  for (int s = 0; s < 2; ++s)
-    if (bodies[static_cast<size_t>(s)] == kWorld) {
-      out.gradient.segment<6>(6 * s).setZero();
-      out.hessian.middleRows<6>(6 * s).setZero();
-      out.hessian.middleCols<6>(6 * s).setZero();
-    }
-  return out;
+  return out;  // kWorld slots stay zero: neither the distance nor the mollifier moves them
 }
 
 namespace {

@@ -176,7 +176,7 @@ void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<d
 bool ContactStage::admissible(const Poses& trial) const {
   const auto start = Clock::now();
   const bool ok = collision_.min_distance(trial, world_.contact.activation_distance) > floor_;
-  const_cast<ContactStage*>(this)->collision_seconds_ += seconds_since(start);
+  collision_seconds_ += seconds_since(start);
   return ok;
 }
 

@@ -86,36 +86,49 @@ struct DistanceTerm {
 };
 
 // Every distance kind with random attached vectors, between two bodies and with side b the world.
-std::vector<PrimitiveDistance> random_distances() {
+// A sample whose distance is below 0.05 (a point almost on the line, say, where the distance's
+// curvature 1/d outgrows what central differences of step 1e-5 resolve) is drawn again.
+std::vector<PrimitiveDistance> random_distances(const Poses& poses) {
   auto point = [](int side) { return AttachedVector{side, false, random_vector(0.3)}; };
   auto direction = [](int side, bool unit) {
     const Eigen::Vector3d d = random_vector(1.0);
     return AttachedVector{side, true, unit ? Eigen::Vector3d(d.normalized()) : d};
   };
+  auto well_conditioned = [&](const PrimitiveDistance& d) {
+    for (const std::array<int, 2> bodies : {std::array<int, 2>{0, 1}, {0, kWorld}, {kWorld, 1}})
+      if (d.value(poses, bodies) < 0.05) return false;
+    return true;
+  };
   std::vector<PrimitiveDistance> out;
-  PrimitiveDistance d;
-  d.kind = PairKind::point_point;
-  d.vectors = {point(0), point(1), {}, {}};
-  out.push_back(d);
+  auto add = [&](PairKind kind, auto draw) {
+    PrimitiveDistance d;
+    d.kind = kind;
+    do {
+      d.vectors = draw();
+      d.sign = kind == PairKind::edge_edge && d.value(poses, {0, 1}) < 0.0 ? -1.0 : 1.0;
+    } while (!well_conditioned(d));
+    out.push_back(d);
+  };
+  using Vectors = std::array<AttachedVector, 4>;
+  add(PairKind::point_point, [&] { return Vectors{point(0), point(1), {}, {}}; });
   for (int p_side : {0, 1}) {
-    d.kind = PairKind::point_edge;
-    d.vectors = {point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
-    out.push_back(d);
-    d.kind = PairKind::point_face;
-    d.vectors = {point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
-    out.push_back(d);
+    add(PairKind::point_edge, [&] {
+      return Vectors{point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
+    });
+    add(PairKind::point_face, [&] {
+      return Vectors{point(p_side), point(1 - p_side), direction(1 - p_side, true), {}};
+    });
   }
-  d.kind = PairKind::edge_edge;
-  d.vectors = {point(0), direction(0, false), point(1), direction(1, false)};
-  d.sign = -1.0;
-  out.push_back(d);
+  add(PairKind::edge_edge, [&] {
+    return Vectors{point(0), direction(0, false), point(1), direction(1, false)};
+  });
   return out;
 }
 
 TEST_P(EnergyDerivatives, PrimitiveDistances) {
   for (int trial = 0; trial < 3; ++trial) {
     const Poses poses = random_poses(2, GetParam());
-    for (const PrimitiveDistance& d : random_distances()) {
+    for (const PrimitiveDistance& d : random_distances(poses)) {
       SCOPED_TRACE(static_cast<int>(d.kind));
       check_derivatives(DistanceTerm{d, {0, 1}}, poses);
       check_derivatives(DistanceTerm{d, {0, kWorld}}, poses);
@@ -129,7 +142,7 @@ TEST_P(EnergyDerivatives, PrimitiveDistances) {
 TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
   for (int trial = 0; trial < 3; ++trial) {
     const Poses poses = random_poses(2, GetParam());
-    for (const PrimitiveDistance& d : random_distances()) {
+    for (const PrimitiveDistance& d : random_distances(poses)) {
       for (const std::array<int, 2> bodies : {std::array<int, 2>{0, 1}, {0, kWorld}}) {
         BarrierTerm term;
         term.bodies = bodies;

@@ -69,7 +69,7 @@ class ContactStage final : public ConfigurationTerms {
   std::vector<BarrierTerm> terms_;              // at the last update
   std::vector<std::pair<int, int>> couplings_;  // of the last update's pattern
   double floor_ = 0.0;                          // separation floor of the last step bound, m
-  double collision_seconds_ = 0.0;
+  mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
 };
 
 }  // namespace tumble

@@ -332,14 +332,18 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     const auto [a, b] = w.oriented(pair);
     const size_t ia = static_cast<size_t>(a);
     const size_t ib = static_cast<size_t>(b);
-    // The pair's time of impact along the common path; both bodies get it, and the pair is a
-    // candidate (the caller keeps its bodies on one step length).
-    double t = 1.0;
+    // The pair is a candidate: the caller keeps its bodies on one step length, at most the
+    // smaller of their times. So its time of impact along the common path is only searched up to
+    // that (conservative advancement is costly: searching every pair to the end made a pile of
+    // 100 boxes at h = 4/15 s 300 times slower); an impact before it goes to both bodies.
     if (candidates != nullptr) candidates->emplace_back(a, b);
     if (discrete && reach(ia) + reach(ib) <
                         std::min(w.bodies[ia].inscribed_radius, w.bodies[ib].inscribed_radius))
       continue;
+    const double limit = std::min(times[ia], times[ib]);
+    double t = limit;
     auto settle = [&] {
+      if (t >= limit) return;
       times[ia] = std::min(times[ia], t);
       times[ib] = std::min(times[ib], t);
     };

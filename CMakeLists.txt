@@ -57,7 +57,7 @@ target_link_libraries(tumble_cli PRIVATE tumble tumble_warnings CLI11::CLI11)
 # Random scenes with fixed seeds for the tests and benchmarks, and the gen_scene tool.
 add_library(tumble_scenegen STATIC tools/scenegen/random_scenes.cpp)
 target_include_directories(tumble_scenegen PUBLIC tools/scenegen)
-target_link_libraries(tumble_scenegen PUBLIC nlohmann_json::nlohmann_json PRIVATE tumble_warnings)
+target_link_libraries(tumble_scenegen PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE tumble_warnings)
 add_executable(gen_scene tools/scenegen/gen_scene.cpp)
 target_link_libraries(gen_scene PRIVATE tumble_scenegen tumble_warnings)
 

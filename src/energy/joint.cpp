@@ -127,6 +127,24 @@ Eigen::Matrix<double, 6, 1> JointConstraintTerm::residuals(const Poses& poses) c
   return c;
 }
 
+Eigen::Matrix<double, 6, 12> JointConstraintTerm::jacobian(const Poses& poses) const {
+  Eigen::Matrix<double, 6, 12> J = Eigen::Matrix<double, 6, 12>::Zero();
+  if (type == JointType::slider) {
+    const JointVector d = difference(anchor_point(poses, b, 1), anchor_point(poses, a, 0));
+    for (int i = 0; i < 2; ++i) J.row(i) = dot(d, anchor_axis(poses, a, 0, i)).gradient.transpose();
+  } else {
+    J.topRows<3>() = difference(anchor_point(poses, a, 0), anchor_point(poses, b, 1)).jacobian;
+  }
+  const int first = positional_count();
+  for (int i = 0; i < angular_count(); ++i) {
+    const AxisPair pair = type == JointType::hinge ? kHingeAxes[static_cast<size_t>(i)]
+                                                   : kWeldAxes[static_cast<size_t>(i)];
+    J.row(first + i) = dot(anchor_axis(poses, a, 0, pair.a), anchor_axis(poses, b, 1, pair.b))
+                           .gradient.transpose();
+  }
+  return J;
+}
+
 double JointConstraintTerm::error(const Poses& poses, double length_scale) const {
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
   const int n = positional_count();

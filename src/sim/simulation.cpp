@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "tumble/so3.hpp"
+#include "tumble/solver/constraint_space.hpp"
 
 namespace tumble {
 
@@ -23,6 +24,9 @@ constexpr double kJointPenaltyFactor = 1e4;  // κ
 constexpr double kJointTolerance = 1e-8;
 constexpr double kTrapezoidalJointTolerance = 1e-11;
 constexpr int kMaxJointIterations = 20;
+// The multiplier step's conjugate gradients stop once the predicted residual is below this
+// fraction of the joint tolerance (ConstraintSpaceSettings::absolute).
+constexpr double kMultiplierStepFloor = 1e-2;
 // ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
 constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
 }  // namespace
@@ -69,13 +73,12 @@ StepReport Simulation::step() {
   // every step takes at least two rounds, so that both halves use the same multipliers.
   const bool trapezoidal = world_.settings.integrator == Integrator::trapezoidal;
   const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
-  const double joint_tolerance = trapezoidal ? kTrapezoidalJointTolerance : kJointTolerance;
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
     solve(poses, stage.poses, report);
     if (!report.newton.converged) break;
     const double error = joint_error(poses);
-    update_joint_multipliers(poses);
-    if (error <= joint_tolerance && (!recompute_stage || report.joint_iterations > 1)) break;
+    report.multiplier_iterations += update_joint_multipliers(poses);
+    if (error <= joint_tolerance() && (!recompute_stage || report.joint_iterations > 1)) break;
     if (report.joint_iterations == kMaxJointIterations) {
       report.newton.converged = false;
       break;
@@ -183,12 +186,76 @@ void Simulation::set_joint_stiffness() {
   for (JointMotorTerm& motor : world_.terms.joint_motors) motor.slip = kMotorSlipSpeed * h;
 }
 
-void Simulation::update_joint_multipliers(const Poses& poses) {
-  // With the trapezoidal rule λ acts in both halves of the step, so a change Δλ moves the residual
-  // about twice as much as k alone predicts: half the update keeps the rounds contracting.
+// The multipliers' Newton step (solver/constraint_space.hpp, eq. C1) over every joint residual
+// and every limit that pushes (its force max(0, μ - k g) is positive), with the factor of the
+// solve just finished; should conjugate gradients meet a non-positive curvature (a factor gone
+// stale), the classic update λ <- λ + k c instead. A limit's energy is -μ g + ½ k g² while it
+// pushes, so its μ moves by -Δλ, and is clamped at 0, which releases it.
+int Simulation::update_joint_multipliers(const Poses& poses) {
+  // With the trapezoidal rule a joint's λ acts in both halves of the step (a limit's only in the
+  // implicit one), so a change Δλ of a joint moves the residuals about twice as much as (C1)
+  // predicts from the implicit half: to first order the response is A D Δλ with D = 2 on joint
+  // rows and 1 on limit rows, whose solution is D⁻¹ times that of (C1): half the step on joint
+  // rows. (Measured: the rounds then contract by only about 0.2; GMRES on the exact first-order
+  // response J H⁻¹ (Jᵀ + J₀ᵀ), J₀ at the start of the step, did no better: docs/joints.md.)
   const double fraction = world_.settings.integrator == Integrator::trapezoidal ? 0.5 : 1.0;
-  for (JointConstraintTerm& joint : world_.terms.joints) joint.update_multipliers(poses, fraction);
-  for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
+  const double length_scale = world_.settings.newton.length_scale;
+  std::vector<ConstraintRow> rows;
+  for (const JointConstraintTerm& joint : world_.terms.joints) {
+    const Eigen::Matrix<double, 6, 1> c = joint.residuals(poses);
+    const Eigen::Matrix<double, 6, 12> J = joint.jacobian(poses);
+    for (int i = 0; i < joint.count(); ++i) {
+      const bool positional = i < joint.positional_count();
+      rows.push_back({{joint.a.body, joint.b.body},
+                      J.row(i).transpose(),
+                      c[i],
+                      positional ? joint.linear_stiffness : joint.angular_stiffness,
+                      positional ? length_scale : 1.0});
+    }
+  }
+  struct LimitRow {
+    size_t limit;
+    bool upper;
+  };
+  std::vector<LimitRow> limit_rows;
+  for (size_t l = 0; l < world_.terms.joint_limits.size(); ++l) {
+    const JointLimitTerm& limit = world_.terms.joint_limits[l];
+    const JointScalar q = limit.coordinate.evaluate(poses);
+    const std::array<int, 2> bodies{limit.coordinate.a.body, limit.coordinate.b.body};
+    const double lower_gap = q.value - limit.lower, upper_gap = limit.upper - q.value;
+    const double scale = limit.coordinate.type == JointType::slider ? length_scale : 1.0;
+    if (limit.lower_multiplier - limit.stiffness * lower_gap > 0.0) {
+      rows.push_back({bodies, q.gradient, lower_gap, limit.stiffness, scale});
+      limit_rows.push_back({l, false});
+    }
+    if (limit.upper_multiplier - limit.stiffness * upper_gap > 0.0) {
+      rows.push_back({bodies, -q.gradient, upper_gap, limit.stiffness, scale});
+      limit_rows.push_back({l, true});
+    }
+  }
+  ConstraintSpaceSettings settings;
+  settings.absolute = kMultiplierStepFloor * joint_tolerance();
+  const ConstraintSpaceResult step = solve_constraint_space(rows, system_, solver_, settings);
+  if (!step.ok) {
+    for (JointConstraintTerm& joint : world_.terms.joints)
+      joint.update_multipliers(poses, fraction);
+    for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
+    return step.iterations;
+  }
+  Eigen::Index r = 0;
+  for (JointConstraintTerm& joint : world_.terms.joints)
+    for (int i = 0; i < joint.count(); ++i) joint.multipliers[i] += fraction * step.step[r++];
+  for (const LimitRow& row : limit_rows) {
+    JointLimitTerm& limit = world_.terms.joint_limits[row.limit];
+    double& mu = row.upper ? limit.upper_multiplier : limit.lower_multiplier;
+    mu = std::max(0.0, mu - step.step[r++]);
+  }
+  return step.iterations;
+}
+
+double Simulation::joint_tolerance() const {
+  return world_.settings.integrator == Integrator::trapezoidal ? kTrapezoidalJointTolerance
+                                                               : kJointTolerance;
 }
 
 double Simulation::joint_error(const Poses& poses) const {

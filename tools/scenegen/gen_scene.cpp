@@ -1,6 +1,8 @@
 // gen_scene: writes a random scene (tools/scenegen/random_scenes.hpp) to stdout.
 //   gen_scene pile [--bodies N] [--seed S] [--shapes mixed|boxes|spheres|capsules|cylinders|hulls]
 //                  [--no-walls] [--dt H] [--duration T]
+//   gen_scene articulation [--links N] [--seed S] [--tree] [--no-motors] [--integrator I] [--dt H]
+//                          [--duration T]
 #include <cstdio>
 #include <iostream>
 #include <stdexcept>
@@ -8,35 +10,54 @@
 
 #include "random_scenes.hpp"
 
+namespace {
+
+const char* const kUsage =
+    "usage: gen_scene pile [--bodies N] [--seed S] [--shapes K] [--no-walls] [--dt H] "
+    "[--duration T]\n       gen_scene articulation [--links N] [--seed S] [--tree] "
+    "[--no-motors] [--integrator I] [--dt H] [--duration T]";
+
+}  // namespace
+
 int main(int argc, char** argv) {
   try {
-    if (argc < 2 || std::string(argv[1]) != "pile")
-      throw std::invalid_argument(
-          "usage: gen_scene pile [--bodies N] [--seed S] [--shapes K] "
-          "[--no-walls] [--dt H] [--duration T]");
-    tumble::scenegen::PileSettings s;
+    const std::string kind = argc < 2 ? "" : argv[1];
+    if (kind != "pile" && kind != "articulation") throw std::invalid_argument(kUsage);
+    tumble::scenegen::PileSettings pile;
+    tumble::scenegen::ArticulationSettings articulation;
     for (int i = 2; i < argc; ++i) {
       const std::string flag = argv[i];
       auto value = [&]() -> std::string {
         if (i + 1 >= argc) throw std::invalid_argument(flag + ": expected a value");
         return argv[++i];
       };
-      if (flag == "--bodies")
-        s.bodies = std::stoi(value());
-      else if (flag == "--seed")
-        s.seed = std::stoull(value());
-      else if (flag == "--shapes")
-        s.shapes = tumble::scenegen::parse_pile_shapes(value());
-      else if (flag == "--no-walls")
-        s.walls = false;
+      if (flag == "--seed")
+        pile.seed = articulation.seed = std::stoull(value());
       else if (flag == "--dt")
-        s.time_step = std::stod(value());
+        pile.time_step = articulation.time_step = std::stod(value());
       else if (flag == "--duration")
-        s.duration = std::stod(value());
+        pile.duration = articulation.duration = std::stod(value());
+      else if (kind == "pile" && flag == "--bodies")
+        pile.bodies = std::stoi(value());
+      else if (kind == "pile" && flag == "--shapes")
+        pile.shapes = tumble::scenegen::parse_pile_shapes(value());
+      else if (kind == "pile" && flag == "--no-walls")
+        pile.walls = false;
+      else if (kind == "articulation" && flag == "--links")
+        articulation.links = std::stoi(value());
+      else if (kind == "articulation" && flag == "--tree")
+        articulation.tree = true;
+      else if (kind == "articulation" && flag == "--no-motors")
+        articulation.motors = false;
+      else if (kind == "articulation" && flag == "--integrator")
+        articulation.integrator = value();
       else
-        throw std::invalid_argument("unknown option " + flag);
+        throw std::invalid_argument("unknown option " + flag + "\n" + kUsage);
     }
-    std::cout << tumble::scenegen::random_pile(s).dump(1) << "\n";
+    const nlohmann::json scene = kind == "pile"
+                                     ? tumble::scenegen::random_pile(pile)
+                                     : tumble::scenegen::random_articulation(articulation);
+    std::cout << scene.dump(1) << "\n";
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gen_scene: %s\n", e.what());

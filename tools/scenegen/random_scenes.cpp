@@ -1,5 +1,6 @@
 #include "random_scenes.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -16,6 +17,10 @@ using json = nlohmann::json;
 constexpr double kCell = 0.4;     // m
 constexpr double kJitter = 0.03;  // m, per axis
 constexpr double kWallThickness = 0.1;
+// Links are at most 0.06 m wide (a box's half diagonal 0.042 m): siblings 40° apart whose links
+// start 0.15 m beyond their common joint are 0.1 m apart there.
+constexpr double kBranchOffset = 0.15;    // m
+constexpr double kBranchClearance = 0.1;  // m, between the axes of a tree's links at the start
 
 class Random {
  public:
@@ -27,6 +32,12 @@ class Random {
     return a + (b - a) * u;
   }
   int index(int n) { return std::min(n - 1, static_cast<int>(uniform(0.0, n))); }
+  Eigen::Vector3d unit() {
+    for (;;) {
+      const Eigen::Vector3d v(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1));
+      if (v.squaredNorm() > 1e-4 && v.squaredNorm() <= 1.0) return v.normalized();
+    }
+  }
   json vector(double a, double b) {
     return json::array({uniform(a, b), uniform(a, b), uniform(a, b)});
   }
@@ -130,6 +141,137 @@ json random_pile(const PileSettings& s) {
                       {"material", "m" + std::to_string(r.index(4))}});
   }
   scene["bodies"] = bodies;
+  return scene;
+}
+
+namespace {
+
+json array(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+// Whether the segment [start, start + length·direction] stays kBranchClearance from every link's
+// (sampled every 1/20 of each).
+template <class Link>
+bool clear_of(const Eigen::Vector3d& start, const Eigen::Vector3d& direction, double length,
+              const std::vector<Link>& links) {
+  for (const Link& other : links)
+    for (int i = 0; i <= 20; ++i)
+      for (int j = 0; j <= 20; ++j) {
+        const Eigen::Vector3d p = start + (length * i / 20.0) * direction;
+        const Eigen::Vector3d q = other.start + (other.length * j / 20.0) * other.direction;
+        if ((p - q).norm() < kBranchClearance) return false;
+      }
+  return true;
+}
+
+// The rotation taking z to the unit vector d, as a rotation vector.
+Eigen::Vector3d z_to(const Eigen::Vector3d& d) {
+  const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(d);
+  const double s = axis.norm(), c = d.z();
+  if (s < 1e-12) return c > 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(std::numbers::pi, 0, 0);
+  return std::atan2(s, c) * axis / s;
+}
+
+// d turned by `angle` about a random axis orthogonal to it.
+Eigen::Vector3d bend(const Eigen::Vector3d& d, double angle, Random& r) {
+  const Eigen::Vector3d axis = d.cross(r.unit()).normalized();
+  return Eigen::AngleAxisd(angle, axis) * d;
+}
+
+}  // namespace
+
+json random_articulation(const ArticulationSettings& s) {
+  Random r(s.seed);
+  json scene = {{"description", std::string(s.tree ? "random tree" : "random chain") + ", seed " +
+                                    std::to_string(s.seed)},
+                {"time_step", s.time_step},
+                {"duration", s.duration},
+                {"integrator", s.integrator},
+                {"solver", {{"on_failure", "continue"}}}};
+  struct Link {
+    Eigen::Vector3d start, direction;
+    double length;
+  };
+  std::vector<Link> links;
+  json bodies = json::array(), joints = json::array();
+  // Hung from the world at the origin, the first link tilted up to 60° from straight down.
+  const Eigen::Vector3d down = bend(-Eigen::Vector3d::UnitZ(), r.uniform(0, 1.05), r);
+  constexpr std::array<double, 3> kDensities{100.0, 1000.0, 8000.0};
+  // A tree's links start this far beyond their joint, along their own direction, so that siblings
+  // (at least 40° apart) start apart; a chain's links start at their joint.
+  const double offset = s.tree ? kBranchOffset : 0.0;
+  for (int i = 0; i < s.links; ++i) {
+    const int parent = i == 0 ? -1 : (s.tree ? r.index(i + 1) - 1 : i - 1);
+    Link link;
+    link.length = r.uniform(0.1, 0.4);
+    Eigen::Vector3d joint_point = Eigen::Vector3d::Zero();
+    Eigen::Vector3d base = down;
+    if (parent >= 0) {
+      const Link& p = links[static_cast<size_t>(parent)];
+      joint_point = p.start + p.length * p.direction;
+      base = p.direction;
+    }
+    // A tree's branch is drawn again until it starts clear of every other link.
+    for (int attempt = 0;; ++attempt) {
+      link.direction = i == 0                 ? down
+                       : s.tree || parent < 0 ? bend(base, r.uniform(0.7, 1.4), r)
+                                              : bend(base, r.uniform(0, 0.6), r);
+      link.start = joint_point + offset * link.direction;
+      if (!s.tree || attempt == 1000 || clear_of(link.start, link.direction, link.length, links))
+        break;
+    }
+    const bool capsule = r.index(2) == 0;
+    const double width = r.uniform(0.03, 0.06), radius = r.uniform(0.015, 0.03);
+    // The link spans [start, start + length·direction]; a capsule's caps are inside it.
+    json shape = capsule ? json{{"type", "capsule"},
+                                {"radius", radius},
+                                {"length", std::max(0.02, link.length - 2 * radius)}}
+                         : json{{"type", "box"}, {"size", {width, width, link.length}}};
+    const std::string name = "link" + std::to_string(i);
+    bodies.push_back({{"name", name},
+                      {"shape", shape},
+                      {"density", kDensities[static_cast<size_t>(r.index(3))]},
+                      {"position", array(link.start + 0.5 * link.length * link.direction)},
+                      {"orientation", {{"rotation_vector", array(z_to(link.direction))}}},
+                      {"angular_velocity", r.vector(-1, 1)}});
+    json joint = {{"body_b", name}};
+    if (parent < 0) {
+      joint["body_a"] = "world";
+      joint["point_a"] = array(joint_point);
+    } else {
+      const Link& p = links[static_cast<size_t>(parent)];
+      joint["body_a"] = "link" + std::to_string(parent);
+      joint["point_a"] = json::array({0, 0, 0.5 * p.length});
+    }
+    switch (r.index(4)) {
+      case 0:
+        joint["type"] = "ball";
+        break;
+      case 1:
+        joint["type"] = "hinge";
+        joint["frame_a"] = {{"rotation_vector", array(z_to(r.unit()))}};
+        if (r.index(2) == 0)
+          joint["limit"] = {{"lower", -r.uniform(0.3, 1.5)}, {"upper", r.uniform(0.3, 1.5)}};
+        else
+          joint["damping"] = r.uniform(0.01, 0.1);
+        if (r.index(4) == 0 && s.motors)
+          joint["motor"] = {{"speed", r.uniform(-2, 2)}, {"max_torque", 0.5}};
+        break;
+      case 2:
+        joint["type"] = "slider";
+        joint["frame_a"] = {{"rotation_vector", array(z_to(r.unit()))}};
+        joint["limit"] = {{"lower", -0.05}, {"upper", 0.05}};
+        break;
+      default:
+        joint["type"] = "fixed";
+        break;
+    }
+    joints.push_back(joint);
+    links.push_back(link);
+  }
+  scene["bodies"] = bodies;
+  scene["joints"] = joints;
   return scene;
 }
 

@@ -30,4 +30,24 @@ nlohmann::json random_pile(const PileSettings& settings);
 
 PileShapes parse_pile_shapes(const std::string& name);  // throws std::invalid_argument
 
+struct ArticulationSettings {
+  int links = 8;
+  std::uint64_t seed = 1;
+  bool tree =
+      false;  // each link hangs from a random earlier link (or the world) instead of the last
+  bool motors = true;  // a quarter of the hinges get a motor (false: a passive articulation)
+  std::string integrator = "implicit_euler";
+  double time_step = 0.01;  // s
+  double duration = 5.0;    // s
+};
+
+// An articulation hung from the world under gravity at a random tilt: links that are boxes
+// (square section 0.03-0.06 m) or capsules (radius 0.015-0.03 m) of random lengths 0.1-0.4 m,
+// densities drawn from {100, 1000, 8000} kg/m³ (neighbouring mass ratios up to ~100 and more),
+// each link bent up to 35° from its parent's direction; joints drawn in random order from ball,
+// hinge about a random axis (half with a limit of [-0.3..-1.5, 0.3..1.5] rad, half with damping
+// 0.01-0.1, a few with a motor), slider along a random axis with a ±5 cm limit, and fixed. A
+// tree's links branch at 40-80° so that no two links start in contact. on_failure "continue".
+nlohmann::json random_articulation(const ArticulationSettings& settings);
+
 }  // namespace tumble::scenegen

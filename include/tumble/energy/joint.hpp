@@ -84,10 +84,13 @@ struct JointConstraintTerm {
   int count() const { return positional_count() + angular_count(); }
   // c(q) in slots [0, count()); the rest are zero.
   Eigen::Matrix<double, 6, 1> residuals(const Poses& poses) const;
+  // ∇c_i over the 12 DOFs (slots as in TermDerivatives) in rows [0, count()); the rest are zero.
+  Eigen::Matrix<double, 6, 12> jacobian(const Poses& poses) const;
   // max(|positional|/length_scale, |angular|): the joint error reported in energy.csv.
   double error(const Poses& poses, double length_scale) const;
-  // λ <- λ + β k c; β = 1 for implicit Euler, ½ for the trapezoidal rule, where λ also acts in
-  // the explicit half step (sim/integrator.hpp).
+  // λ <- λ + β k c, the classic update (the step's fallback; Simulation takes the Newton step of
+  // solver/constraint_space.hpp); β = 1 for implicit Euler, ½ for the trapezoidal rule, where λ
+  // also acts in the explicit half step (sim/integrator.hpp).
   void update_multipliers(const Poses& poses, double fraction = 1.0);
 
   double value(const Poses& poses) const;

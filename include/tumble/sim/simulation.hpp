@@ -25,6 +25,7 @@ struct StepReport {
   bool invalid_state = false;  // the solve ended in an invalid state; the step was undone
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
+  int multiplier_iterations = 0;  // conjugate-gradient iterations of the multiplier steps
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
@@ -66,9 +67,12 @@ class Simulation {
   void solve(Poses& poses, const Poses& stage_start, StepReport& report);
   bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
+  double joint_tolerance() const;  // of the integrator, in joint_error's units
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
   void set_joint_stiffness();
-  void update_joint_multipliers(const Poses& poses);
+  // The multipliers' Newton step (solver/constraint_space.hpp), or the classic update λ <- λ + k c
+  // should it fail; returns its conjugate-gradient iterations.
+  int update_joint_multipliers(const Poses& poses);
   void update_velocities(const StageState& stage, const Poses& end);
 
   World world_;

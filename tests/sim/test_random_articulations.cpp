@@ -1,0 +1,111 @@
+// Random articulations nobody placed by hand (tools/scenegen/random_scenes.hpp): chains and trees
+// of boxes and capsules with densities 100, 1000 or 8000 kg/m³, ball, hinge (limits, damping,
+// motors), slider (±5 cm limits) and fixed joints in random order, random axes and tilts, under
+// both integrators at h = 0.01 and 1/60. What must hold at every step: the step converges, the
+// joint error is within the integrator's joint tolerance, and, for a passive articulation under
+// implicit Euler, the total energy never rises.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "random_scenes.hpp"
+#include "scene_fixture.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace tumble {
+namespace {
+
+using scenegen::ArticulationSettings;
+
+struct ArticulationCase {
+  bool tree;
+  int links;
+  const char* integrator;
+  double time_step;
+  std::uint64_t seed;
+  bool motors;
+};
+
+std::string case_name(const ::testing::TestParamInfo<ArticulationCase>& info) {
+  const ArticulationCase& c = info.param;
+  return std::string(c.tree ? "tree" : "chain") + std::to_string(c.links) + "_" +
+         (std::string(c.integrator) == "trapezoidal" ? "trap" : "ie") + "_h" +
+         std::to_string(static_cast<int>(std::lround(1.0 / c.time_step))) + "_seed" +
+         std::to_string(c.seed) + (c.motors ? "" : "_passive");
+}
+
+class RandomArticulation : public ::testing::TestWithParam<ArticulationCase> {};
+
+TEST_P(RandomArticulation, EveryStepConvergesWithinTheJointTolerance) {
+  const ArticulationCase& c = GetParam();
+  ArticulationSettings settings;
+  settings.tree = c.tree;
+  settings.links = c.links;
+  settings.integrator = c.integrator;
+  settings.time_step = c.time_step;
+  settings.seed = c.seed;
+  settings.motors = c.motors;
+  settings.duration = 3.0;
+  Scene scene = testing::scene_from_json(scenegen::random_articulation(settings));
+  const bool trapezoidal = std::string(c.integrator) == "trapezoidal";
+  // The integrators' joint tolerances (sim/simulation.cpp, docs/joints.md).
+  const double tolerance = trapezoidal ? 1e-11 : 1e-8;
+  Simulation sim(std::move(scene.world));
+  int nonconverged = 0, rounds = 0, iterations = 0;
+  double worst_error = 0.0, worst_rise = -1e300;
+  double previous = sim.energies().total();
+  const double scale = std::max(1.0, std::abs(previous));
+  for (long n = 0; n < scene.steps; ++n) {
+    const StepReport report = sim.step();
+    const EnergyReport e = sim.energies();
+    nonconverged += report.newton.converged ? 0 : 1;
+    rounds = std::max(rounds, report.joint_iterations);
+    iterations += report.newton.iterations;
+    worst_error = std::max(worst_error, e.joint_error);
+    worst_rise = std::max(worst_rise, (e.total() - previous) / scale);
+    previous = e.total();
+  }
+  std::printf(
+      "%s: %d of %ld steps not converged, %.1f Newton iterations/step, at most %d rounds, "
+      "largest joint error %.3g, largest relative energy rise %.3g\n",
+      case_name({c, 0}).c_str(), nonconverged, scene.steps,
+      static_cast<double>(iterations) / static_cast<double>(scene.steps), rounds, worst_error,
+      worst_rise);
+  EXPECT_EQ(nonconverged, 0);
+  EXPECT_LE(worst_error, tolerance);
+  // Implicit Euler dissipates: without motors (which do work) the energy may only rise by
+  // rounding in the energy itself.
+  if (!trapezoidal && !c.motors) {
+    EXPECT_LE(worst_rise, 1e-12);
+  }
+}
+
+constexpr double kH60 = 1.0 / 60.0;
+INSTANTIATE_TEST_SUITE_P(
+    Seeds, RandomArticulation,
+    ::testing::Values(ArticulationCase{false, 8, "implicit_euler", 0.01, 1, true},
+                      ArticulationCase{false, 8, "implicit_euler", 0.01, 2, false},
+                      ArticulationCase{false, 8, "implicit_euler", 0.01, 3, true},
+                      ArticulationCase{false, 8, "implicit_euler", kH60, 4, false}),
+    case_name);
+
+// What issue 18 still has to fix (measured at the commit that added them; run them with
+// --gtest_also_run_disabled_tests): trees of 20 links under implicit Euler (17 of 300 steps not
+// converged at h = 0.01; at 1/60 the solve stops converging at step 29 and the run diverges),
+// and the trapezoidal rule, whose multiplier rounds contract by only about 0.2 and hit the cap
+// of 20 (3 to 282 of 300 steps not converged). Each takes 2 s to 3 min.
+INSTANTIATE_TEST_SUITE_P(
+    DISABLED_KnownFailing, RandomArticulation,
+    ::testing::Values(ArticulationCase{true, 20, "implicit_euler", 0.01, 5, false},
+                      ArticulationCase{true, 20, "implicit_euler", kH60, 6, true},
+                      ArticulationCase{false, 8, "trapezoidal", 0.01, 1, true},
+                      ArticulationCase{false, 8, "trapezoidal", 0.01, 3, false},
+                      ArticulationCase{false, 8, "trapezoidal", kH60, 7, true},
+                      ArticulationCase{true, 20, "trapezoidal", 0.01, 8, false}),
+    case_name);
+
+}  // namespace
+}  // namespace tumble

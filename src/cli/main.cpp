@@ -84,6 +84,7 @@ int run(const RunOptions& options) {
       totals.steps = step;
       totals.newton_iterations += report.newton.iterations;
       totals.line_search_steps += report.newton.line_search_steps;
+      totals.friction_lag_capped_steps += report.friction_lag_capped > 0 ? 1 : 0;
       // The last step, and a step after which the run stops, always gets its trajectory rows.
       const bool stopping = g_stop_signal != 0 ||
                             (!report.newton.converged && on_failure == tumble::FailurePolicy::stop);

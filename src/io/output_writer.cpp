@@ -109,6 +109,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"newton_iterations", totals.newton_iterations},
                        {"line_search_steps", totals.line_search_steps},
                        {"nonconverged_steps", totals.nonconverged_steps},
+                       {"friction_lag_capped_steps", totals.friction_lag_capped_steps},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds}};
   const std::filesystem::path target = directory_ / "run.json";

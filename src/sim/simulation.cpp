@@ -139,7 +139,7 @@ void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& repor
     contacts_->begin_step(poses, stage_start, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
     if (solves == world_.contact.max_solves) {
-      total.converged = false;
+      ++report.friction_lag_capped;
       return;
     }
   }

@@ -387,6 +387,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_EQ(totals["steps"], 10);
   EXPECT_EQ(totals["nonconverged_steps"], 0);
   EXPECT_GE(totals["newton_iterations"].get<long>(), 10);
+  EXPECT_EQ(totals["friction_lag_capped_steps"], 0);  // no friction in this scene
   for (const char* key : {"line_search_steps", "symbolic_analyses", "wall_seconds"})
     EXPECT_TRUE(totals.contains(key)) << key;
 }

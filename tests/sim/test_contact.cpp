@@ -94,6 +94,25 @@ TEST(Contact, BlockSticksOnInclineAboveTanTheta) {
   EXPECT_LT(std::abs(slid), 1e-4);
 }
 
+// contact.max_solves bounds the friction lag's updates; reaching the bound is not a failure: the
+// step goes on with the Newton solution of the last lag (docs/contact.md, "Friction"), and the
+// bound is counted. With one solve per step the lag never gets re-checked, so every step with
+// friction reaches it.
+TEST(Contact, FrictionLagBoundIsCountedNotFailed) {
+  SceneOverrides overrides;
+  overrides.assignments = {"contact.max_solves=1"};
+  Scene scene = shipped("incline_block.json", overrides);
+  Simulation sim(std::move(scene.world));
+  int capped = 0;
+  for (int n = 1; n <= 50; ++n) {
+    const StepReport report = sim.step();
+    EXPECT_TRUE(report.newton.converged) << "step " << n;
+    EXPECT_EQ(report.solves, 1) << "step " << n;
+    capped += report.friction_lag_capped;
+  }
+  EXPECT_EQ(capped, 50);
+}
+
 TEST(Contact, BlockSlidesOnInclineBelowTanTheta) {
   const double slid = slid_in_two_seconds(0.49);
   // a = g (sin θ - 0.49 cos θ) = 0.0877 m/s²: about 0.175 m in 2 s.

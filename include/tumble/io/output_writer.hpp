@@ -26,6 +26,7 @@ struct RunTotals {
   long newton_iterations = 0;
   long line_search_steps = 0;
   long nonconverged_steps = 0;
+  long friction_lag_capped_steps = 0;  // steps whose friction lag hit contact.max_solves
   double wall_seconds = 0.0;
 };
 

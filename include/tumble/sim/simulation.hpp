@@ -26,6 +26,9 @@ struct StepReport {
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   int multiplier_iterations = 0;  // conjugate-gradient iterations of the multiplier steps
+  // Newton solves whose friction lag was still changing after contact.max_solves solves (the
+  // step goes on with the last lag; docs/contact.md, "Friction").
+  int friction_lag_capped = 0;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };

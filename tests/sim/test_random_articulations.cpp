@@ -93,10 +93,11 @@ INSTANTIATE_TEST_SUITE_P(
     case_name);
 
 // What issue 18 still has to fix (measured at the commit that added them; run them with
-// --gtest_also_run_disabled_tests): trees of 20 links under implicit Euler (17 of 300 steps not
-// converged at h = 0.01; at 1/60 the solve stops converging at step 29 and the run diverges),
-// and the trapezoidal rule, whose multiplier rounds contract by only about 0.2 and hit the cap
-// of 20 (3 to 282 of 300 steps not converged). Each takes 2 s to 3 min.
+// --gtest_also_run_disabled_tests): trees of 20 links under implicit Euler, whose links touch and
+// whose failures are contact Newton solves (issue 11's friction; 5 of 300 steps not converged at
+// h = 0.01; at 1/60 the solve stops converging at step 29 and the run diverges), and the
+// trapezoidal rule, whose multiplier rounds contract by only about 0.2 and hit the cap of 20
+// (3 to 282 of 300 steps not converged; docs/joints.md). Each takes 2 s to 3 min.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailing, RandomArticulation,
     ::testing::Values(ArticulationCase{true, 20, "implicit_euler", 0.01, 5, false},

@@ -73,11 +73,29 @@ StepReport Simulation::step() {
   // every step takes at least two rounds, so that both halves use the same multipliers.
   const bool trapezoidal = world_.settings.integrator == Integrator::trapezoidal;
   const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
+  // Should the solve after a multiplier step fail (the step relies on the last factor, and the
+  // round's contacts or curvature may have changed), the step is taken back and the round redone
+  // from the same configuration with the classic update, which only moves λ by k c.
+  MultiplierRestore restore;
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
     solve(poses, stage.poses, report);
+    if (!report.newton.converged && restore.newton_step) {
+      world_.terms.joints = std::move(restore.joints);
+      world_.terms.joint_limits = std::move(restore.limits);
+      poses = std::move(restore.poses);
+      classic_multiplier_update(poses);
+      restore.newton_step = false;
+      ++report.multiplier_fallbacks;
+      if (recompute_stage) {
+        stage = stage_start();
+        predict(stage);
+      }
+      continue;
+    }
     if (!report.newton.converged) break;
     const double error = joint_error(poses);
-    report.multiplier_iterations += update_joint_multipliers(poses);
+    restore = {world_.terms.joints, world_.terms.joint_limits, poses, false};
+    restore.newton_step = update_joint_multipliers(poses, report);
     if (error <= joint_tolerance() && (!recompute_stage || report.joint_iterations > 1)) break;
     if (report.joint_iterations == kMaxJointIterations) {
       report.newton.converged = false;
@@ -191,7 +209,7 @@ void Simulation::set_joint_stiffness() {
 // solve just finished; should conjugate gradients meet a non-positive curvature (a factor gone
 // stale), the classic update λ <- λ + k c instead. A limit's energy is -μ g + ½ k g² while it
 // pushes, so its μ moves by -Δλ, and is clamped at 0, which releases it.
-int Simulation::update_joint_multipliers(const Poses& poses) {
+bool Simulation::update_joint_multipliers(const Poses& poses, StepReport& report) {
   // With the trapezoidal rule a joint's λ acts in both halves of the step (a limit's only in the
   // implicit one), so a change Δλ of a joint moves the residuals about twice as much as (C1)
   // predicts from the implicit half: to first order the response is A D Δλ with D = 2 on joint
@@ -236,11 +254,11 @@ int Simulation::update_joint_multipliers(const Poses& poses) {
   ConstraintSpaceSettings settings;
   settings.absolute = kMultiplierStepFloor * joint_tolerance();
   const ConstraintSpaceResult step = solve_constraint_space(rows, system_, solver_, settings);
+  report.multiplier_iterations += step.iterations;
   if (!step.ok) {
-    for (JointConstraintTerm& joint : world_.terms.joints)
-      joint.update_multipliers(poses, fraction);
-    for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
-    return step.iterations;
+    ++report.multiplier_fallbacks;
+    classic_multiplier_update(poses);
+    return false;
   }
   Eigen::Index r = 0;
   for (JointConstraintTerm& joint : world_.terms.joints)
@@ -250,7 +268,13 @@ int Simulation::update_joint_multipliers(const Poses& poses) {
     double& mu = row.upper ? limit.upper_multiplier : limit.lower_multiplier;
     mu = std::max(0.0, mu - step.step[r++]);
   }
-  return step.iterations;
+  return true;
+}
+
+void Simulation::classic_multiplier_update(const Poses& poses) {
+  const double fraction = world_.settings.integrator == Integrator::trapezoidal ? 0.5 : 1.0;
+  for (JointConstraintTerm& joint : world_.terms.joints) joint.update_multipliers(poses, fraction);
+  for (JointLimitTerm& limit : world_.terms.joint_limits) limit.update_multipliers(poses);
 }
 
 double Simulation::joint_tolerance() const {

@@ -26,6 +26,7 @@ struct StepReport {
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   int multiplier_iterations = 0;  // conjugate-gradient iterations of the multiplier steps
+  int multiplier_fallbacks = 0;   // multiplier steps replaced by the classic update
   // Newton solves whose friction lag was still changing after contact.max_solves solves (the
   // step goes on with the last lag; docs/contact.md, "Friction").
   int friction_lag_capped = 0;
@@ -73,9 +74,17 @@ class Simulation {
   double joint_tolerance() const;  // of the integrator, in joint_error's units
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
   void set_joint_stiffness();
-  // The multipliers' Newton step (solver/constraint_space.hpp), or the classic update λ <- λ + k c
-  // should it fail; returns its conjugate-gradient iterations.
-  int update_joint_multipliers(const Poses& poses);
+  // The multipliers' Newton step (solver/constraint_space.hpp); false: its conjugate gradients
+  // failed and the classic update was made instead.
+  bool update_joint_multipliers(const Poses& poses, StepReport& report);
+  void classic_multiplier_update(const Poses& poses);  // λ <- λ + k c (½ k c: trapezoidal)
+  // What a round needs to take a multiplier step back.
+  struct MultiplierRestore {
+    std::vector<JointConstraintTerm> joints;
+    std::vector<JointLimitTerm> limits;
+    Poses poses;
+    bool newton_step = false;  // the last update was the Newton step
+  };
   void update_velocities(const StageState& stage, const Poses& end);
 
   World world_;

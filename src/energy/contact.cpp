@@ -149,14 +149,26 @@ TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) c
   return out;  // kWorld slots stay zero: neither the distance nor the mollifier moves them
 }
 
-namespace {
-
-// Tangential slip u of the material contact points during the step.
-Eigen::Vector2d slip(const FrictionTerm& c, const Poses& poses) {
-  const Eigen::Vector3d separation =
-      attachment_position(poses, c.a) - attachment_position(poses, c.b);
-  return c.tangent.transpose() * (separation - c.start_separation);
+Eigen::Vector2d FrictionTerm::slip(const Poses& poses) const {
+  const Eigen::Vector3d separation = attachment_position(poses, a) - attachment_position(poses, b);
+  return tangent.transpose() * (separation - start_separation);
 }
+
+Eigen::Matrix<double, 2, 12> FrictionTerm::slip_jacobian(const Poses& poses) const {
+  Eigen::Matrix<double, 2, 12> J = Eigen::Matrix<double, 2, 12>::Zero();
+  const std::array<const PointAttachment*, 2> sides{&a, &b};
+  for (int side = 0; side < 2; ++side) {
+    const PointAttachment& attachment = *sides[static_cast<size_t>(side)];
+    if (attachment.body == kWorld) continue;
+    const double sign = side == 0 ? 1.0 : -1.0;  // u grows with p_a - p_b
+    J.middleCols<6>(6 * side) =
+        sign * tangent.transpose() *
+        point_kinematics(poses[static_cast<size_t>(attachment.body)], attachment.point).jacobian;
+  }
+  return J;
+}
+
+namespace {
 
 // f0 of IPC eq. 16, with f0(0) = ε/3 so that f0 is C¹ at y = ε (f0(ε) = ε).
 double friction_potential(double y, double eps) {
@@ -167,18 +179,18 @@ double friction_potential(double y, double eps) {
 }  // namespace
 
 double FrictionTerm::value(const Poses& poses) const {
-  if (coefficient <= 0.0 || normal_force <= 0.0) return 0.0;
-  return coefficient * normal_force * friction_potential(slip(*this, poses).norm(), slip_distance);
+  if (!active()) return 0.0;
+  return bound() * friction_potential(slip(poses).norm(), slip_distance);
 }
 
 TermDerivatives FrictionTerm::derivatives(const Poses& poses, HessianKind kind) const {
-  if (coefficient <= 0.0 || normal_force <= 0.0) return {};
+  if (!active()) return {};
   // D(u) = μλ f0(|u|), u = Tᵀ(s - s_t). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
   // f1/y = 2/ε - y/ε², and ∇²_u D = μλ [(f1/y) I - (y/ε²) û ûᵀ] (eigenvalues 2/ε - 2y/ε² and
   // 2/ε - y/ε², both >= 0); for y >= ε, ∇_u D = μλ û and ∇²_u D = μλ/y (I - û ûᵀ). Convex in u.
-  const Eigen::Vector2d u = slip(*this, poses);
+  const Eigen::Vector2d u = slip(poses);
   const double y = u.norm();
-  const double scale = coefficient * normal_force;
+  const double scale = bound();
   Eigen::Vector2d g_u;
   Eigen::Matrix2d H_u;
   if (y < slip_distance) {

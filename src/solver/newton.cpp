@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "tumble/so3.hpp"
+#include "tumble/solver/friction_kinks.hpp"
 
 namespace tumble {
 
@@ -46,19 +47,14 @@ double rotation_bound_step(const Eigen::Vector3d& w, const Eigen::Vector3d& d, d
 
 }  // namespace
 
-void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind,
-              NewtonSystem& system) {
+void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system,
+              const std::vector<char>* skip_friction) {
   system.clear();
-  terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); });
+  terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); },
+                 skip_friction);
 }
 
 namespace {
-
-void assemble_all(const EnergyTerms& terms, const ConfigurationTerms* configuration_terms,
-                  const Poses& poses, HessianKind kind, NewtonSystem& system) {
-  assemble(terms, poses, kind, system);
-  if (configuration_terms != nullptr) configuration_terms->add_derivatives(poses, kind, system);
-}
 
 // OpenBLAS "factorises" a matrix holding NaN: check before factorising.
 bool finite_system(const NewtonSystem& system) {
@@ -67,6 +63,8 @@ bool finite_system(const NewtonSystem& system) {
     if (!std::isfinite(v)) return false;
   return true;
 }
+
+enum class Factorization { exact, projected, shifted, failed, invalid };
 
 }  // namespace
 
@@ -85,55 +83,103 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   };
   double energy = energy_at(poses);
   std::vector<double> factors;
+  FrictionKinks kinks;
+  kinks.begin(terms.friction);
+
+  // Assembles the system at `poses` without the friction contacts that the prox step treats,
+  // and factorises it. The exact Hessian first: where it is positive definite (always near a
+  // minimum, since the inertia blocks are) Newton converges quadratically. Where the Cholesky
+  // factorisation reports it indefinite, the per-term PSD-projected Hessian replaces it; should
+  // rounding make even that fail, a growing diagonal shift (relative to the largest diagonal
+  // entry) turns the step towards gradient descent.
+  double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
+  auto assemble_and_factorize = [&]() {
+    auto assemble_here = [&](HessianKind kind) {
+      const auto start = Clock::now();
+      assemble(terms, poses, kind, system, &kinks.handled());
+      if (configuration_terms != nullptr) configuration_terms->add_derivatives(poses, kind, system);
+      result.timings.assembly += seconds_since(start);
+    };
+    shift = 0.0;
+    assemble_here(HessianKind::exact);
+    if (!finite_system(system)) return Factorization::invalid;
+    auto start = Clock::now();
+    const bool factorized = solver.factorize(system.hessian_values());
+    result.timings.factorization += seconds_since(start);
+    if (factorized) return Factorization::exact;
+    ++result.projected_iterations;
+    assemble_here(HessianKind::projected);
+    start = Clock::now();
+    // At most 12 decades of shift; a matrix that still does not factorise holds NaN or Inf
+    // (e.g. a contact at zero gap), and the solve ends as not converged.
+    for (int attempt = 0; !solver.factorize(system.hessian_values(), shift); ++attempt) {
+      if (attempt == 12) {
+        result.timings.factorization += seconds_since(start);
+        return Factorization::failed;
+      }
+      double max_diagonal = 0.0;
+      const SparsePattern& p = system.pattern();
+      for (int c = 0; c < p.size; ++c)
+        max_diagonal = std::max(
+            max_diagonal,
+            system.hessian_values()[static_cast<size_t>(p.column_starts[static_cast<size_t>(c)])]);
+      shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
+    }
+    result.timings.factorization += seconds_since(start);
+    return shift > 0.0 ? Factorization::shifted : Factorization::projected;
+  };
+  auto newton_direction = [&]() {
+    const auto start = Clock::now();
+    Eigen::VectorXd d = solver.solve(-system.gradient());
+    result.timings.solve += seconds_since(start);
+    return d;
+  };
 
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
     if (configuration_terms != nullptr) configuration_terms->update(poses, system);
     solver.set_pattern(system.pattern());
-    // The exact Hessian first: where it is positive definite (always near a minimum, since the
-    // inertia blocks are) Newton converges quadratically. Where the Cholesky factorisation
-    // reports it indefinite, the per-term PSD-projected Hessian replaces it; should rounding make
-    // even that fail, a growing diagonal shift (relative to the largest diagonal entry) turns the
-    // step towards gradient descent.
-    auto start = Clock::now();
-    assemble_all(terms, configuration_terms, poses, HessianKind::exact, system);
-    result.gradient_norm = system.gradient().norm();
-    result.timings.assembly += seconds_since(start);
-    if (!finite_system(system)) {
+    kinks.observe(terms.friction, poses);
+    Factorization status = assemble_and_factorize();
+    if (status == Factorization::invalid) {
       result.invalid = true;
       return result;
     }
-
-    start = Clock::now();
-    double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
-    bool factorized = solver.factorize(system.hessian_values());
-    result.timings.factorization += seconds_since(start);
-    if (!factorized) {
-      ++result.projected_iterations;
-      start = Clock::now();
-      assemble_all(terms, configuration_terms, poses, HessianKind::projected, system);
-      result.timings.assembly += seconds_since(start);
-      start = Clock::now();
-      // At most 12 decades of shift; a matrix that still does not factorise holds NaN or Inf
-      // (e.g. a contact at zero gap), and the solve ends as not converged.
-      for (int attempt = 0; !solver.factorize(system.hessian_values(), shift); ++attempt) {
-        if (attempt == 12) {
-          result.timings.factorization += seconds_since(start);
-          return result;
-        }
-        double max_diagonal = 0.0;
-        const SparsePattern& p = system.pattern();
-        for (int c = 0; c < p.size; ++c)
-          max_diagonal = std::max(max_diagonal, system.hessian_values()[static_cast<size_t>(
-                                                    p.column_starts[static_cast<size_t>(c)])]);
-        shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
+    if (status == Factorization::failed) return result;
+    Eigen::VectorXd d = newton_direction();
+    // A contact that this direction would carry through zero slip is taken out of the system
+    // and into the prox step (solver/friction_kinks.hpp).
+    if (kinks.flag_reversals(terms.friction, poses, system, d)) {
+      status = assemble_and_factorize();
+      if (status == Factorization::invalid) {
+        result.invalid = true;
+        return result;
       }
-      result.timings.factorization += seconds_since(start);
+      if (status == Factorization::failed) return result;
+      d = newton_direction();
     }
     ++result.iterations;
-
-    start = Clock::now();
-    const Eigen::VectorXd d = solver.solve(-system.gradient());
-    result.timings.solve += seconds_since(start);
+    Eigen::VectorXd gradient = system.gradient();
+    if (kinks.any_handled()) {
+      const auto start = Clock::now();
+      kinks.prox_step(terms.friction, poses, system, solver, d, gradient);
+      result.timings.solve += seconds_since(start);
+      ++result.prox_iterations;
+      // Rounding or an inexact dual can leave the prox step uphill; then the Newton step of the
+      // whole system (always a descent direction) is taken instead.
+      if (gradient.dot(d) >= 0.0) {
+        kinks.release();
+        status = assemble_and_factorize();
+        if (status == Factorization::invalid) {
+          result.invalid = true;
+          return result;
+        }
+        if (status == Factorization::failed) return result;
+        d = newton_direction();
+        gradient = system.gradient();
+        ++result.prox_fallbacks;
+      }
+    }
+    result.gradient_norm = gradient.norm();
 
     double step_size = 0.0;
     for (int b = 0; b < system.blocks(); ++b)
@@ -143,7 +189,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
 
     // Backtracking (Armijo) on the true energy. Near the solution the energy decrease is at the
     // level of rounding in E itself, so increases within a few ulps of |E| are accepted.
-    start = Clock::now();
+    auto start = Clock::now();
     double alpha = 1.0;
     if (fixed_reference) {
       for (size_t b = 0; b < poses.size(); ++b) {
@@ -171,7 +217,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     }
     // A descent direction: H is block diagonal across bodies that no term couples, and blocks
     // are scaled alike within each coupled group (see ConfigurationTerms::step_bounds).
-    const double slope = system.gradient().dot(direction);  // < 0 for a descent direction
+    const double slope = gradient.dot(direction);  // < 0 for a descent direction
     const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
     double trial_energy = 0.0;
     int halvings = 0;

@@ -81,6 +81,18 @@ struct FrictionTerm {
   double normal_force = 0.0;                                   // λ, lagged
   double slip_distance = 1e-7;                                 // ε = ε_v h, m
 
+  // Whether the term acts at all (a frictionless pair or a pair without a normal force does
+  // not).
+  bool active() const { return coefficient > 0.0 && normal_force > 0.0; }
+  // The largest friction force μλ, N.
+  double bound() const { return coefficient * normal_force; }
+  // Tangential slip u of the material contact points during the step, m.
+  Eigen::Vector2d slip(const Poses& poses) const;
+  // du/dq over the 6 DOFs of each of the two bodies (columns 0-5: a.body, 6-11: b.body; a
+  // kWorld side has zero columns).
+  Eigen::Matrix<double, 2, 12> slip_jacobian(const Poses& poses) const;
+  std::array<int, 2> bodies() const { return {a.body, b.body}; }
+
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
 };

@@ -24,13 +24,16 @@ struct EnergyTerms {
   std::vector<JointMotorTerm> joint_motors;
   std::vector<JointSpringTerm> joint_springs;  // PD drives and joint damping
 
+  // skip_friction (one entry per friction term, or null): friction terms left out, those that
+  // Newton's prox step treats itself (solver/friction_kinks.hpp).
   template <class Visitor>
-  void for_each(Visitor&& visit) const {
+  void for_each(Visitor&& visit, const std::vector<char>* skip_friction = nullptr) const {
     for (const InertiaTerm& term : inertia) visit(term);
     for (const GravityTerm& term : gravity) visit(term);
     for (const ForceTerm& term : forces) visit(term);
     for (const SpringTerm& term : springs) visit(term);
-    for (const FrictionTerm& term : friction) visit(term);
+    for (size_t i = 0; i < friction.size(); ++i)
+      if (skip_friction == nullptr || (*skip_friction)[i] == 0) visit(friction[i]);
     for (const JointConstraintTerm& term : joints) visit(term);
     for (const JointLimitTerm& term : joint_limits) visit(term);
     for (const JointMotorTerm& term : joint_motors) visit(term);

@@ -51,6 +51,10 @@ struct NewtonResult {
   int line_search_steps = 0;       // backtracking halvings over all iterations
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
+  int prox_iterations = 0;         // iterations with friction contacts at their kink
+                                   // (solver/friction_kinks.hpp)
+  int prox_fallbacks = 0;          // of those, iterations whose prox step was not a descent
+                                   // direction (the plain Newton step was taken)
   bool invalid = false;            // a non-finite gradient or Hessian stopped the solve
   double gradient_norm = 0.0;      // |g| at the last assembled configuration
   std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)
@@ -88,7 +92,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
                       NewtonSystem& system, CholmodSolver& solver,
                       ConfigurationTerms* configuration_terms = nullptr);
 
-// Assembles the gradient and Hessian of `terms` at `poses` into `system`.
-void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system);
+// Assembles the gradient and Hessian of `terms` at `poses` into `system` (without the friction
+// terms whose skip_friction entry is set, if given).
+void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system,
+              const std::vector<char>* skip_friction = nullptr);
 
 }  // namespace tumble

@@ -91,16 +91,15 @@ int run(const RunOptions& options) {
       writer.write_step(simulation, report, step % output_every == 0 || step == steps || stopping);
       if (!report.newton.converged) {
         ++totals.nonconverged_steps;
-        std::fprintf(stderr,
-                     "tumble: step %ld (t = %.6g s) did not converge: %d Newton iterations, "
-                     "|gradient| = %.3g, last scaled step %.3g\n",
-                     step, simulation.world().time, report.newton.iterations,
-                     report.newton.gradient_norm,
-                     report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back());
+        const std::string reason = simulation.failure_message(report);
+        if (totals.failures.size() < tumble::RunTotals::kListedFailures)
+          totals.failures.push_back({step, simulation.world().time, reason});
+        std::fprintf(stderr, "tumble: step %ld (t = %.6g s) did not converge: %s\n", step,
+                     simulation.world().time, reason.c_str());
         if (on_failure == tumble::FailurePolicy::stop) {
           totals.wall_seconds = wall();
           writer.write_summary("failed", totals, simulation.symbolic_analyses(),
-                               "step " + std::to_string(step) + " did not converge");
+                               "step " + std::to_string(step) + " did not converge: " + reason);
           return kExitNotConverged;
         }
       }

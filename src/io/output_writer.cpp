@@ -112,6 +112,10 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"friction_lag_capped_steps", totals.friction_lag_capped_steps},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds}};
+  nlohmann::json failures = nlohmann::json::array();
+  for (const FailedStep& f : totals.failures)
+    failures.push_back({{"step", f.step}, {"time", f.time}, {"reason", f.reason}});
+  summary["failures"] = failures;
   const std::filesystem::path target = directory_ / "run.json";
   const std::filesystem::path temporary = directory_ / "run.json.tmp";
   {

@@ -1,5 +1,7 @@
 #include "tumble/sim/simulation.hpp"
 
+#include <cstdio>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -92,13 +94,18 @@ StepReport Simulation::step() {
       }
       continue;
     }
-    if (!report.newton.converged) break;
+    if (!report.newton.converged) {
+      report.failure = StepFailure::newton;
+      break;
+    }
     const double error = joint_error(poses);
     restore = {world_.terms.joints, world_.terms.joint_limits, poses, false};
     restore.newton_step = update_joint_multipliers(poses, report);
     if (error <= joint_tolerance() && (!recompute_stage || report.joint_iterations > 1)) break;
     if (report.joint_iterations == kMaxJointIterations) {
       report.newton.converged = false;
+      report.failure = StepFailure::joint_rounds;
+      report.joint_error = error;
       break;
     }
     if (recompute_stage) {
@@ -106,7 +113,10 @@ StepReport Simulation::step() {
       predict(stage);
     }
   }
-  if (!stage.exact) report.newton.converged = false;  // trapezoidal: see explicit_half_step
+  if (!stage.exact) {  // trapezoidal: see explicit_half_step
+    report.newton.converged = false;
+    if (report.failure == StepFailure::none) report.failure = StepFailure::explicit_half_step;
+  }
   // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
   // by construction (the line search rejects an infinite energy); should one still not be, the
   // step ends where it began, as not converged.
@@ -114,6 +124,7 @@ StepReport Simulation::step() {
     poses = start;
     report.newton.converged = false;
     report.invalid_state = true;
+    report.failure = StepFailure::invalid_state;
   }
   update_velocities(stage, poses);
   report.collision_seconds = contacts_->collision_seconds();
@@ -138,6 +149,7 @@ void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& repor
     const NewtonResult solve =
         minimize(world_.terms, world_.settings.newton, poses, system_, solver_, contacts_.get());
     total.converged = solve.converged;
+    total.stop = solve.stop;
     total.invalid = total.invalid || solve.invalid;
     total.iterations += solve.iterations;
     total.projected_iterations += solve.projected_iterations;
@@ -387,6 +399,57 @@ EnergyReport Simulation::energies() const {
   e.min_gap = collision_.min_distance(poses, std::max(10.0 * world_.contact.activation_distance,
                                                       world_.settings.newton.length_scale));
   return e;
+}
+
+std::string Simulation::failure_message(const StepReport& report) const {
+  const IntegrationSettings& settings = world_.settings;
+  char text[512];
+  const double last_step = report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back();
+  switch (report.failure) {
+    case StepFailure::none:
+      return "";
+    case StepFailure::joint_rounds:
+      std::snprintf(text, sizeof text,
+                    "the joint error %.3g stayed above its tolerance %.3g after %d multiplier "
+                    "rounds; try a smaller time_step",
+                    report.joint_error, joint_tolerance(), report.joint_iterations);
+      return text;
+    case StepFailure::explicit_half_step:
+      return "the trapezoidal rule's explicit half step has no solution (a large torque impulse "
+             "for this time_step); try a smaller time_step or integrator \"implicit_euler\"";
+    case StepFailure::invalid_state:
+      return "the step ended in an invalid state (a non-positive gap or a non-finite value) and "
+             "was undone; try a smaller time_step";
+    case StepFailure::newton:
+      break;
+  }
+  switch (report.newton.stop) {
+    case NewtonStop::iteration_limit:
+      std::snprintf(text, sizeof text,
+                    "a Newton solve reached solver.max_iterations = %d with its last scaled step "
+                    "%.3g above solver.tolerance = %.3g (|gradient| %.3g); try a smaller time_step "
+                    "or a larger solver.max_iterations",
+                    settings.newton.max_iterations, last_step, settings.newton.tolerance,
+                    report.newton.gradient_norm);
+      return text;
+    case NewtonStop::no_descent:
+      std::snprintf(text, sizeof text,
+                    "the line search found no decrease along the Newton direction (last scaled "
+                    "step %.3g, |gradient| %.3g); try a smaller time_step",
+                    last_step, report.newton.gradient_norm);
+      return text;
+    case NewtonStop::at_separation_floor:
+      return "every moving body was already at its time-of-impact floor, so no step was possible; "
+             "try a smaller time_step";
+    case NewtonStop::not_factorizable:
+      return "the Newton matrix did not factorise even after projection and a diagonal shift; "
+             "check for bodies with a tiny mass or inertia, or try a smaller time_step";
+    case NewtonStop::invalid_system:
+      return "the Newton system held a NaN or Inf; try a smaller time_step";
+    case NewtonStop::converged:
+      break;
+  }
+  return "a Newton solve did not converge";
 }
 
 }  // namespace tumble

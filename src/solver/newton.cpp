@@ -74,6 +74,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   NewtonResult result;
   if (system.blocks() == 0) {
     result.converged = true;
+    result.stop = NewtonStop::converged;
     return result;
   }
   const bool fixed_reference = settings.parametrization == Parametrization::fixed_reference;
@@ -135,26 +136,32 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     return d;
   };
 
+  // A system that gives no direction ends the solve.
+  auto cannot_continue = [&](Factorization status) {
+    if (status == Factorization::invalid) {
+      result.invalid = true;
+      result.stop = NewtonStop::invalid_system;
+      return true;
+    }
+    if (status == Factorization::failed) {
+      result.stop = NewtonStop::not_factorizable;
+      return true;
+    }
+    return false;
+  };
+
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
     if (configuration_terms != nullptr) configuration_terms->update(poses, system);
     solver.set_pattern(system.pattern());
     kinks.observe(terms.friction, poses);
     Factorization status = assemble_and_factorize();
-    if (status == Factorization::invalid) {
-      result.invalid = true;
-      return result;
-    }
-    if (status == Factorization::failed) return result;
+    if (cannot_continue(status)) return result;
     Eigen::VectorXd d = newton_direction();
     // A contact that this direction would carry through zero slip is taken out of the system
     // and into the prox step (solver/friction_kinks.hpp).
     if (kinks.flag_reversals(terms.friction, poses, system, d)) {
       status = assemble_and_factorize();
-      if (status == Factorization::invalid) {
-        result.invalid = true;
-        return result;
-      }
-      if (status == Factorization::failed) return result;
+      if (cannot_continue(status)) return result;
       d = newton_direction();
     }
     ++result.iterations;
@@ -169,11 +176,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       if (gradient.dot(d) >= 0.0) {
         kinks.release();
         status = assemble_and_factorize();
-        if (status == Factorization::invalid) {
-          result.invalid = true;
-          return result;
-        }
-        if (status == Factorization::failed) return result;
+        if (cannot_continue(status)) return result;
         d = newton_direction();
         gradient = system.gradient();
         ++result.prox_fallbacks;
@@ -209,8 +212,10 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       factors.assign(static_cast<size_t>(system.blocks()), 1.0);
       configuration_terms->step_bounds(poses, trial, factors);
       start += Clock::now() - bound_start;
-      if (*std::max_element(factors.begin(), factors.end()) <= 0.0)
-        return result;  // already at the separation floor: no progress possible
+      if (*std::max_element(factors.begin(), factors.end()) <= 0.0) {
+        result.stop = NewtonStop::at_separation_floor;  // no progress possible
+        return result;
+      }
       if (*std::min_element(factors.begin(), factors.end()) < 1.0) ++result.step_bound_cuts;
       for (int b = 0; b < system.blocks(); ++b)
         direction.segment<6>(6 * b) *= factors[static_cast<size_t>(b)];
@@ -249,10 +254,15 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     // so it never counts as converged.
     if (step_size <= settings.tolerance && shift == 0.0) {
       result.converged = true;
+      result.stop = NewtonStop::converged;
       return result;
     }
-    if (!accepted) return result;  // no descent possible along the Newton direction
+    if (!accepted) {
+      result.stop = NewtonStop::no_descent;  // along the Newton direction
+      return result;
+    }
   }
+  result.stop = NewtonStop::iteration_limit;
   return result;
 }
 

@@ -645,16 +645,51 @@ TEST_F(Cli, OnFailureStopExitsThreeAfterTheFailedStep) {
   const fs::path out = work_ / "out";
   const Result r = cli({"run", scene("nonconvergent.json"), "-o", out.string()});
   EXPECT_EQ(r.exit_code, 3) << r.err;
-  EXPECT_NE(r.err.find("step 1 (t = 0.01 s) did not converge"), std::string::npos) << r.err;
+  // The message names the limit, its figure against the bound and a hint.
+  EXPECT_NE(r.err.find("step 1 (t = 0.01 s) did not converge: a Newton solve reached "
+                       "solver.max_iterations = 1 with its last scaled step"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("above solver.tolerance = 1e-14"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("try a smaller time_step or a larger solver.max_iterations"),
+            std::string::npos)
+      << r.err;
   expect_well_formed_output(out);
   // Rows up to the step that failed: the initial state and step 1.
   EXPECT_EQ(steps_of(read_csv(out / "trajectory.csv")), (std::vector<long>{0, 1}));
   EXPECT_EQ(steps_of(read_csv(out / "energy.csv")), (std::vector<long>{0, 1}));
   const json run = read_json(out / "run.json");
   EXPECT_EQ(run["status"], "failed");
-  EXPECT_EQ(run["message"], "step 1 did not converge");
+  const std::string message = run["message"];
+  EXPECT_EQ(
+      message.rfind("step 1 did not converge: a Newton solve reached solver.max_iterations", 0), 0u)
+      << message;
   EXPECT_EQ(run["totals"]["steps"], 1);
   EXPECT_EQ(run["totals"]["nonconverged_steps"], 1);
+  ASSERT_EQ(run["failures"].size(), 1u);
+  EXPECT_EQ(run["failures"][0]["step"], 1);
+  EXPECT_DOUBLE_EQ(run["failures"][0]["time"].get<double>(), 0.01);
+  EXPECT_NE(run["failures"][0]["reason"].get<std::string>().find("solver.max_iterations = 1"),
+            std::string::npos);
+}
+
+// The shipped pendulum under the trapezoidal rule at h = 0.02 s: at step 16 the explicit half
+// step has no solution, and the message says so (it used to report "35 Newton iterations,
+// |gradient| = 3.48e-09", which looks converged).
+TEST_F(Cli, FailureMessageNamesTheExplicitHalfStep) {
+  const fs::path out = work_ / "out";
+  const Result r = cli({"run", (fs::path(TUMBLE_SCENES_DIR) / "pendulum.json").string(), "-o",
+                        out.string(), "--set", "integrator=trapezoidal", "--dt", "0.02"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("did not converge: the trapezoidal rule's explicit half step has no "
+                       "solution"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("integrator \"implicit_euler\""), std::string::npos) << r.err;
+  const json run = read_json(out / "run.json");
+  ASSERT_EQ(run["failures"].size(), 1u);
+  EXPECT_NE(run["failures"][0]["reason"].get<std::string>().find("explicit half step"),
+            std::string::npos);
 }
 
 TEST_F(Cli, OnFailureContinueFinishesAndCountsTheFailures) {
@@ -671,6 +706,8 @@ TEST_F(Cli, OnFailureContinueFinishesAndCountsTheFailures) {
   EXPECT_EQ(run["settings"]["solver"]["on_failure"], "continue");
   EXPECT_EQ(run["totals"]["steps"], 5);
   EXPECT_GT(run["totals"]["nonconverged_steps"].get<long>(), 0);
+  // Every failed step is listed with its reason (fewer than the 100 listed at most).
+  EXPECT_EQ(run["failures"].size(), run["totals"]["nonconverged_steps"].get<size_t>());
 }
 
 }  // namespace

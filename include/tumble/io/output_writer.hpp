@@ -15,19 +15,30 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
 
 namespace tumble {
 
+// A step that did not converge, as run.json lists it.
+struct FailedStep {
+  long step = 0;
+  double time = 0.0;   // s, at the end of the step
+  std::string reason;  // failure_message (sim/simulation.hpp)
+};
+
 struct RunTotals {
+  // run.json lists the first this many failed steps (a long "continue" run keeps its size).
+  static constexpr size_t kListedFailures = 100;
   long steps = 0;
   long newton_iterations = 0;
   long line_search_steps = 0;
   long nonconverged_steps = 0;
   long friction_lag_capped_steps = 0;  // steps whose friction lag hit contact.max_solves
   double wall_seconds = 0.0;
+  std::vector<FailedStep> failures;  // the first kListedFailures
 };
 
 class OutputWriter {

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include <memory>
+#include <string>
 
 #include "tumble/sim/contact_stage.hpp"
 #include "tumble/sim/integrator.hpp"
@@ -19,9 +20,20 @@
 
 namespace tumble {
 
+// Why a step did not converge (none when it did), in the order the step meets them.
+enum class StepFailure {
+  none,
+  newton,              // a Newton solve ended unconverged: newton.stop says how
+  joint_rounds,        // the joint error stayed above its tolerance for 20 multiplier rounds
+  explicit_half_step,  // trapezoidal: the explicit half step has no exact solution
+  invalid_state,       // the step ended non-finite or touching and was undone
+};
+
 struct StepReport {
   NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
-  int solves = 0;       // Newton solves in the step (friction updates and joint multiplier rounds)
+  StepFailure failure = StepFailure::none;
+  double joint_error = 0.0;  // joint_rounds: the error after the last round (joint_error's units)
+  int solves = 0;  // Newton solves in the step (friction updates and joint multiplier rounds)
   bool invalid_state = false;  // the solve ended in an invalid state; the step was undone
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
@@ -60,6 +72,9 @@ class Simulation {
   Simulation& operator=(const Simulation&) = delete;
 
   StepReport step();
+  // One line for a user: which limit a step that did not converge hit, its figure against the
+  // bound, and what to try (empty for a converged step).
+  std::string failure_message(const StepReport& report) const;
   const World& world() const { return world_; }
   const ContactStage& contacts() const { return *contacts_; }
   EnergyReport energies() const;

@@ -44,8 +44,19 @@ struct NewtonTimings {
   double line_search = 0.0;
 };
 
+// Why a Newton solve ended.
+enum class NewtonStop {
+  converged,            // the step fell below the tolerance
+  iteration_limit,      // max_iterations reached
+  no_descent,           // the line search found no decrease along the Newton direction
+  at_separation_floor,  // every body already at the time-of-impact floor: no step possible
+  not_factorizable,     // even the projected, shifted Hessian did not factorise
+  invalid_system,       // a NaN or Inf in the gradient or Hessian
+};
+
 struct NewtonResult {
   bool converged = false;
+  NewtonStop stop = NewtonStop::iteration_limit;
   int iterations = 0;              // Newton iterations (linear solves)
   int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
   int line_search_steps = 0;       // backtracking halvings over all iterations

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -36,10 +37,67 @@ struct RunOptions {
   tumble::SceneOverrides overrides;
 };
 
+const char* joint_type_name(tumble::JointType type) {
+  switch (type) {
+    case tumble::JointType::ball:
+      return "ball";
+    case tumble::JointType::hinge:
+      return "hinge";
+    case tumble::JointType::slider:
+      return "slider";
+    case tumble::JointType::fixed:
+      return "fixed";
+  }
+  return "?";
+}
+
+// The joints (type, bodies, anchor and axis in the world at the initial state), the ground and
+// the smallest initial gap.
+void print_joints_ground_and_gap(const tumble::Scene& scene) {
+  const tumble::World& world = scene.world;
+  auto body_name = [&](int body) {
+    return body == tumble::kWorld ? std::string("world")
+                                  : world.bodies[static_cast<size_t>(body)].name;
+  };
+  const tumble::Poses poses = tumble::current_poses(world);
+  for (const tumble::JointConstraintTerm& joint : world.terms.joints) {
+    const tumble::JointAnchor& a = joint.a;
+    Eigen::Vector3d anchor = a.point;
+    Eigen::Vector3d axis = a.frame.col(2);
+    if (a.body != tumble::kWorld) {
+      const tumble::BodyPose& pose = poses[static_cast<size_t>(a.body)];
+      anchor = pose.x + pose.rotation() * a.point;
+      axis = pose.rotation() * a.frame.col(2);
+    }
+    std::printf("  joint %-6s %s - %s  anchor (%.6g, %.6g, %.6g) m", joint_type_name(joint.type),
+                body_name(a.body).c_str(), body_name(joint.b.body).c_str(), anchor.x(), anchor.y(),
+                anchor.z());
+    if (joint.type == tumble::JointType::hinge || joint.type == tumble::JointType::slider)
+      std::printf("  axis (%.6g, %.6g, %.6g)", axis.x(), axis.y(), axis.z());
+    std::printf("\n");
+  }
+  if (world.ground)
+    std::printf("  ground: height %.6g m, normal (%.6g, %.6g, %.6g), friction %.6g\n",
+                world.ground->height, world.ground->normal.x(), world.ground->normal.y(),
+                world.ground->normal.z(), world.ground_friction);
+  else
+    std::printf("  ground: none\n");
+  tumble::World copy = world;
+  const tumble::Simulation simulation(std::move(copy));
+  const double gap = simulation.energies().min_gap;
+  if (std::isfinite(gap))
+    std::printf("  smallest initial gap: %.6g m (contact.activation_distance %.6g m)\n", gap,
+                world.contact.activation_distance);
+  else
+    std::printf("  smallest initial gap: none within contact.activation_distance (%.6g m)\n",
+                world.contact.activation_distance);
+}
+
 void print_body_table(const tumble::Scene& scene) {
-  std::printf("%s: %zu bodies, %zu springs, %zu forces; h = %g s, %ld steps\n", scene.path.c_str(),
-              scene.world.bodies.size(), scene.world.terms.springs.size(),
-              scene.world.terms.forces.size(), scene.world.settings.time_step, scene.steps);
+  std::printf("%s: %zu bodies, %zu joints, %zu springs, %zu forces; h = %g s, %ld steps\n",
+              scene.path.c_str(), scene.world.bodies.size(), scene.world.terms.joints.size(),
+              scene.world.terms.springs.size(), scene.world.terms.forces.size(),
+              scene.world.settings.time_step, scene.steps);
   if (!scene.description.empty()) std::printf("  %s\n", scene.description.c_str());
   for (const tumble::RigidBody& body : scene.world.bodies) {
     const Eigen::Vector3d& c = body.center_of_mass;
@@ -50,6 +108,7 @@ void print_body_table(const tumble::Scene& scene) {
         body.name.c_str(), body.fixed ? "fixed" : "free", body.mass, c.x(), c.y(), c.z(), I(0, 0),
         I(0, 1), I(0, 2), I(1, 0), I(1, 1), I(1, 2), I(2, 0), I(2, 1), I(2, 2));
   }
+  print_joints_ground_and_gap(scene);
 }
 
 int run(const RunOptions& options) {

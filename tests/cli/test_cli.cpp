@@ -563,7 +563,8 @@ TEST_F(Cli, CheckPrintsEveryBodyWithItsMass) {
   EXPECT_EQ(r.err, "");
   const std::vector<std::string> lines = split_lines(r.out);
   ASSERT_FALSE(lines.empty());
-  EXPECT_NE(lines[0].find("3 bodies, 1 springs, 1 forces"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("3 bodies, 0 joints, 1 springs, 1 forces"), std::string::npos)
+      << lines[0];
   EXPECT_NE(lines[0].find("10 steps"), std::string::npos) << lines[0];
   const std::vector<std::pair<std::string, std::string>> expected = {
       {"ground", "fixed  mass 400 kg"},
@@ -584,6 +585,36 @@ TEST_F(Cli, CheckPrintsEveryBodyWithItsMass) {
   EXPECT_EQ(mesh.exit_code, 0) << mesh.err;
   EXPECT_NE(mesh.out.find("com (1, 2, 3) m"), std::string::npos) << mesh.out;
   EXPECT_TRUE(work_is_empty());  // check writes nothing
+}
+
+// check lists the joints (type, bodies, anchor and axis in the world at the start), the ground
+// and the smallest initial gap: the figures are the scene files' own (the double pendulum's
+// pivot at the origin and its 0.5 m link; the door's world anchor point_a = (0, 0, 1) and the
+// default z axis; the 0.2 m box at z = 0.1002 above the ground at 0).
+TEST_F(Cli, CheckListsJointsGroundAndTheSmallestGap) {
+  const fs::path scenes(TUMBLE_SCENES_DIR);
+  const Result pendulum = cli({"check", (scenes / "double_pendulum.json").string()});
+  EXPECT_EQ(pendulum.exit_code, 0) << pendulum.err;
+  EXPECT_NE(pendulum.out.find("2 bodies, 2 joints"), std::string::npos) << pendulum.out;
+  EXPECT_NE(pendulum.out.find("  joint ball   upper - world  anchor (0, 0, 0) m\n"),
+            std::string::npos)
+      << pendulum.out;
+  EXPECT_NE(pendulum.out.find("  joint ball   lower - upper  anchor (0.5, 0, 0) m\n"),
+            std::string::npos)
+      << pendulum.out;
+  EXPECT_NE(pendulum.out.find("  ground: none\n"), std::string::npos) << pendulum.out;
+  EXPECT_NE(pendulum.out.find("smallest initial gap: none within"), std::string::npos)
+      << pendulum.out;
+  const Result door = cli({"check", (scenes / "door_limit.json").string()});
+  EXPECT_NE(door.out.find("  joint hinge  world - door  anchor (0, 0, 1) m  axis (0, 0, 1)\n"),
+            std::string::npos)
+      << door.out;
+  const Result box = cli({"check", (scenes / "box_on_ground.json").string()});
+  EXPECT_NE(box.out.find("  ground: height 0 m, normal (0, 0, 1), friction 0.5\n"),
+            std::string::npos)
+      << box.out;
+  EXPECT_NE(box.out.find("  smallest initial gap: 0.0002 m"), std::string::npos) << box.out;
+  EXPECT_TRUE(work_is_empty());
 }
 
 // ---- signals ----------------------------------------------------------------------------------

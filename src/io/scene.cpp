@@ -522,7 +522,7 @@ int read_joint_body(const Reader& reader, json& node, const std::string& key,
 // motor, drive and damping (stiffness and motor smoothing are set by Simulation).
 void read_joint(const Reader& reader, json& node, const std::string& path, World& world) {
   reader.check_keys(node, path,
-                    {"type", "body_a", "point_a", "frame_a", "body_b", "point_b", "frame_b",
+                    {"type", "body_a", "point_a", "frame_a", "axis", "body_b", "point_b", "frame_b",
                      "limit", "motor", "drive", "damping"});
   if (!node.contains("type"))
     reader.fail(child_path(path, "type"), "missing (expected the joint type)");
@@ -542,9 +542,21 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     reader.fail(path, "expected at least one non-fixed body");
   const Eigen::Vector3d point_a = reader.vector3(
       with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
-  const Eigen::Matrix3d frame_a = read_orientation(
+  const bool has_frame_a = node.contains("frame_a");  // with_default below inserts it
+  Eigen::Matrix3d frame_a = read_orientation(
       reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
       child_path(path, "frame_a"));
+  // `axis`: the joint axis A_z in side a's frame, shorthand for the frame_a of the smallest
+  // rotation taking z to it.
+  if (node.contains("axis")) {
+    const std::string axis_path = child_path(path, "axis");
+    if (type != JointType::hinge && type != JointType::slider)
+      reader.fail(axis_path, "only a hinge or a slider has an axis");
+    if (has_frame_a) reader.fail(axis_path, "expected either axis or frame_a, not both");
+    const Eigen::Vector3d axis = reader.vector3(node["axis"], axis_path, "");
+    if (!(axis.norm() > 0.0)) reader.fail(axis_path, "expected a non-zero direction");
+    frame_a = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+  }
   // Side b defaults to side a's anchor at the initial configuration, so the joint starts closed.
   const Eigen::Vector3d world_point = anchor_world_point(world, joint.a.body, point_a);
   const Eigen::Matrix3d world_frame = anchor_world_frame(world, joint.a.body, frame_a);

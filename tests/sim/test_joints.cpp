@@ -321,6 +321,32 @@ TEST(Joints, SliderFallsToItsLimit) {
   EXPECT_LT(stats.max_joint_error, 1e-6);
 }
 
+// `axis` (docs/scenes.md) is the frame_a of the smallest rotation taking z to it: for the axis
+// (1, 0, -1), any length, that is the rotation about y by 3π/4, given here as frame_a. A box on
+// that slider slides down the axis and stays on its line.
+TEST(Joints, AxisKeyIsTheSmallestRotationOfZ) {
+  const std::string bodies =
+      R"("bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1}],)";
+  const Scene by_axis = testing::scene_from_json(json::parse(
+      R"({"time_step": 0.01, "steps": 1, )" + bodies +
+      R"("joints": [{"type": "slider", "body_a": "world", "body_b": "box", "axis": [2, 0, -2]}]})"));
+  const Scene by_frame = testing::scene_from_json(
+      json::parse(R"({"time_step": 0.01, "steps": 1, )" + bodies +
+                  R"("joints": [{"type": "slider", "body_a": "world", "body_b": "box",
+                     "frame_a": {"axis": [0, 1, 0], "angle": 2.356194490192345}}]})"));
+  EXPECT_LT((by_axis.world.terms.joints[0].a.frame - by_frame.world.terms.joints[0].a.frame)
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-12);
+  Simulation sim(by_axis.world);
+  const RunStats stats = run(sim, 30);
+  EXPECT_TRUE(stats.converged);
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 0, -1).normalized();
+  const Eigen::Vector3d p = sim.world().bodies[0].position;
+  EXPECT_GT(p.dot(axis), 0.1);                              // slid down the axis
+  EXPECT_LT((p - p.dot(axis) * axis).norm(), 1e-6 * 0.19);  // on its line
+}
+
 // A weld to the world holds a box still against gravity and an applied torque.
 TEST(Joints, FixedJointHoldsAgainstForces) {
   Simulation sim(testing::scene_from_json(json::parse(R"({

@@ -518,12 +518,21 @@ int read_joint_body(const Reader& reader, json& node, const std::string& key,
   return body;
 }
 
+// A joint's `initial` coordinate, applied once every joint is read (the bodies beyond it are
+// only known then).
+struct JointPlacement {
+  size_t joint = 0;
+  double change = 0.0;  // initial - the coordinate as placed, rad or m
+  std::string path;     // of the `initial` key
+};
+
 // Appends the joint's terms: the constraint, and for a hinge or slider its optional limit,
 // motor, drive and damping (stiffness and motor smoothing are set by Simulation).
-void read_joint(const Reader& reader, json& node, const std::string& path, World& world) {
+void read_joint(const Reader& reader, json& node, const std::string& path, World& world,
+                std::vector<JointPlacement>& placements) {
   reader.check_keys(node, path,
                     {"type", "body_a", "point_a", "frame_a", "axis", "body_b", "point_b", "frame_b",
-                     "limit", "motor", "drive", "damping"});
+                     "initial", "limit", "motor", "drive", "damping"});
   if (!node.contains("type"))
     reader.fail(child_path(path, "type"), "missing (expected the joint type)");
   const std::string type_name =
@@ -585,14 +594,23 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
   world.terms.joints.push_back(joint);
 
   const bool has_coordinate = type == JointType::hinge || type == JointType::slider;
-  for (const char* key : {"limit", "motor", "drive", "damping"})
+  for (const char* key : {"initial", "limit", "motor", "drive", "damping"})
     if (!has_coordinate && node.contains(key))
-      reader.fail(child_path(path, key), "only a hinge or a slider has a " + std::string(key));
+      reader.fail(child_path(path, key), std::string("only a hinge or a slider has ") +
+                                             (key[0] == 'i' ? "an " : "a ") + key);
   if (!has_coordinate) return;
   const bool hinge = type == JointType::hinge;
   const std::string unit = hinge ? "rad" : "m";
   JointCoordinate coordinate{type, joint.a, joint.b, 0.0};
   coordinate.reference = coordinate.value(current_poses(world));
+  if (node.contains("initial")) {
+    const std::string ipath = child_path(path, "initial");
+    if (!moves(world, joint.b.body))
+      reader.fail(ipath, "expected body_b to be a non-fixed body (initial moves it)");
+    const double initial = reader.number(node["initial"], ipath, unit);
+    placements.push_back({world.terms.joints.size() - 1, initial - coordinate.reference, ipath});
+    coordinate.reference = initial;  // the coordinate at the start, once placed
+  }
   if (node.contains("limit")) {
     json& limit_node = node["limit"];
     const std::string lpath = child_path(path, "limit");
@@ -644,6 +662,60 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
   spring.damping = reader.non_negative(with_default(node, "damping", 0.0),
                                        child_path(path, "damping"), hinge ? "N m s/rad" : "N s/m");
   if (spring.stiffness > 0.0 || spring.damping > 0.0) world.terms.joint_springs.push_back(spring);
+}
+
+// Places each joint with an `initial` coordinate, in file order: body_b and every body beyond it
+// (reachable from body_b through the other joints, not through body_a) turn about the hinge axis
+// through side a's anchor, or move along the slider axis, by the change of coordinate. Joints
+// within the moved bodies move rigidly with them, so they stay closed; velocities stay as given.
+void place_joints(const Reader& reader, World& world,
+                  const std::vector<JointPlacement>& placements) {
+  const std::vector<JointConstraintTerm>& joints = world.terms.joints;
+  for (const JointPlacement& placement : placements) {
+    const JointConstraintTerm& joint = joints[placement.joint];
+    std::vector<char> beyond(world.bodies.size(), 0);
+    std::vector<int> open{joint.b.body};
+    beyond[static_cast<size_t>(joint.b.body)] = 1;
+    while (!open.empty()) {
+      const int body = open.back();
+      open.pop_back();
+      for (size_t k = 0; k < joints.size(); ++k) {
+        if (k == placement.joint) continue;
+        const int next = joints[k].a.body == body   ? joints[k].b.body
+                         : joints[k].b.body == body ? joints[k].a.body
+                                                    : body;
+        if (next == body || (next != kWorld && beyond[static_cast<size_t>(next)] != 0)) continue;
+        if (next == joint.a.body || next == kWorld || world.bodies[static_cast<size_t>(next)].fixed)
+          reader.fail(placement.path,
+                      "expected the bodies beyond body_b to be free of body_a, the world and "
+                      "fixed bodies, but " +
+                          element_path("joints", k) +
+                          " joins them (a closed loop cannot be placed by one coordinate)");
+        beyond[static_cast<size_t>(next)] = 1;
+        open.push_back(next);
+      }
+    }
+    Eigen::Vector3d anchor = joint.a.point;
+    Eigen::Vector3d axis = joint.a.frame.col(2);
+    if (joint.a.body != kWorld) {
+      const RigidBody& a = world.bodies[static_cast<size_t>(joint.a.body)];
+      anchor = a.position + a.R0 * joint.a.point;
+      axis = a.R0 * joint.a.frame.col(2);
+    }
+    const Eigen::Matrix3d turn =
+        joint.type == JointType::hinge
+            ? Eigen::Matrix3d(Eigen::AngleAxisd(placement.change, axis.normalized()))
+            : Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d shift = joint.type == JointType::slider
+                                      ? Eigen::Vector3d(placement.change * axis.normalized())
+                                      : Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < world.bodies.size(); ++i) {
+      if (beyond[i] == 0) continue;
+      RigidBody& body = world.bodies[i];
+      body.position = anchor + turn * (body.position - anchor) + shift;
+      body.R0 = turn * body.R0;
+    }
+  }
 }
 
 Scene build_scene(const Reader& reader, json& root, const std::filesystem::path& scene_directory) {
@@ -758,8 +830,10 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), world));
   json& joints = with_default(root, "joints", json::array());
   reader.array(joints, "joints");
+  std::vector<JointPlacement> placements;
   for (size_t i = 0; i < joints.size(); ++i)
-    read_joint(reader, joints[i], element_path("joints", i), world);
+    read_joint(reader, joints[i], element_path("joints", i), world, placements);
+  place_joints(reader, world, placements);
   add_gravity_terms(world);
 
   double length_scale = 0.0;

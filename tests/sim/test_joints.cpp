@@ -347,6 +347,40 @@ TEST(Joints, AxisKeyIsTheSmallestRotationOfZ) {
   EXPECT_LT((p - p.dot(axis) * axis).norm(), 1e-6 * 0.19);  // on its line
 }
 
+// `initial` places a chain by its joint coordinates: three 0.3 m links laid out along x, hinged
+// about y at their ends, with initial angles θ1, θ2, θ3, end up where forward kinematics puts
+// them: link i turned about y by φ_i = θ1 + ... + θi, its centre at the end of link i-1 plus
+// R_y(φ_i) (0.15, 0, 0).
+TEST(Joints, InitialCoordinatesPlaceAChainLikeForwardKinematics) {
+  const double theta[3] = {0.4, -1.1, 2.3};
+  json document = json::parse(R"({"time_step": 0.01, "steps": 1, "gravity": [0, 0, -9.81],
+    "bodies": [
+      {"name": "l1", "shape": {"type": "box", "size": [0.3, 0.05, 0.05]}, "mass": 1, "position": [0.15, 0, 0]},
+      {"name": "l2", "shape": {"type": "box", "size": [0.3, 0.05, 0.05]}, "mass": 2, "position": [0.45, 0, 0]},
+      {"name": "l3", "shape": {"type": "box", "size": [0.3, 0.05, 0.05]}, "mass": 3, "position": [0.75, 0, 0]}],
+    "joints": [
+      {"type": "hinge", "body_a": "world", "body_b": "l1", "axis": [0, 1, 0]},
+      {"type": "hinge", "body_a": "l1", "point_a": [0.15, 0, 0], "body_b": "l2", "axis": [0, 1, 0]},
+      {"type": "hinge", "body_a": "l2", "point_a": [0.15, 0, 0], "body_b": "l3", "axis": [0, 1, 0]}]})");
+  for (int i = 0; i < 3; ++i) document["joints"][i]["initial"] = theta[i];
+  const Scene scene = testing::scene_from_json(document);
+  double phi = 0.0;
+  Eigen::Vector3d end = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 3; ++i) {
+    phi += theta[i];
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const RigidBody& link = scene.world.bodies[static_cast<size_t>(i)];
+    EXPECT_LT((link.position - (end + R * Eigen::Vector3d(0.15, 0, 0))).norm(), 1e-12) << i;
+    EXPECT_LT((link.R0 - R).cwiseAbs().maxCoeff(), 1e-12) << i;
+    end += R * Eigen::Vector3d(0.3, 0, 0);
+  }
+  // The placed chain is closed: it steps with a joint error at the solver's level.
+  Simulation sim(scene.world);
+  const RunStats stats = run(sim, 10);
+  EXPECT_TRUE(stats.converged);
+  EXPECT_LT(stats.max_joint_error, 1e-6);
+}
+
 // A weld to the world holds a box still against gravity and an applied torque.
 TEST(Joints, FixedJointHoldsAgainstForces) {
   Simulation sim(testing::scene_from_json(json::parse(R"({

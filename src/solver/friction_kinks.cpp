@@ -13,6 +13,9 @@ namespace {
 // still gives a descent direction, the line search sees the true energy).
 constexpr double kDualTolerance = 1e-12;
 constexpr int kDualSweeps = 500;
+// Newton on the secular equation converges monotonically and quadratically; 60 iterations is a
+// bound that rounding alone could reach, not a tuned figure.
+constexpr int kSecularIterations = 60;
 
 // argmin ½ fᵀ A f - cᵀ f over |f| <= R, A 2x2 symmetric positive definite: the unconstrained
 // minimiser if it lies in the disk, else f(ν) = (A + ν I)⁻¹ c with |f(ν)| = R, ν > 0, found by
@@ -24,9 +27,11 @@ Eigen::Vector2d disk_minimizer(const Eigen::Matrix2d& A, const Eigen::Vector2d& 
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(A);
   const Eigen::Vector2d a = eig.eigenvalues();
   const Eigen::Vector2d ct = eig.eigenvectors().transpose() * c;
+  // In A's eigenbasis f_k(ν) = c_k / (a_k + ν).
+  auto solution = [&](double nu) { return Eigen::Vector2d(ct.array() / (a.array() + nu)); };
   double nu = 0.0;
-  for (int iteration = 0; iteration < 60; ++iteration) {
-    const Eigen::Vector2d q = ct.cwiseQuotient(a.array().matrix() + nu * Eigen::Vector2d::Ones());
+  for (int iteration = 0; iteration < kSecularIterations; ++iteration) {
+    const Eigen::Vector2d q = solution(nu);
     const double norm = q.norm();
     if (std::abs(norm - R) <= 1e-14 * R) break;
     // d|f|/dν = -Σ c_k² / (a_k + ν)³ / |f|; φ = 1/R - 1/|f|, φ' = (d|f|/dν) / |f|².
@@ -35,7 +40,7 @@ Eigen::Vector2d disk_minimizer(const Eigen::Matrix2d& A, const Eigen::Vector2d& 
     dnorm /= norm;
     nu = std::max(0.0, nu - (1.0 / R - 1.0 / norm) / (dnorm / (norm * norm)));
   }
-  const Eigen::Vector2d q = ct.cwiseQuotient(a + nu * Eigen::Vector2d::Ones());
+  const Eigen::Vector2d q = solution(nu);
   const Eigen::Vector2d f = eig.eigenvectors() * q;
   const double norm = f.norm();
   return norm > R ? Eigen::Vector2d(f * (R / norm)) : f;

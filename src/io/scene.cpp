@@ -551,10 +551,13 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     reader.fail(path, "expected at least one non-fixed body");
   const Eigen::Vector3d point_a = reader.vector3(
       with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
-  const bool has_frame_a = node.contains("frame_a");  // with_default below inserts it
-  Eigen::Matrix3d frame_a = read_orientation(
-      reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
-      child_path(path, "frame_a"));
+  // With `axis`, no frame_a default is filled in, so that run.json's settings load again.
+  const bool has_frame_a = node.contains("frame_a");
+  Eigen::Matrix3d frame_a = Eigen::Matrix3d::Identity();
+  if (!node.contains("axis"))
+    frame_a = read_orientation(
+        reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
+        child_path(path, "frame_a"));
   // `axis`: the joint axis A_z in side a's frame, shorthand for the frame_a of the smallest
   // rotation taking z to it.
   if (node.contains("axis")) {

@@ -338,6 +338,26 @@ TEST_F(Cli, OutputEveryWritesEveryNthStepAndTheLast) {
   }
 }
 
+// run.json's settings load again to the same scene, also for joints given by `axis` and
+// `initial` (neither a frame_a default is filled in beside axis, nor the placed positions written
+// beside initial): the second run's trajectory is the first's, byte for byte.
+TEST_F(Cli, RunJsonSettingsOfAJointedSceneLoadAgainToTheSameRun) {
+  const fs::path first_scene = root_ / "arm.json";
+  write_text(first_scene, R"({"time_step": 0.01, "steps": 5,
+    "bodies": [
+      {"name": "l1", "shape": {"type": "box", "size": [0.3, 0.05, 0.05]}, "mass": 1, "position": [0.15, 0, 0]},
+      {"name": "l2", "shape": {"type": "box", "size": [0.3, 0.05, 0.05]}, "mass": 2, "position": [0.45, 0, 0]}],
+    "joints": [
+      {"type": "hinge", "body_a": "world", "body_b": "l1", "axis": [0, 1, 0], "initial": 0.5},
+      {"type": "hinge", "body_a": "l1", "point_a": [0.15, 0, 0], "body_b": "l2", "axis": [0, 1, 0],
+       "initial": -0.7}]})");
+  const fs::path first = run_ok(first_scene.string(), "first");
+  const fs::path second_scene = root_ / "again.json";
+  write_text(second_scene, read_json(first / "run.json")["settings"].dump());
+  const fs::path second = run_ok(second_scene.string(), "second");
+  EXPECT_EQ(read_text(first / "trajectory.csv"), read_text(second / "trajectory.csv"));
+}
+
 TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   const std::string path = scene("three_bodies.json");
   const fs::path out = run_ok(path, "out");

@@ -123,7 +123,6 @@ StepReport Simulation::step() {
   if (!valid_state(poses)) {
     poses = start;
     report.newton.converged = false;
-    report.invalid_state = true;
     report.failure = StepFailure::invalid_state;
   }
   update_velocities(stage, poses);

@@ -64,8 +64,6 @@ bool finite_system(const NewtonSystem& system) {
   return true;
 }
 
-enum class Factorization { exact, projected, shifted, failed, invalid };
-
 }  // namespace
 
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
@@ -94,6 +92,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   // rounding make even that fail, a growing diagonal shift (relative to the largest diagonal
   // entry) turns the step towards gradient descent.
   double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
+  // False (with the reason in result.stop) when the system gives no direction: the solve ends.
+  bool projected = false;  // this iteration's exact Hessian was indefinite (counted once)
   auto assemble_and_factorize = [&]() {
     auto assemble_here = [&](HessianKind kind) {
       const auto start = Clock::now();
@@ -103,12 +103,17 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     };
     shift = 0.0;
     assemble_here(HessianKind::exact);
-    if (!finite_system(system)) return Factorization::invalid;
+    if (!finite_system(system)) {
+      result.invalid = true;
+      result.stop = NewtonStop::invalid_system;
+      return false;
+    }
     auto start = Clock::now();
     const bool factorized = solver.factorize(system.hessian_values());
     result.timings.factorization += seconds_since(start);
-    if (factorized) return Factorization::exact;
-    ++result.projected_iterations;
+    if (factorized) return true;
+    if (!projected) ++result.projected_iterations;
+    projected = true;
     assemble_here(HessianKind::projected);
     start = Clock::now();
     // At most 12 decades of shift; a matrix that still does not factorise holds NaN or Inf
@@ -116,7 +121,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     for (int attempt = 0; !solver.factorize(system.hessian_values(), shift); ++attempt) {
       if (attempt == 12) {
         result.timings.factorization += seconds_since(start);
-        return Factorization::failed;
+        result.stop = NewtonStop::not_factorizable;
+        return false;
       }
       double max_diagonal = 0.0;
       const SparsePattern& p = system.pattern();
@@ -127,7 +133,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       shift = shift == 0.0 ? 1e-10 * std::max(max_diagonal, 1.0) : 10.0 * shift;
     }
     result.timings.factorization += seconds_since(start);
-    return shift > 0.0 ? Factorization::shifted : Factorization::projected;
+    return true;
   };
   auto newton_direction = [&]() {
     const auto start = Clock::now();
@@ -136,32 +142,17 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     return d;
   };
 
-  // A system that gives no direction ends the solve.
-  auto cannot_continue = [&](Factorization status) {
-    if (status == Factorization::invalid) {
-      result.invalid = true;
-      result.stop = NewtonStop::invalid_system;
-      return true;
-    }
-    if (status == Factorization::failed) {
-      result.stop = NewtonStop::not_factorizable;
-      return true;
-    }
-    return false;
-  };
-
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
     if (configuration_terms != nullptr) configuration_terms->update(poses, system);
     solver.set_pattern(system.pattern());
     kinks.observe(terms.friction, poses);
-    Factorization status = assemble_and_factorize();
-    if (cannot_continue(status)) return result;
+    projected = false;
+    if (!assemble_and_factorize()) return result;
     Eigen::VectorXd d = newton_direction();
     // A contact that this direction would carry through zero slip is taken out of the system
     // and into the prox step (solver/friction_kinks.hpp).
     if (kinks.flag_reversals(terms.friction, poses, system, d)) {
-      status = assemble_and_factorize();
-      if (cannot_continue(status)) return result;
+      if (!assemble_and_factorize()) return result;
       d = newton_direction();
     }
     ++result.iterations;
@@ -175,8 +166,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       // whole system (always a descent direction) is taken instead.
       if (gradient.dot(d) >= 0.0) {
         kinks.release();
-        status = assemble_and_factorize();
-        if (cannot_continue(status)) return result;
+        if (!assemble_and_factorize()) return result;
         d = newton_direction();
         gradient = system.gradient();
         ++result.prox_fallbacks;

@@ -117,16 +117,21 @@ TEST(FrictionKinks, LightBodyBetweenHeavyOnesSticksToTheGround) {
   EXPECT_LT(poses[0].x.norm(), terms.friction[0].slip_distance);  // stuck to the ground
 }
 
+// A 2 kg box on the ground (μ = 0.5) sliding along x at `speed`, its contact point at `point`
+// from the centre of mass.
+EnergyTerms sliding_box(double speed, const Eigen::Vector3d& point) {
+  const double mass = 2.0;
+  EnergyTerms terms;
+  terms.inertia.push_back(inertia(mass, Eigen::Vector3d(speed * kTimeStep, 0, 0)));
+  terms.friction.push_back(friction(point, 0.5, mass * kGravity, Eigen::Vector3d::Zero()));
+  return terms;
+}
+
 // A box sliding at 5 cm/s stops within one step when μ g h > v (0.08 m/s here); its contact
 // point lies 0.1 m below the centre of mass, so the friction also turns it. Measured: 4
 // iterations with the prox step, 11 without.
 TEST(FrictionKinks, SlidingBoxStopsWithinTheStep) {
-  const double mass = 2.0;
-  const double speed = 0.05;
-  EnergyTerms terms;
-  terms.inertia.push_back(inertia(mass, Eigen::Vector3d(speed * kTimeStep, 0, 0)));
-  terms.friction.push_back(
-      friction(Eigen::Vector3d(0, 0, -0.1), 0.5, mass * kGravity, Eigen::Vector3d::Zero()));
+  const EnergyTerms terms = sliding_box(0.05, Eigen::Vector3d(0, 0, -0.1));
   Poses poses(1);
   const NewtonResult result = solve(terms, poses);
   const double slip = terms.friction[0].slip(poses).norm();
@@ -141,12 +146,8 @@ TEST(FrictionKinks, SlidingBoxStopsWithinTheStep) {
 // sliding, and its centre of mass moves by the Coulomb impulse, h (v - μ g h) (the contact point's
 // slip is along x, so the friction acts along -x with μλ throughout the step).
 TEST(FrictionKinks, FastBoxKeepsSlidingWithTheCoulombImpulse) {
-  const double mass = 2.0;
   const double speed = 0.5;
-  EnergyTerms terms;
-  terms.inertia.push_back(inertia(mass, Eigen::Vector3d(speed * kTimeStep, 0, 0)));
-  terms.friction.push_back(
-      friction(Eigen::Vector3d::Zero(), 0.5, mass * kGravity, Eigen::Vector3d::Zero()));
+  const EnergyTerms terms = sliding_box(speed, Eigen::Vector3d::Zero());
   Poses poses(1);
   const NewtonResult result = solve(terms, poses);
   EXPECT_TRUE(result.converged);

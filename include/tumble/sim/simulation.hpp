@@ -34,7 +34,6 @@ struct StepReport {
   StepFailure failure = StepFailure::none;
   double joint_error = 0.0;  // joint_rounds: the error after the last round (joint_error's units)
   int solves = 0;  // Newton solves in the step (friction updates and joint multiplier rounds)
-  bool invalid_state = false;  // the solve ended in an invalid state; the step was undone
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
   int multiplier_iterations = 0;  // conjugate-gradient iterations of the multiplier steps

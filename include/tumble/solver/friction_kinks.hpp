@@ -48,7 +48,8 @@ class FrictionKinks {
   // which flagged contacts are outside their smooth zone (handled()).
   void observe(const std::vector<FrictionTerm>& friction, const Poses& poses);
   // Flags the contacts outside their zone whose slip the direction d would reverse to first
-  // order; true if handled() changed (the system must then be assembled again).
+  // order; true if handled() changed (the system must then be assembled again). `poses` are
+  // those of the last observe().
   bool flag_reversals(const std::vector<FrictionTerm>& friction, const Poses& poses,
                       const NewtonSystem& system, const Eigen::VectorXd& d);
 

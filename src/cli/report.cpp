@@ -111,53 +111,92 @@ std::string directory_name(const fs::path& directory) {
   return name.string();
 }
 
+// A gnuplot expression for the column, undefined (a gap in the curve) where it is inf or nan.
+std::string finite_column(const std::string& name) {
+  return "finite(column(" + gnuplot_string(name) + "))";
+}
+
 // The script runs in DIR, so it names files relative to it and never quotes DIR itself.
 std::string gnuplot_script(const tumble::EnergyTable& energy, const tumble::EnergySummary& summary,
                            const std::string& title, const std::string& image_name) {
   const std::string data = gnuplot_string("energy.csv");
   std::string script;
   script += "set terminal pngcairo size " + std::to_string(kPlotWidth) + "," +
-            std::to_string(kPlotHeight) + " noenhanced font ',10'\n";
+            std::to_string(kPlotHeight) + " noenhanced font ',10' dashed\n";
   script += "set output " + gnuplot_string(image_name) + "\n";
   script += "set datafile separator ','\n";
   script += "set datafile columnheaders\n";
+  // NaN and ±inf become undefined points: gnuplot breaks the line there.
+  script += "finite(x) = (x == x && abs(x) < 1e308) ? x : NaN\n";
   script += "set multiplot layout 2,1 title " + gnuplot_string(title) + "\n";
   // Fixed margins keep the two time axes aligned whatever the keys and tick labels need.
   script += "set lmargin at screen 0.10\nset rmargin at screen 0.78\n";
   script += "set grid\nset xlabel 'time (s)'\n";
+  // Markers: a red line at each failed step run.json lists, a magenta one where a run of
+  // non-finite rows starts (both panels).
+  int arrow = 0;
+  for (const double t : summary.run.failure_times)
+    script += "set arrow " + std::to_string(++arrow) + " from " + gnuplot_number(t) +
+              ", graph 0 to " + gnuplot_number(t) + ", graph 1 nohead lc 'red' dt 2 lw 1\n";
+  for (const double t : summary.nonfinite_times)
+    script += "set arrow " + std::to_string(++arrow) + " from " + gnuplot_number(t) +
+              ", graph 0 to " + gnuplot_number(t) + ", graph 1 nohead lc 'magenta' lw 2\n";
+  std::string legend;
+  if (!summary.run.failure_times.empty()) legend = "red dashed: steps that did not converge";
+  if (!summary.nonfinite_times.empty())
+    legend += std::string(legend.empty() ? "" : "; ") + "magenta: non-finite values from here";
+  if (!legend.empty())
+    script += "set label 1 " + gnuplot_string(legend) + " at graph 0.01, graph 0.04\n";
 
   script += "set ylabel 'energy (J)'\nset key outside right top\n";
-  std::vector<std::string> terms = {"kinetic", "potential", "total"};
-  for (const char* term : {"gravity", "spring", "force", "contact"})
-    if (energy.has(term) && !identically_zero(energy.column(term))) terms.emplace_back(term);
+  // Each curve its own colour and dash, the potential wide underneath, so that curves that
+  // coincide (potential and gravity when gravity is the only potential) both show.
+  struct Curve {
+    const char* name;
+    const char* style;
+  };
+  const std::vector<Curve> curves = {
+      {"kinetic", "lw 1.5 lc 'web-blue'"},   {"potential", "lw 5 lc 'light-green'"},
+      {"total", "lw 2.5 lc 'black'"},        {"gravity", "lw 1.5 lc 'dark-green' dt 2"},
+      {"spring", "lw 1.5 lc 'orange' dt 3"}, {"force", "lw 1.5 lc 'purple' dt 4"},
+      {"contact", "lw 1.5 lc 'brown' dt 5"}};
   script += "plot ";
-  for (std::size_t i = 0; i < terms.size(); ++i) {
-    if (i > 0) script += ", \\\n     ";
-    script += data + " using 'time':" + gnuplot_string(terms[i]) + " with lines lw " +
-              (terms[i] == "total" ? "2.5 lc 'black'" : "1.5") + " title " +
-              gnuplot_string(terms[i]);
+  bool first = true;
+  for (const Curve& curve : curves) {
+    const bool required = std::string_view(curve.name) == "kinetic" ||
+                          std::string_view(curve.name) == "potential" ||
+                          std::string_view(curve.name) == "total";
+    if (!required && (!energy.has(curve.name) || identically_zero(energy.column(curve.name))))
+      continue;
+    if (!first) script += ", \\\n     ";
+    first = false;
+    script += data + " using 'time':(" + finite_column(curve.name) + ") with lines " + curve.style +
+              " title " + gnuplot_string(curve.name);
   }
   script += "\n";
 
-  // The energy scale is max(|E(0)|, max kinetic) (EnergySummary::energy_scale).
+  // The energy scale is placement-independent (EnergySummary::energy_scale).
   script += "set ylabel " +
             gnuplot_string("(E - E(0)) / " + short_number(summary.energy_scale) + " J") +
             "\nset format y '%.2g'\n";
+  const bool about_com = energy.has("Lcx");
+  const std::string L = about_com ? "Lc" : "L";
   if (summary.angular_momentum)
-    // |L| usually changes far more than E (any external torque changes it), so it gets its own
-    // axis instead of flattening the energy curve.
-    script +=
-        "set y2label '(|L| - |L(0)|) / max |L|'\nset y2tics\nset ytics nomirror\n"
-        "set format y2 '%.2g'\n";
-  script += "plot " + data + " using 'time':((column('total') - " +
+    // |L| usually changes far more than E, so it gets its own axis instead of flattening the
+    // energy curve. Shown only where it is conserved (EnergySummary::angular_momentum).
+    script += "set y2label " +
+              gnuplot_string(std::string("(|L| - |L(0)|) / max |L|") +
+                             (about_com ? ", about the centre of mass" : "")) +
+              "\nset y2tics\nset ytics nomirror\nset format y2 '%.2g'\n";
+  script += "plot " + data + " using 'time':((" + finite_column("total") + " - " +
             gnuplot_number(summary.initial_total) + ") / " + gnuplot_number(summary.energy_scale) +
             ") with lines lw 2 lc 'black' title 'total energy'";
   if (summary.angular_momentum)
-    script += ", \\\n     " + data +
-              " using 'time':((sqrt(column('Lx')**2 + column('Ly')**2 + column('Lz')**2) - " +
+    script += ", \\\n     " + data + " using 'time':((sqrt(" + finite_column(L + "x") + "**2 + " +
+              finite_column(L + "y") + "**2 + " + finite_column(L + "z") + "**2) - " +
               gnuplot_number(summary.angular_momentum->initial) + ") / " +
               gnuplot_number(summary.angular_momentum->scale) +
-              ") axes x1y2 with lines lw 1.5 title '|L| (right axis)'";
+              ") axes x1y2 with lines lw 1.5 lc 'web-blue' dt 2 title '|L| (right axis)'";
   script += "\nunset multiplot\nunset output\n";
   return script;
 }
@@ -264,8 +303,7 @@ int report(const fs::path& directory) {
   tumble::EnergySummary summary;
   try {
     energy = tumble::read_energy_csv(directory / "energy.csv");
-    summary = tumble::summarize_energy(energy);
-    tumble::add_run_json(directory / "run.json", summary);
+    summary = tumble::summarize_energy(energy, tumble::read_run_json(directory / "run.json"));
   } catch (const tumble::RunOutputError& e) {
     std::fprintf(stderr, "tumble: %s\n", e.what());
     return kExitBadInput;

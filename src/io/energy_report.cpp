@@ -26,12 +26,12 @@ std::vector<std::string_view> split_fields(std::string_view line) {
   }
 }
 
-// The whole field as a number, or nothing (empty, trailing characters, out of range, NaN).
+// The whole field as a number (inf and nan included), or nothing (empty, trailing characters,
+// out of range).
 std::optional<double> parse_number(std::string_view field) {
   double value = 0.0;
   const auto [end, error] = std::from_chars(field.data(), field.data() + field.size(), value);
-  if (field.empty() || error != std::errc() || end != field.data() + field.size() ||
-      std::isnan(value))
+  if (field.empty() || error != std::errc() || end != field.data() + field.size())
     return std::nullopt;
   return value;
 }
@@ -55,14 +55,23 @@ double magnitude(const EnergyTable& energy, const std::array<std::string_view, 3
                     energy.column(names[2])[row]);
 }
 
+bool has_all(const EnergyTable& energy, const std::array<std::string_view, 3>& names) {
+  for (const std::string_view name : names)
+    if (!energy.has(name)) return false;
+  return true;
+}
+
+// Scale over the finite magnitudes; initial and final as they are (a run that ended non-finite
+// has a non-finite drift).
 std::optional<MagnitudeDrift> magnitude_drift(const EnergyTable& energy,
                                               const std::array<std::string_view, 3>& names) {
-  for (const std::string_view name : names)
-    if (!energy.has(name)) return std::nullopt;
+  if (!has_all(energy, names)) return std::nullopt;
   MagnitudeDrift drift;
-  for (std::size_t row = 0; row < energy.rows(); ++row)
-    drift.scale = std::max(drift.scale, magnitude(energy, names, row));
-  if (!(drift.scale > 0.0) || !std::isfinite(drift.scale)) return std::nullopt;
+  for (std::size_t row = 0; row < energy.rows(); ++row) {
+    const double value = magnitude(energy, names, row);
+    if (std::isfinite(value)) drift.scale = std::max(drift.scale, value);
+  }
+  if (!(drift.scale > 0.0)) return std::nullopt;
   drift.initial = magnitude(energy, names, 0);
   drift.final_relative_drift =
       (magnitude(energy, names, energy.rows() - 1) - drift.initial) / drift.scale;
@@ -105,8 +114,7 @@ EnergyTable EnergyTable::parse(std::string_view text, const std::string& source)
   table.columns_.resize(table.names_.size());
   std::vector<bool> must_be_finite(table.names_.size(), false);
   for (std::size_t c = 0; c < table.names_.size(); ++c)
-    must_be_finite[c] = std::find(kRequiredColumns.begin(), kRequiredColumns.end(),
-                                  table.names_[c]) != kRequiredColumns.end();
+    must_be_finite[c] = table.names_[c] == "step" || table.names_[c] == "time";
 
   const std::size_t step_index = static_cast<std::size_t>(
       std::find(table.names_.begin(), table.names_.end(), "step") - table.names_.begin());
@@ -160,36 +168,88 @@ EnergyTable read_energy_csv(const std::filesystem::path& path) {
   return EnergyTable::parse(buffer.str(), path.string());
 }
 
-EnergySummary summarize_energy(const EnergyTable& energy) {
+EnergySummary summarize_energy(const EnergyTable& energy, const RunFacts& run) {
   const std::vector<double>& step = energy.column("step");
   const std::vector<double>& time = energy.column("time");
   const std::vector<double>& kinetic = energy.column("kinetic");
+  const std::vector<double>& potential = energy.column("potential");
   const std::vector<double>& total = energy.column("total");
   const std::size_t last = energy.rows() - 1;
 
   EnergySummary summary;
+  summary.run = run;
   summary.steps = std::lround(step[last] - step[0]);
   summary.duration = time[last] - time[0];
   summary.time_step = summary.duration / static_cast<double>(summary.steps);
-  summary.initial_total = total[0];
-  summary.final_total = total[last];
-  summary.min_total = *std::min_element(total.begin(), total.end());
-  summary.max_total = *std::max_element(total.begin(), total.end());
-  summary.energy_scale =
-      std::max({std::abs(total[0]), *std::max_element(kinetic.begin(), kinetic.end()),
-                std::numeric_limits<double>::min()});
-  summary.max_relative_energy_gain = (summary.max_total - total[0]) / summary.energy_scale;
-  summary.final_relative_energy_drift = (total[last] - total[0]) / summary.energy_scale;
 
-  summary.angular_momentum = magnitude_drift(energy, {"Lx", "Ly", "Lz"});
-  summary.linear_momentum = magnitude_drift(energy, {"px", "py", "pz"});
+  // Non-finite rows: NaN anywhere, inf anywhere but min_gap.
+  std::vector<bool> column_flagged(energy.names().size(), false);
+  bool previous_row_flagged = false;
+  for (std::size_t row = 0; row <= last; ++row) {
+    bool flagged = false;
+    for (std::size_t c = 0; c < energy.names().size(); ++c) {
+      const double value = energy.column(energy.names()[c])[row];
+      if (std::isnan(value) || (std::isinf(value) && energy.names()[c] != "min_gap"))
+        flagged = column_flagged[c] = true;
+    }
+    if (flagged) {
+      ++summary.nonfinite_rows;
+      if (!summary.first_nonfinite_step) summary.first_nonfinite_step = std::lround(step[row]);
+      if (!previous_row_flagged &&
+          summary.nonfinite_times.size() < EnergySummary::kListedNonfiniteRuns)
+        summary.nonfinite_times.push_back(time[row]);
+    }
+    previous_row_flagged = flagged;
+  }
+  for (std::size_t c = 0; c < energy.names().size(); ++c)
+    if (column_flagged[c]) summary.nonfinite_columns.push_back(energy.names()[c]);
+
+  // Energies over the rows where kinetic, potential and total are all finite.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  summary.initial_total = summary.min_total = summary.max_total = nan;
+  double max_kinetic = 0.0, min_potential = INFINITY, max_potential = -INFINITY;
+  bool any = false;
+  for (std::size_t row = 0; row <= last; ++row) {
+    if (!std::isfinite(kinetic[row]) || !std::isfinite(potential[row]) ||
+        !std::isfinite(total[row]))
+      continue;
+    if (!any) summary.initial_total = summary.min_total = summary.max_total = total[row];
+    any = true;
+    summary.min_total = std::min(summary.min_total, total[row]);
+    summary.max_total = std::max(summary.max_total, total[row]);
+    max_kinetic = std::max(max_kinetic, kinetic[row]);
+    min_potential = std::min(min_potential, potential[row]);
+    max_potential = std::max(max_potential, potential[row]);
+  }
+  summary.final_total = total[last];
+  summary.energy_scale = std::max(
+      {max_kinetic, any ? max_potential - min_potential : 0.0, std::numeric_limits<double>::min()});
+  summary.max_relative_energy_gain =
+      any ? (summary.max_total - summary.initial_total) / summary.energy_scale : nan;
+  summary.final_relative_energy_drift =
+      (summary.final_total - summary.initial_total) / summary.energy_scale;
+
+  // Momenta only where they are conserved: |L| about the centre of mass, or about the origin when
+  // the file has no Lc columns (then only where p is conserved, so that X × p is too).
+  if (run.angular_momentum_conserved) {
+    if (has_all(energy, {"Lcx", "Lcy", "Lcz"}))
+      summary.angular_momentum = magnitude_drift(energy, {"Lcx", "Lcy", "Lcz"});
+    else if (run.linear_momentum_conserved)
+      summary.angular_momentum = magnitude_drift(energy, {"Lx", "Ly", "Lz"});
+  }
+  if (run.linear_momentum_conserved)
+    summary.linear_momentum = magnitude_drift(energy, {"px", "py", "pz"});
   if (energy.has("joint_error")) {
-    const std::vector<double>& error = energy.column("joint_error");
-    summary.max_joint_error = *std::max_element(error.begin(), error.end());
+    double largest = 0.0;
+    for (const double e : energy.column("joint_error"))
+      if (std::isfinite(e)) largest = std::max(largest, e);
+    summary.max_joint_error = largest;
   }
   if (energy.has("min_gap")) {
-    const std::vector<double>& gap = energy.column("min_gap");
-    summary.min_gap = *std::min_element(gap.begin(), gap.end());
+    double smallest = INFINITY;
+    for (const double gap : energy.column("min_gap"))
+      if (!std::isnan(gap)) smallest = std::min(smallest, gap);
+    summary.min_gap = smallest;
   }
   if (energy.has("newton_iterations")) {
     // The first row is the initial state, with no solve.
@@ -201,9 +261,43 @@ EnergySummary summarize_energy(const EnergyTable& energy) {
   return summary;
 }
 
-void add_run_json(const std::filesystem::path& path, EnergySummary& summary) {
+namespace {
+
+// Whether anything outside the bodies but uniform gravity acts on them, from run.json's settings
+// (docs/scenes.md: a ground, a fixed body, a constant force or torque, a joint or a spring with
+// the world).
+bool external_influence(const nlohmann::json& settings) {
+  if (settings.contains("ground")) return true;
+  auto is_world = [](const nlohmann::json& item, const char* key) {
+    return !item.contains(key) || (item[key].is_string() && item[key] == "world");
+  };
+  if (settings.contains("bodies") && settings["bodies"].is_array())
+    for (const nlohmann::json& body : settings["bodies"])
+      if (body.is_object() && body.contains("fixed") && body["fixed"] == true) return true;
+  if (settings.contains("forces") && settings["forces"].is_array() && !settings["forces"].empty())
+    return true;
+  for (const char* group : {"joints", "springs"})
+    if (settings.contains(group) && settings[group].is_array())
+      for (const nlohmann::json& item : settings[group])
+        if (item.is_object() &&
+            (is_world(item, "body_b") || (item.contains("body_a") && item["body_a"] == "world")))
+          return true;
+  return false;
+}
+
+bool zero_gravity(const nlohmann::json& settings) {
+  if (!settings.contains("gravity") || !settings["gravity"].is_array()) return false;
+  for (const nlohmann::json& g : settings["gravity"])
+    if (!g.is_number() || g.get<double>() != 0.0) return false;
+  return true;
+}
+
+}  // namespace
+
+RunFacts read_run_json(const std::filesystem::path& path) {
+  RunFacts facts;
   std::error_code error;
-  if (!std::filesystem::exists(path, error)) return;
+  if (!std::filesystem::exists(path, error)) return facts;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path.string() + ": cannot read (" + std::strerror(errno) + ")");
   const nlohmann::json run = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
@@ -213,7 +307,7 @@ void add_run_json(const std::filesystem::path& path, EnergySummary& summary) {
   if (run.contains("status")) {
     if (!run["status"].is_string())
       throw RunOutputError(path.string() + ": status: expected a string");
-    summary.run_status = run["status"].get<std::string>();
+    facts.status = run["status"].get<std::string>();
   }
   if (run.contains("totals")) {
     const nlohmann::json& totals = run["totals"];
@@ -221,9 +315,28 @@ void add_run_json(const std::filesystem::path& path, EnergySummary& summary) {
     if (totals.contains("nonconverged_steps")) {
       if (!totals["nonconverged_steps"].is_number_integer())
         throw RunOutputError(path.string() + ": totals.nonconverged_steps: expected an integer");
-      summary.nonconverged_steps = totals["nonconverged_steps"].get<long>();
+      facts.nonconverged_steps = totals["nonconverged_steps"].get<long>();
     }
   }
+  if (run.contains("failures")) {
+    const nlohmann::json& failures = run["failures"];
+    if (!failures.is_array()) throw RunOutputError(path.string() + ": failures: expected an array");
+    for (std::size_t i = 0; i < failures.size(); ++i) {
+      const nlohmann::json& f = failures[i];
+      const std::string where = path.string() + ": failures[" + std::to_string(i) + "]";
+      if (!f.is_object() || !f.contains("step") || !f["step"].is_number_integer() ||
+          !f.contains("time") || !f["time"].is_number())
+        throw RunOutputError(where + ": expected an object with an integer step and a time");
+      if (!facts.first_failed_step) facts.first_failed_step = f["step"].get<long>();
+      facts.failure_times.push_back(f["time"].get<double>());
+    }
+  }
+  if (run.contains("settings") && run["settings"].is_object()) {
+    const nlohmann::json& settings = run["settings"];
+    facts.angular_momentum_conserved = !external_influence(settings);
+    facts.linear_momentum_conserved = facts.angular_momentum_conserved && zero_gravity(settings);
+  }
+  return facts;
 }
 
 std::string format_energy_summary(const EnergySummary& summary) {
@@ -247,15 +360,26 @@ std::string format_energy_summary(const EnergySummary& summary) {
   if (summary.min_gap) append_line(out, "min_gap", *summary.min_gap);
   if (summary.mean_newton_iterations)
     append_line(out, "mean_newton_iterations", *summary.mean_newton_iterations);
-  if (summary.run_status) {
+  if (summary.nonfinite_rows > 0) {
+    out += "nonfinite_rows: " + std::to_string(summary.nonfinite_rows) + "\n";
+    out += "first_nonfinite_step: " + std::to_string(*summary.first_nonfinite_step) + "\n";
+    std::string columns;
+    for (const std::string& name : summary.nonfinite_columns)
+      columns += (columns.empty() ? "" : ",") + name;
+    out += "nonfinite_columns: " + columns + "\n";
+  }
+  const RunFacts& run = summary.run;
+  if (run.status) {
     // One line whatever the file holds, so the output stays "key: value" lines.
-    std::string status = *summary.run_status;
+    std::string status = *run.status;
     std::replace_if(
         status.begin(), status.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
     out += "run_status: " + status + "\n";
   }
-  if (summary.nonconverged_steps)
-    out += "nonconverged_steps: " + std::to_string(*summary.nonconverged_steps) + "\n";
+  if (run.nonconverged_steps)
+    out += "nonconverged_steps: " + std::to_string(*run.nonconverged_steps) + "\n";
+  if (run.first_failed_step)
+    out += "first_failed_step: " + std::to_string(*run.first_failed_step) + "\n";
   return out;
 }
 

@@ -44,13 +44,23 @@ OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& 
   write_all(energy_,
             "step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,"
             "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_"
-            "gap,joint_error\n",
+            "gap,joint_error,Lcx,Lcy,Lcz\n",
             "energy.csv");
+  if (!scene.output_forces) return;
+  body_names_.push_back("world");
+  for (const RigidBody& body : scene.world.bodies) body_names_.push_back(body.name);
+  contacts_ = open_for_writing(directory_ / "contacts.csv");
+  joints_ = open_for_writing(directory_ / "joints.csv");
+  write_all(contacts_, "step,time,body_a,body_b,px,py,pz,nx,ny,nz,gap,normal_force,fx,fy,fz\n",
+            "contacts.csv");
+  write_all(joints_, "step,time,joint,fx,fy,fz,tx,ty,tz\n", "joints.csv");
 }
 
 OutputWriter::~OutputWriter() {
   if (trajectory_ != nullptr) std::fclose(trajectory_);
   if (energy_ != nullptr) std::fclose(energy_);
+  if (contacts_ != nullptr) std::fclose(contacts_);
+  if (joints_ != nullptr) std::fclose(joints_);
 }
 
 void OutputWriter::write_step(const Simulation& simulation, const StepReport& report,
@@ -81,6 +91,7 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
       buffer_ += "\n";
     }
     write_all(trajectory_, buffer_, "trajectory.csv");
+    if (contacts_ != nullptr) write_forces(simulation, prefix);
   }
   const EnergyReport e = simulation.energies();
   buffer_ = prefix;
@@ -96,8 +107,39 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
   buffer_ += "," + std::to_string(e.contacts);
   append(buffer_, e.min_gap);
   append(buffer_, e.joint_error);
+  for (double v :
+       {e.angular_momentum_com.x(), e.angular_momentum_com.y(), e.angular_momentum_com.z()})
+    append(buffer_, v);
   buffer_ += "\n";
   write_all(energy_, buffer_, "energy.csv");
+}
+
+void OutputWriter::write_forces(const Simulation& simulation, const std::string& prefix) {
+  const double time = simulation.world().time;
+  buffer_.clear();
+  for (const ContactForce& c : simulation.contact_forces()) {
+    buffer_ += prefix;
+    append(buffer_, time);
+    buffer_ += "," + body_names_[static_cast<size_t>(c.body_a + 1)] + "," +
+               body_names_[static_cast<size_t>(c.body_b + 1)];
+    for (double v : {c.point.x(), c.point.y(), c.point.z(), c.normal.x(), c.normal.y(),
+                     c.normal.z(), c.gap, c.normal_force, c.force.x(), c.force.y(), c.force.z()})
+      append(buffer_, v);
+    buffer_ += "\n";
+  }
+  write_all(contacts_, buffer_, "contacts.csv");
+  buffer_.clear();
+  const std::vector<JointForce> joints = simulation.joint_forces();
+  for (size_t j = 0; j < joints.size(); ++j) {
+    buffer_ += prefix;
+    append(buffer_, time);
+    buffer_ += "," + std::to_string(j);
+    for (double v : {joints[j].force.x(), joints[j].force.y(), joints[j].force.z(),
+                     joints[j].torque.x(), joints[j].torque.y(), joints[j].torque.z()})
+      append(buffer_, v);
+    buffer_ += "\n";
+  }
+  write_all(joints_, buffer_, "joints.csv");
 }
 
 void OutputWriter::write_summary(const std::string& status, const RunTotals& totals,

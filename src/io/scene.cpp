@@ -604,7 +604,8 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
   if (!has_coordinate) return;
   const bool hinge = type == JointType::hinge;
   const std::string unit = hinge ? "rad" : "m";
-  JointCoordinate coordinate{type, joint.a, joint.b, 0.0};
+  JointCoordinate coordinate{type, joint.a, joint.b, 0.0,
+                             static_cast<int>(world.terms.joints.size()) - 1};
   coordinate.reference = coordinate.value(current_poses(world));
   if (node.contains("initial")) {
     const std::string ipath = child_path(path, "initial");
@@ -781,8 +782,9 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
                             : FailurePolicy::continue_;
 
   json& output = with_default(root, "output", json::object());
-  reader.check_keys(output, "output", {"every"});
+  reader.check_keys(output, "output", {"every", "forces"});
   scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
+  scene.output_forces = reader.boolean(with_default(output, "forces", false), "output.forces");
 
   const Materials materials = read_materials(reader, root);
   if (root.contains("ground")) {

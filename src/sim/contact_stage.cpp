@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <tuple>
 
 #include "tumble/sim/world.hpp"
 
@@ -64,6 +66,77 @@ std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
   return out;
 }
 
+std::pair<PointAttachment, PointAttachment> ContactStage::surface_points(const Contact& contact,
+                                                                         const Poses& poses) const {
+  PointAttachment a{contact.body_a, contact.point_a};
+  PointAttachment b{contact.body_b, contact.point_b};
+  double radius_a = 0.0;
+  if (contact.body_a != kWorld) {
+    const size_t i = static_cast<size_t>(contact.body_a);
+    radius_a = std::min(rounding_radius(world_.bodies[i]), contact.radius);
+    a.point -= radius_a * (poses[i].rotation().transpose() * contact.normal);
+  }
+  const double radius_b = contact.radius - radius_a;
+  if (contact.body_b != kWorld)
+    b.point += radius_b *
+               (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
+  else
+    b.point += radius_b * contact.normal;
+  return {a, b};
+}
+
+std::vector<ContactForce> ContactStage::forces(const Poses& poses,
+                                               const std::vector<FrictionTerm>& friction) const {
+  // The trapezoidal rule's contact acts in its implicit half alone: the impulse h F of the step
+  // is delivered in the stage τ = h/2, so the mean force of the step is τ/h of the stage's.
+  const double mean = world_.settings.stage_step() / world_.settings.time_step;
+  std::vector<ContactForce> out;
+  for (const Contact& contact :
+       collision_.barrier_pairs(poses, world_.contact.activation_distance)) {
+    const auto [a, b] = surface_points(contact, poses);
+    ContactForce row;
+    row.body_a = contact.body_a;
+    row.body_b = contact.body_b;
+    row.point = 0.5 * (attachment_position(poses, a) + attachment_position(poses, b));
+    row.normal = contact.normal;
+    row.gap = contact.gap;
+    row.normal_force = mean * barrier_term(contact).normal_force(poses);
+    row.force = row.normal_force * row.normal;
+    out.push_back(row);
+  }
+  const size_t pairs = out.size();
+  for (const FrictionTerm& term : friction) {
+    if (!term.active()) continue;
+    // D = μλ f0(|u|) with du/dx_a = Tᵀ: the force on a is -∂D/∂x_a, the slip Jacobian's first
+    // three columns (a kWorld side a has none: then it is +∂D/∂x_b).
+    const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+    const Eigen::Vector3d force =
+        mean * (term.a.body != kWorld ? Eigen::Vector3d(-d.gradient.head<3>())
+                                      : Eigen::Vector3d(d.gradient.segment<3>(6)));
+    const Eigen::Vector3d where = attachment_position(poses, term.a);
+    ContactForce* nearest = nullptr;
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < pairs; ++i) {
+      ContactForce& row = out[i];
+      if (row.body_a != term.a.body || row.body_b != term.b.body) continue;
+      const double distance = (row.point - where).norm();
+      if (distance < best) best = distance, nearest = &row;
+    }
+    if (nearest == nullptr) {
+      ContactForce row;
+      row.body_a = term.a.body;
+      row.body_b = term.b.body;
+      row.point = 0.5 * (where + attachment_position(poses, term.b));
+      row.normal = term.tangent.col(0).cross(term.tangent.col(1));
+      row.gap = row.normal.dot(where - attachment_position(poses, term.b));
+      out.push_back(row);
+      nearest = &out.back();
+    }
+    nearest->force += force;
+  }
+  return out;
+}
+
 void ContactStage::build_pattern(const std::vector<std::pair<int, int>>& extra,
                                  NewtonSystem& system) {
   couplings_ = base_couplings_;
@@ -87,22 +160,7 @@ void ContactStage::begin_step(const Poses& poses, const Poses& stage_start,
     const double force = barrier_term(contact).normal_force(poses);
     if (mu <= 0.0 || force <= 0.0) continue;
     FrictionTerm term;
-    // Material contact points: the closest core points moved onto the surfaces (shape frame).
-    term.a = {contact.body_a, contact.point_a};
-    term.b = {contact.body_b, contact.point_b};
-    double radius_a = 0.0;
-    if (contact.body_a != kWorld) {
-      const size_t a = static_cast<size_t>(contact.body_a);
-      radius_a = std::min(rounding_radius(world_.bodies[a]), contact.radius);
-      term.a.point -= radius_a * (poses[a].rotation().transpose() * contact.normal);
-    }
-    const double radius_b = contact.radius - radius_a;
-    if (contact.body_b != kWorld)
-      term.b.point +=
-          radius_b *
-          (poses[static_cast<size_t>(contact.body_b)].rotation().transpose() * contact.normal);
-    else
-      term.b.point += radius_b * contact.normal;
+    std::tie(term.a, term.b) = surface_points(contact, poses);
     term.start_separation =
         attachment_position(stage_start, term.a) - attachment_position(stage_start, term.b);
     term.tangent = tangent_basis(contact.normal);

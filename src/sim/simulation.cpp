@@ -100,6 +100,8 @@ StepReport Simulation::step() {
     }
     const double error = joint_error(poses);
     restore = {world_.terms.joints, world_.terms.joint_limits, poses, false};
+    solved_joints_ = restore.joints;
+    solved_limits_ = restore.limits;
     restore.newton_step = update_joint_multipliers(poses, report);
     if (error <= joint_tolerance() && (!recompute_stage || report.joint_iterations > 1)) break;
     if (report.joint_iterations == kMaxJointIterations) {
@@ -375,6 +377,8 @@ void Simulation::update_velocities(const StageState& stage, const Poses& end) {
 EnergyReport Simulation::energies() const {
   EnergyReport e;
   const Poses poses = current_poses(world_);
+  double mass = 0.0;
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();  // Σ m x
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
     const RigidBody& body = world_.bodies[i];
     if (body.fixed) continue;
@@ -382,9 +386,13 @@ EnergyReport Simulation::energies() const {
     e.kinetic += 0.5 * body.mass * body.velocity.squaredNorm() +
                  0.5 * body.angular_velocity.dot(I * body.angular_velocity);
     e.linear_momentum += body.mass * body.velocity;
+    mass += body.mass;
+    moment += body.mass * body.position;
     e.angular_momentum +=
         body.position.cross(body.mass * body.velocity) + I * body.angular_velocity;
   }
+  e.angular_momentum_com = e.angular_momentum;
+  if (mass > 0.0) e.angular_momentum_com -= (moment / mass).cross(e.linear_momentum);
   for (const GravityTerm& term : world_.terms.gravity) e.gravity += term.potential(poses);
   for (const SpringTerm& term : world_.terms.springs) e.spring += term.potential(poses);
   for (const ForceTerm& term : world_.terms.forces) e.force += term.force_potential(poses);
@@ -398,6 +406,50 @@ EnergyReport Simulation::energies() const {
   e.min_gap = collision_.min_distance(poses, std::max(10.0 * world_.contact.activation_distance,
                                                       world_.settings.newton.length_scale));
   return e;
+}
+
+std::vector<ContactForce> Simulation::contact_forces() const {
+  return contacts_->forces(current_poses(world_), world_.terms.friction);
+}
+
+// -∇E over the two bodies' DOFs of each joint's constraint and limit terms with the multipliers
+// of the step's last solve (before their update), λ·c + ½ k c²: the force that acted, which
+// balances the other forces of that solve to its tolerance. Motors, drives and damping are
+// actuation, not constraint: left out (as MuJoCo's efc_force leaves out qfrc_actuator).
+// Slots 6-8 and 9-11 are the force on body_b and its torque about the centre of mass.
+std::vector<JointForce> Simulation::joint_forces() const {
+  const Poses poses = current_poses(world_);
+  const EnergyTerms& terms = world_.terms;
+  // Before the first step: the current terms (multipliers zero, so only penalty forces).
+  const bool solved = solved_joints_.size() == terms.joints.size();
+  const std::vector<JointConstraintTerm>& joints = solved ? solved_joints_ : terms.joints;
+  const std::vector<JointLimitTerm>& limits = solved ? solved_limits_ : terms.joint_limits;
+  std::vector<Vector12d> effort(joints.size(), Vector12d::Zero());
+  for (size_t j = 0; j < joints.size(); ++j)
+    effort[j] -= joints[j].derivatives(poses, HessianKind::exact).gradient;
+  for (const JointLimitTerm& limit : limits)
+    if (limit.coordinate.joint >= 0)
+      effort[static_cast<size_t>(limit.coordinate.joint)] -=
+          limit.derivatives(poses, HessianKind::exact).gradient;
+
+  std::vector<JointForce> out(terms.joints.size());
+  for (size_t j = 0; j < terms.joints.size(); ++j) {
+    const JointConstraintTerm& joint = joints[j];
+    const Vector12d& g = effort[j];
+    const Eigen::Vector3d anchor = anchor_pose(poses, joint.b).point;
+    if (joint.b.body != kWorld) {
+      out[j].force = g.segment<3>(6);
+      out[j].torque = g.segment<3>(9) -
+                      (anchor - poses[static_cast<size_t>(joint.b.body)].x).cross(out[j].force);
+    } else {  // the reaction on the world: minus what body_a receives
+      const Eigen::Vector3d force_a = g.head<3>();
+      const Eigen::Vector3d torque_a =
+          g.segment<3>(3) - (anchor - poses[static_cast<size_t>(joint.a.body)].x).cross(force_a);
+      out[j].force = -force_a;
+      out[j].torque = -torque_a;
+    }
+  }
+  return out;
 }
 
 std::string Simulation::failure_message(const StepReport& report) const {

@@ -338,6 +338,44 @@ TEST_F(Cli, OutputEveryWritesEveryNthStepAndTheLast) {
   }
 }
 
+// output.forces: contacts.csv and joints.csv with their documented headers, at the output steps
+// of trajectory.csv, with body names ("world" for the ground) and joint indices; without the
+// key, neither file. (Their values are checked by equilibrium in tests/sim/test_forces.cpp.)
+TEST_F(Cli, OutputForcesWritesContactsAndJointsAtTheOutputSteps) {
+  const fs::path scene_file = root_ / "swing.json";
+  write_text(scene_file, R"({
+    "time_step": 0.01, "steps": 10, "output": {"every": 5, "forces": true},
+    "ground": {"height": 0},
+    "bodies": [
+      {"name": "crate", "shape": {"type": "box", "size": [0.2, 0.2, 0.2]}, "mass": 2,
+       "position": [0, 0, 0.1002]},
+      {"name": "bob", "shape": {"type": "sphere", "radius": 0.05}, "mass": 1,
+       "position": [2, 0, 1]}],
+    "joints": [{"type": "ball", "body_a": "world", "point_a": [2, 0, 1.5], "body_b": "bob"}]})");
+  const fs::path out = run_ok(scene_file.string(), "forces");
+  const Csv contacts = read_csv(out / "contacts.csv");
+  EXPECT_EQ(contacts.header, "step,time,body_a,body_b,px,py,pz,nx,ny,nz,gap,normal_force,fx,fy,fz");
+  ASSERT_EQ(contacts.rows.size(), 3u * 4u) << "four corners at steps 0, 5, 10";
+  for (size_t r = 0; r < contacts.rows.size(); ++r) {
+    EXPECT_EQ(contacts.rows[r][0], std::to_string(5 * (r / 4)));
+    EXPECT_EQ(contacts.rows[r][2] + "-" + contacts.rows[r][3], "crate-world");
+    EXPECT_NEAR(number_at(contacts, r, "nz"), 1.0, 1e-12);
+    EXPECT_GT(number_at(contacts, r, "normal_force"), 0.0);
+  }
+  const Csv joints = read_csv(out / "joints.csv");
+  EXPECT_EQ(joints.header, "step,time,joint,fx,fy,fz,tx,ty,tz");
+  ASSERT_EQ(joints.rows.size(), 3u);
+  for (size_t r = 0; r < joints.rows.size(); ++r) {
+    EXPECT_EQ(joints.rows[r][0], std::to_string(5 * r));
+    EXPECT_EQ(joints.rows[r][2], "0");
+  }
+  EXPECT_EQ(read_json(out / "run.json")["settings"]["output"]["forces"], true);
+
+  const fs::path plain = run_ok(scene_file.string(), "plain", {"--set", "output.forces=false"});
+  EXPECT_FALSE(fs::exists(plain / "contacts.csv"));
+  EXPECT_FALSE(fs::exists(plain / "joints.csv"));
+}
+
 // run.json's settings load again to the same scene, also for joints given by `axis` and
 // `initial` (neither a frame_a default is filled in beside axis, nor the placed positions written
 // beside initial): the second run's trajectory is the first's, byte for byte.

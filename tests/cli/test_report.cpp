@@ -193,14 +193,18 @@ TEST_F(Report, SummarisesAndPlotsARunOfAShippedScene) {
   const std::vector<double> time = column_values(csv, "time");
   const std::vector<double> kinetic = column_values(csv, "kinetic");
   const std::vector<double> total = column_values(csv, "total");
+  const std::vector<double> potential = column_values(csv, "potential");
   const double e0 = total.front();
   double max_kinetic = 0.0, max_total = -INFINITY, min_total = INFINITY;
+  double max_potential = -INFINITY, min_potential = INFINITY;
   for (std::size_t i = 0; i < total.size(); ++i) {
     max_kinetic = std::max(max_kinetic, kinetic[i]);
     max_total = std::max(max_total, total[i]);
     min_total = std::min(min_total, total[i]);
+    max_potential = std::max(max_potential, potential[i]);
+    min_potential = std::min(min_potential, potential[i]);
   }
-  const double scale = std::max(std::abs(e0), max_kinetic);
+  const double scale = std::max(max_kinetic, max_potential - min_potential);
   ASSERT_GT(scale, 0.0);
 
   const std::map<std::string, std::string> report = parse_report(r.out);
@@ -215,12 +219,10 @@ TEST_F(Report, SummarisesAndPlotsARunOfAShippedScene) {
   expect_printed(report, "energy_max_relative_gain", (max_total - e0) / scale);
   expect_printed(report, "energy_final_relative_drift", (total.back() - e0) / scale);
 
-  const std::vector<double> L = magnitudes(csv, "Lx", "Ly", "Lz");
-  const std::vector<double> p = magnitudes(csv, "px", "py", "pz");
-  expect_printed(report, "angular_momentum_final_relative_drift",
-                 (L.back() - L.front()) / *std::max_element(L.begin(), L.end()));
-  expect_printed(report, "linear_momentum_final_relative_drift",
-                 (p.back() - p.front()) / *std::max_element(p.begin(), p.end()));
+  // The spring to the world and gravity act from outside: neither momentum is conserved, so
+  // neither is reported.
+  EXPECT_EQ(report.count("angular_momentum_final_relative_drift"), 0u);
+  EXPECT_EQ(report.count("linear_momentum_final_relative_drift"), 0u);
 
   const std::vector<double> joint_error = column_values(csv, "joint_error");
   expect_printed(report, "max_joint_error",
@@ -242,6 +244,113 @@ TEST_F(Report, SummarisesAndPlotsARunOfAShippedScene) {
   expect_plausible_png(dir / "energy.png");
 }
 
+// A run stopped by a step that did not converge (exit 3) is exactly when the report is needed:
+// it summarises and plots it, with run.json's status and the failed step.
+TEST_F(Report, ReportsARunThatStoppedOnAFailedStep) {
+  const fs::path dir = root_ / "stopped";
+  const Result run = cli(
+      {"run", std::string(TUMBLE_TEST_DATA_DIR) + "/cli/nonconvergent.json", "-o", dir.string()});
+  ASSERT_EQ(run.exit_code, 3) << run.err;
+  const Result r = cli({"report", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::map<std::string, std::string> report = parse_report(r.out);
+  EXPECT_EQ(report.at("run_status"), "failed");
+  EXPECT_EQ(report.at("nonconverged_steps"), "1");
+  EXPECT_EQ(report.at("first_failed_step"), "1");
+  EXPECT_EQ(report.at("steps"), "1");
+  expect_plausible_png(dir / "energy.png");
+}
+
+// Non-finite values (what a run could write before the invalid-state check, or another tool
+// may) are gaps in the plot and are listed in the summary; the energies come from the rest.
+TEST_F(Report, ReportsARunWithNonFiniteRows) {
+  const fs::path dir = directory_with("broken",
+                                      "step,time,kinetic,potential,total,min_gap,gradient_norm\n"
+                                      "0,0,1,2,3,inf,0\n"
+                                      "1,0.5,1.5,1.25,2.75,0.001,1e-9\n"
+                                      "2,1,0,inf,inf,-1e-5,-nan\n"
+                                      "3,1.5,0,inf,inf,-1e-5,-nan\n"
+                                      "4,2,0.5,2,2.5,inf,1e-9\n");
+  write_text(dir / "run.json",
+             R"({"status": "completed", "totals": {"nonconverged_steps": 2},
+                 "failures": [{"step": 2, "time": 1.0, "reason": "r"},
+                              {"step": 3, "time": 1.5, "reason": "r"}]})");
+  const Result r = cli({"report", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::map<std::string, std::string> report = parse_report(r.out);
+  EXPECT_EQ(report.at("nonfinite_rows"), "2");
+  EXPECT_EQ(report.at("first_nonfinite_step"), "2");
+  EXPECT_EQ(report.at("nonfinite_columns"), "potential,total,gradient_norm");
+  EXPECT_EQ(report.at("first_failed_step"), "2");
+  // Over the finite rows: E from 2.5 to 3, kinetic up to 1.5, potential 1.25 to 2 (range 0.75).
+  EXPECT_EQ(report.at("energy_min"), "2.5");
+  EXPECT_EQ(report.at("energy_max"), "3");
+  EXPECT_EQ(report.at("energy_scale"), "1.5");
+  EXPECT_EQ(report.at("energy_final"), "2.5");
+  EXPECT_EQ(report.at("min_gap"), "-1e-05");
+  expect_plausible_png(dir / "energy.png");
+}
+
+// |L| and |p| are reported only where conserved, from run.json's settings: a free body without
+// gravity (both), under gravity (|L| about the centre of mass only: gravity has no torque about
+// it, but it has about the origin), on a ground (neither).
+TEST_F(Report, MomentaAreReportedOnlyWhereConserved) {
+  auto scene_with = [&](const std::string& name, const std::string& extra) {
+    const fs::path file = root_ / (name + ".json");
+    write_text(file, R"({"time_step": 0.01, "steps": 50, )" + extra + R"(
+      "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1,
+                  "position": [3, -2, 5], "velocity": [1, 2, 0.5],
+                  "angular_velocity": [0.3, 4, 0.2]}]})");
+    const fs::path dir = root_ / name;
+    EXPECT_EQ(cli({"run", file.string(), "-o", dir.string()}).exit_code, 0);
+    const Result r = cli({"report", dir.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return std::make_pair(parse_report(r.out), read_csv(dir / "energy.csv"));
+  };
+  const auto [free_report, free_csv] = scene_with("free", R"("gravity": [0, 0, 0],)");
+  EXPECT_EQ(free_report.count("angular_momentum_final_relative_drift"), 1u);
+  EXPECT_EQ(free_report.count("linear_momentum_final_relative_drift"), 1u);
+
+  const auto [falling_report, falling_csv] = scene_with("falling", "");
+  EXPECT_EQ(falling_report.count("linear_momentum_final_relative_drift"), 0u);
+  // The figure is the drift of |L| about the centre of mass (Lc columns), not about the origin.
+  const std::vector<double> Lc = magnitudes(falling_csv, "Lcx", "Lcy", "Lcz");
+  const std::vector<double> L = magnitudes(falling_csv, "Lx", "Ly", "Lz");
+  expect_printed(falling_report, "angular_momentum_final_relative_drift",
+                 (Lc.back() - Lc.front()) / *std::max_element(Lc.begin(), Lc.end()));
+  EXPECT_GT(std::abs(L.back() - L.front()), 1e-3 * L.front())
+      << "about the origin gravity's torque changes |L|: the test would not tell";
+
+  const auto [ground_report, ground_csv] = scene_with("ground", R"("ground": {"height": 0},)");
+  EXPECT_EQ(ground_report.count("angular_momentum_final_relative_drift"), 0u);
+  EXPECT_EQ(ground_report.count("linear_momentum_final_relative_drift"), 0u);
+}
+
+// The energy scale and the drifts do not depend on where the scene sits: the shipped spring
+// pendulum moved 100 m up (gravity's potential is zero at the world origin) reports the same.
+TEST_F(Report, EnergyFiguresDoNotDependOnWhereTheSceneSits) {
+  const std::string pendulum = std::string(TUMBLE_SCENES_DIR) + "/spring_pendulum.json";
+  std::map<std::string, std::string> reports[2];
+  for (int moved = 0; moved < 2; ++moved) {
+    const fs::path dir = root_ / ("at" + std::to_string(moved));
+    std::vector<std::string> args = {"run", pendulum, "-o", dir.string(), "--steps", "200"};
+    if (moved == 1)
+      for (const char* set : {"bodies[0].position=[0.4,0,100.6]", "springs[0].point_b=[0,0,101]"})
+        args.insert(args.end(), {"--set", set});
+    ASSERT_EQ(cli(args).exit_code, 0);
+    const Result r = cli({"report", dir.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    reports[moved] = parse_report(r.out);
+  }
+  EXPECT_NE(reports[0].at("energy_initial"), reports[1].at("energy_initial"));
+  for (const char* key :
+       {"energy_scale", "energy_max_relative_gain", "energy_final_relative_drift"}) {
+    const double at_origin = report_number(reports[0], key), moved = report_number(reports[1], key);
+    std::printf("%s: %.10g at the origin, %.10g 100 m up\n", key, at_origin, moved);
+    EXPECT_NEAR(moved, at_origin, 1e-6 * std::max(std::abs(at_origin), 1e-6)) << key;
+  }
+}
+
 TEST_F(Report, ReadsColumnsByNameAndWorksWithoutRunJson) {
   // Columns in another order, one unknown column appended, only the required ones: what a later
   // version might write.
@@ -254,8 +363,8 @@ TEST_F(Report, ReadsColumnsByNameAndWorksWithoutRunJson) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out,
             "steps: 2\nduration: 1\ntime_step: 0.5\nenergy_initial: 3\nenergy_final: 2.5\n"
-            "energy_min: 2.5\nenergy_max: 3\nenergy_scale: 3\nenergy_max_relative_gain: 0\n"
-            "energy_final_relative_drift: -0.1666666667\n");
+            "energy_min: 2.5\nenergy_max: 3\nenergy_scale: 1.5\nenergy_max_relative_gain: 0\n"
+            "energy_final_relative_drift: -0.3333333333\n");
   expect_plausible_png(dir / "energy.png");
 }
 
@@ -282,11 +391,10 @@ TEST_F(Report, MalformedEnergyCsvIsExitTwoWithTheLine) {
       {"step,time,kinetic,potential\n0,0,1,2\n1,1,1,2\n", "line 1: no column 'total'"},
       {"step,time,kinetic,kinetic,total\n", "line 1: column 'kinetic' appears twice"},
       {header + "0,0,1,2,3\n1,0.5,1,x2,3\n",
-       "line 3: column potential: expected a finite "
-       "number, got 'x2'"},
+       "line 3: column potential: expected a number, got 'x2'"},
       {header + "0,0,1,2,3\n1,0.5,1,2\n", "line 3: expected 5 fields as in the header, got 4"},
       {header + "0,0,1,2,3\n\n1,0.5,1,2,3\n", "line 3: empty line; expected 5 fields"},
-      {header + "0,0,1,2,nan\n1,0.5,1,2,3\n", "line 2: column total: expected a finite number"},
+      {header + "0,nan,1,2,3\n1,0.5,1,2,3\n", "line 2: column time: expected a finite number"},
       {header + "0,0,1,2,3\n0,0.5,1,2,3\n", "line 3: step '0' does not follow step 0"},
       {header + "0,0,1,2,3\n", "got 1"},
   };
@@ -363,8 +471,15 @@ TEST_F(Report, FailingGnuplotKeepsThePreviousPlot) {
 
 // ---- the library: parsing and the summary -----------------------------------------------
 
+// A run.json's facts under which both momenta are conserved (no run.json: neither is known to be).
+tumble::RunFacts isolated_run() {
+  tumble::RunFacts facts;
+  facts.angular_momentum_conserved = facts.linear_momentum_conserved = true;
+  return facts;
+}
+
 TEST(EnergyReport, SummaryOfAHandMadeCsvHasTheKnownAnswers) {
-  // E = 10, 11, 9, 9.5; kinetic at most 4.5 < |E(0)|, so the scale is |E(0)| = 10.
+  // E = 10, 11, 9, 9.5; kinetic at most 4.5, potential from 5 to 8 (range 3): the scale is 4.5.
   // |L| = 4, 5, 4, 3 (scale 5); |p| = 1 throughout; an unknown column at the end.
   const std::string text =
       "step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,"
@@ -379,7 +494,7 @@ TEST(EnergyReport, SummaryOfAHandMadeCsvHasTheKnownAnswers) {
   EXPECT_EQ(table.names().size(), 23u);
   EXPECT_EQ(table.column("future"), std::vector<double>(4, 7.0));
 
-  const tumble::EnergySummary s = tumble::summarize_energy(table);
+  const tumble::EnergySummary s = tumble::summarize_energy(table, isolated_run());
   EXPECT_EQ(s.steps, 3);
   EXPECT_DOUBLE_EQ(s.duration, 1.5);
   EXPECT_DOUBLE_EQ(s.time_step, 0.5);
@@ -387,9 +502,9 @@ TEST(EnergyReport, SummaryOfAHandMadeCsvHasTheKnownAnswers) {
   EXPECT_EQ(s.final_total, 9.5);
   EXPECT_EQ(s.min_total, 9.0);
   EXPECT_EQ(s.max_total, 11.0);
-  EXPECT_EQ(s.energy_scale, 10.0);
-  EXPECT_DOUBLE_EQ(s.max_relative_energy_gain, 0.1);
-  EXPECT_DOUBLE_EQ(s.final_relative_energy_drift, -0.05);
+  EXPECT_EQ(s.energy_scale, 4.5);
+  EXPECT_DOUBLE_EQ(s.max_relative_energy_gain, 1.0 / 4.5);
+  EXPECT_DOUBLE_EQ(s.final_relative_energy_drift, -0.5 / 4.5);
   ASSERT_TRUE(s.angular_momentum.has_value());
   EXPECT_DOUBLE_EQ(s.angular_momentum->initial, 4.0);
   EXPECT_DOUBLE_EQ(s.angular_momentum->scale, 5.0);
@@ -399,15 +514,18 @@ TEST(EnergyReport, SummaryOfAHandMadeCsvHasTheKnownAnswers) {
   EXPECT_EQ(s.max_joint_error, 0.002);
   EXPECT_EQ(s.min_gap, 0.25);
   EXPECT_DOUBLE_EQ(s.mean_newton_iterations.value_or(0.0), 4.0);
-  EXPECT_FALSE(s.run_status.has_value());
-  EXPECT_FALSE(s.nonconverged_steps.has_value());
+  EXPECT_FALSE(s.run.status.has_value());
+  EXPECT_FALSE(s.run.nonconverged_steps.has_value());
+  EXPECT_EQ(s.nonfinite_rows, 0) << "min_gap's inf means no pair near, not a broken row";
 
-  EXPECT_EQ(tumble::format_energy_summary(s),
-            "steps: 3\nduration: 1.5\ntime_step: 0.5\nenergy_initial: 10\nenergy_final: 9.5\n"
-            "energy_min: 9\nenergy_max: 11\nenergy_scale: 10\nenergy_max_relative_gain: 0.1\n"
-            "energy_final_relative_drift: -0.05\nangular_momentum_final_relative_drift: -0.2\n"
-            "linear_momentum_final_relative_drift: 0\nmax_joint_error: 0.002\nmin_gap: 0.25\n"
-            "mean_newton_iterations: 4\n");
+  EXPECT_EQ(
+      tumble::format_energy_summary(s),
+      "steps: 3\nduration: 1.5\ntime_step: 0.5\nenergy_initial: 10\nenergy_final: 9.5\n"
+      "energy_min: 9\nenergy_max: 11\nenergy_scale: 4.5\n"
+      "energy_max_relative_gain: 0.2222222222\n"
+      "energy_final_relative_drift: -0.1111111111\nangular_momentum_final_relative_drift: -0.2\n"
+      "linear_momentum_final_relative_drift: 0\nmax_joint_error: 0.002\nmin_gap: 0.25\n"
+      "mean_newton_iterations: 4\n");
 }
 
 TEST(EnergyReport, ScaleIsTheLargestKineticEnergyWhenTheEnergyStartsNearZero) {
@@ -423,8 +541,10 @@ TEST(EnergyReport, ScaleIsTheLargestKineticEnergyWhenTheEnergyStartsNearZero) {
 }
 
 TEST(EnergyReport, NothingMovingAtZeroEnergyGivesZeroDriftNotNan) {
-  const tumble::EnergySummary s = tumble::summarize_energy(tumble::EnergyTable::parse(
-      "step,time,kinetic,potential,total,Lx,Ly,Lz\n0,0,0,0,0,0,0,0\n1,1,0,0,0,0,0,0\n", "rest"));
+  const tumble::EnergySummary s = tumble::summarize_energy(
+      tumble::EnergyTable::parse(
+          "step,time,kinetic,potential,total,Lx,Ly,Lz\n0,0,0,0,0,0,0,0\n1,1,0,0,0,0,0,0\n", "rest"),
+      isolated_run());
   EXPECT_EQ(s.energy_scale, std::numeric_limits<double>::min());
   EXPECT_EQ(s.max_relative_energy_gain, 0.0);
   EXPECT_EQ(s.final_relative_energy_drift, 0.0);
@@ -442,8 +562,13 @@ TEST(EnergyReport, ParseErrorsNameTheSourceAndLine) {
   };
   EXPECT_EQ(message("step,time,kinetic,potential,total\n0,0,1,1,2\n1,1,1,1,2,5\n"),
             "e.csv: line 3: expected 5 fields as in the header, got 6");
-  EXPECT_EQ(message("step,time,kinetic,potential,total\r\n0,0,1,1,2\r\n1,1,1,1,inf\r\n"),
-            "e.csv: line 3: column total: expected a finite number, got 'inf'");
+  EXPECT_EQ(message("step,time,kinetic,potential,total\r\n0,0,1,1,2\r\n1,nan,1,1,2\r\n"),
+            "e.csv: line 3: column time: expected a finite number, got 'nan'");
+  EXPECT_EQ(message("step,time,kinetic,potential,total\n0,0,1,1,2\n1,1,1,1,x\n"),
+            "e.csv: line 3: column total: expected a number, got 'x'");
+  // Tumble's own non-finite values read (EnergySummary lists them).
+  EXPECT_EQ(message("step,time,kinetic,potential,total\n0,0,1,1,2\n1,1,1,inf,-nan\n"),
+            "(no error)");
   // CRLF line ends and a last line without '\n' are fine.
   EXPECT_EQ(message("step,time,kinetic,potential,total,min_gap\r\n0,0,1,1,2,inf\r\n1,1,1,1,2,-inf"),
             "(no error)");

@@ -107,6 +107,9 @@ struct JointCoordinate {
   // The coordinate at the start of the step: θ is continued from it by the nearest 2π turn, so
   // a motor can spin the hinge through any number of turns.
   double reference = 0.0;
+  // The joint (index into EnergyTerms::joints) whose constraint force a limit on this coordinate
+  // adds to in the force output (Simulation::joint_forces); -1: none.
+  int joint = -1;
 
   double value(const Poses& poses) const;
   JointScalar evaluate(const Poses& poses) const;

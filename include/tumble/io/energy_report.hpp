@@ -34,9 +34,10 @@ class EnergyTable {
 
   // Parses CSV text: a header of distinct names including kRequiredColumns, then at least two
   // rows (step 0 and one step) with one number per header name and strictly increasing steps.
-  // Numbers are in C syntax; "inf" is allowed (min_gap is inf when no pair is near) except in the
-  // required columns, NaN nowhere. A trailing '\r' per line is ignored. `source` names the text
-  // in the RunOutputError thrown for anything else.
+  // Numbers are in C syntax; "inf" and "nan" (either sign) are allowed except in step and time:
+  // a run that went wrong must still be reported (EnergySummary lists its non-finite rows). A
+  // trailing '\r' per line is ignored. `source` names the text in the RunOutputError thrown for
+  // anything else.
   static EnergyTable parse(std::string_view text, const std::string& source);
 
   std::size_t rows() const { return rows_; }
@@ -64,38 +65,62 @@ struct MagnitudeDrift {
   double final_relative_drift = 0.0;  // (value at the last row - initial) / scale
 };
 
+// What run.json tells the report (absent file: all empty).
+struct RunFacts {
+  std::optional<std::string> status;
+  std::optional<long> nonconverged_steps;
+  std::vector<double> failure_times;  // s, of the failures it lists (the first 100)
+  std::optional<long> first_failed_step;
+  // From its settings: nothing outside the bodies acts on them but uniform gravity (no ground, no
+  // fixed body, no constant force or torque, no joint or spring to the world), so the angular
+  // momentum about the centre of mass is conserved; with zero gravity also the linear momentum.
+  bool angular_momentum_conserved = false;
+  bool linear_momentum_conserved = false;
+};
+
 struct EnergySummary {
   long steps = 0;          // last step - first step
   double duration = 0.0;   // last time - first time (s)
   double time_step = 0.0;  // duration / steps (s)
-  double initial_total = 0.0, final_total = 0.0, min_total = 0.0, max_total = 0.0;  // J
-  // Divides the energy drift: max(|E(0)|, max over the run of kinetic, DBL_MIN). |E(0)| alone
-  // depends on where the potentials are zero (a body released at the world origin has E(0) = 0);
-  // the largest kinetic energy is the energy that actually moves, so the larger of the two keeps
-  // the ratio meaningful either way. DBL_MIN only avoids 0 / 0 for a run where nothing moves and
-  // E(0) = 0.
+  // Of `total` over the rows where it is finite (initial: the first such row; final: the last
+  // row, which is inf or nan if the run ended so). J.
+  double initial_total = 0.0, final_total = 0.0, min_total = 0.0, max_total = 0.0;
+  // Divides the energy drift: max(largest kinetic, largest - smallest potential, DBL_MIN) over the
+  // finite rows: the energy that moves or is exchanged, whatever the zero of the potentials
+  // (gravity's is the world origin, so |E(0)| would depend on where the scene sits). DBL_MIN only
+  // avoids 0 / 0 for a run where nothing moves: its relative drifts say nothing, its absolute ones
+  // (energy_final - energy_initial) do.
   double energy_scale = 0.0;
   // max over the rows of (E(t) - E(0)) / energy_scale; >= 0 (the first row counts). The number
   // to check for "never gains energy".
   double max_relative_energy_gain = 0.0;
   double final_relative_energy_drift = 0.0;  // (E(T) - E(0)) / energy_scale
-  // From Lx, Ly, Lz (px, py, pz), when the file has them and the magnitude is not zero throughout.
+  // Only where conserved (RunFacts): |L| about the centre of mass from Lcx, Lcy, Lcz (Lx, Ly, Lz
+  // about the origin for files without them, and then only where p is conserved too), |p| from
+  // px, py, pz; when the magnitude is not zero throughout.
   std::optional<MagnitudeDrift> angular_momentum;
   std::optional<MagnitudeDrift> linear_momentum;
   std::optional<double> max_joint_error;         // max of joint_error
   std::optional<double> min_gap;                 // min of min_gap (inf when no pair was ever near)
   std::optional<double> mean_newton_iterations;  // per step: the rows after the first
-  // From run.json, when present.
-  std::optional<std::string> run_status;
-  std::optional<long> nonconverged_steps;
+  // Rows with a value that is not a number or infinite (min_gap's inf, "no pair near", is not
+  // counted), the first one's step, the columns concerned (header order), and the time at which
+  // each run of such rows starts (the first 100: the plot's markers).
+  static constexpr std::size_t kListedNonfiniteRuns = 100;
+  long nonfinite_rows = 0;
+  std::optional<long> first_nonfinite_step;
+  std::vector<std::string> nonfinite_columns;
+  std::vector<double> nonfinite_times;
+  RunFacts run;
 };
 
-EnergySummary summarize_energy(const EnergyTable& energy);
+EnergySummary summarize_energy(const EnergyTable& energy, const RunFacts& run = {});
 
-// Adds run.json's status and totals.nonconverged_steps to `summary`; does nothing when the file
-// does not exist, or for a key it does not have. Throws std::runtime_error when the file cannot be
-// read and RunOutputError when it is not JSON or a key has the wrong type.
-void add_run_json(const std::filesystem::path& path, EnergySummary& summary);
+// Reads run.json: status, totals.nonconverged_steps, failures and the settings' external
+// influences. An absent file gives empty facts, as does a key it does not have. Throws
+// std::runtime_error when the file cannot be read and RunOutputError when it is not JSON or a key
+// has the wrong type.
+RunFacts read_run_json(const std::filesystem::path& path);
 
 // "key: value" lines, one per quantity the summary has (docs/scenes.md lists the keys); numbers
 // with 10 significant digits, inf as "inf".

@@ -3,7 +3,10 @@
 //   output step) energy.csv
 //   step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,
 //                   newton_iterations,gradient_norm,line_search_steps,step_seconds,
-//                   contact,contacts,min_gap,joint_error   (one row per step)
+//                   contact,contacts,min_gap,joint_error,Lcx,Lcy,Lcz   (one row per step)
+//   contacts.csv    step,time,body_a,body_b,px,py,pz,nx,ny,nz,gap,normal_force,fx,fy,fz
+//   joints.csv      step,time,joint,fx,fy,fz,tx,ty,tz   (both with output.forces only: one row
+//                   per contact pair / joint at each output step)
 //   run.json        scene, settings in force, version, status and totals
 // Each step's rows are written with one call and flushed, so a run that is stopped leaves complete
 // rows up to its last finished step. run.json is replaced atomically (write + rename).
@@ -58,8 +61,12 @@ class OutputWriter {
  private:
   std::filesystem::path directory_;
   nlohmann::json scene_info_;
+  void write_forces(const Simulation& simulation, const std::string& prefix);
   std::FILE* trajectory_ = nullptr;
   std::FILE* energy_ = nullptr;
+  std::FILE* contacts_ = nullptr;  // output.forces only
+  std::FILE* joints_ = nullptr;
+  std::vector<std::string> body_names_;  // "world" for kWorld, indexed from -1
   std::string buffer_;
 };
 

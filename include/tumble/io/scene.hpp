@@ -33,9 +33,10 @@ struct Scene {
   std::string path;
   std::string description;
   World world;
-  long steps = 0;           // number of time steps to run
-  long output_every = 1;    // trajectory rows every this many steps
-  nlohmann::json settings;  // the scene as run: file + overrides + defaults filled in
+  long steps = 0;              // number of time steps to run
+  long output_every = 1;       // trajectory rows every this many steps
+  bool output_forces = false;  // contacts.csv and joints.csv at the output steps
+  nlohmann::json settings;     // the scene as run: file + overrides + defaults filled in
 };
 
 Scene load_scene(const std::string& path, const SceneOverrides& overrides = {});

@@ -30,6 +30,22 @@ inline constexpr double kSeparationFloorFraction = 0.1;
 // floor rather than on it.
 inline constexpr double kImpactStepFraction = 0.8;
 
+// What one primitive pair carries at the end of a step (output.forces: contacts.csv).
+struct ContactForce {
+  int body_a = kWorld;
+  int body_b = kWorld;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();    // midway between the surface points, world
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit, from body_b to body_a
+  double gap = 0.0;                                   // m
+  // N: -m(x) b'(d), the barrier's push along the normal (trapezoidal rule: the step's mean, half
+  // the implicit stage's, as contact acts in that stage only).
+  double normal_force = 0.0;
+  // Total contact force on body_a, world, N: the barrier's normal_force along the normal plus
+  // the friction of the pair's lagged term (each friction term goes to the nearest pair of the
+  // same two bodies; one whose pair has opened beyond d̂ is a row of its own, normal_force 0).
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+};
+
 class ContactStage final : public ConfigurationTerms {
  public:
   // `base_couplings`: the body pairs of the persistent terms (springs, joints), which every
@@ -53,12 +69,19 @@ class ContactStage final : public ConfigurationTerms {
 
   // Barrier terms at `poses` (each pair's gap, normal and stiffness).
   std::vector<BarrierTerm> barrier_terms(const Poses& poses) const;
+  // The forces of the pairs at `poses` with the friction terms of the step that ended there.
+  std::vector<ContactForce> forces(const Poses& poses,
+                                   const std::vector<FrictionTerm>& friction) const;
   // Seconds spent in collision queries (pairs and time of impact) since the last reset.
   double collision_seconds() const { return collision_seconds_; }
   void reset_collision_seconds() { collision_seconds_ = 0.0; }
 
  private:
   BarrierTerm barrier_term(const Contact& contact) const;
+  // The material contact points of a pair: its closest core points moved onto the surfaces
+  // (shape frame; world for kWorld).
+  std::pair<PointAttachment, PointAttachment> surface_points(const Contact& contact,
+                                                             const Poses& poses) const;
   void build_pattern(const std::vector<std::pair<int, int>>& extra, NewtonSystem& system);
 
   const World& world_;
@@ -69,7 +92,7 @@ class ContactStage final : public ConfigurationTerms {
   std::vector<BarrierTerm> terms_;              // at the last update
   std::vector<std::pair<int, int>> couplings_;  // of the last update's pattern
   double floor_ = 0.0;                          // separation floor of the last step bound, m
-  mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
+  mutable double collision_seconds_ = 0.0;      // also counted by the const admissible()
 };
 
 }  // namespace tumble

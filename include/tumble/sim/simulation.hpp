@@ -59,9 +59,21 @@ struct EnergyReport {
   double joint_error = 0.0;
   Eigen::Vector3d linear_momentum = Eigen::Vector3d::Zero();
   Eigen::Vector3d angular_momentum = Eigen::Vector3d::Zero();  // about the world origin
+  // About the centre of mass of the non-fixed bodies, L - X × p: conserved under uniform gravity
+  // (which has no torque about it) where nothing else acts from outside.
+  Eigen::Vector3d angular_momentum_com = Eigen::Vector3d::Zero();
 
   double potential() const { return gravity + spring + force + contact + joint; }
   double total() const { return kinetic + potential(); }
+};
+
+// The constraint force of one joint at the end of a step (output.forces: joints.csv): what its
+// constraint and its limit exert on body_b (motors, drives and damping are actuation, left out),
+// world frame; the torque about side b's anchor point (for body_b "world": the reaction on the
+// world, about the same point).
+struct JointForce {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // N
+  Eigen::Vector3d torque = Eigen::Vector3d::Zero();  // N m
 };
 
 class Simulation {
@@ -77,6 +89,10 @@ class Simulation {
   const World& world() const { return world_; }
   const ContactStage& contacts() const { return *contacts_; }
   EnergyReport energies() const;
+  // The forces of the current state, as the step that ended there solved them (friction of its
+  // last lag, joints with their updated multipliers); one JointForce per joint, in scene order.
+  std::vector<ContactForce> contact_forces() const;
+  std::vector<JointForce> joint_forces() const;
   int symbolic_analyses() const { return solver_.symbolic_analyses(); }
 
  private:
@@ -109,6 +125,10 @@ class Simulation {
   CholmodSolver solver_;
   // Trapezoidal rule: the smooth generalized forces (f, T) on each body at the current state.
   std::vector<Vector6d> forces_;
+  // The joint and limit terms as the step's last converged solve had them (multipliers before
+  // their update): what joint_forces() evaluates.
+  std::vector<JointConstraintTerm> solved_joints_;
+  std::vector<JointLimitTerm> solved_limits_;
 };
 
 }  // namespace tumble

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "report.hpp"
@@ -51,8 +53,11 @@ const char* joint_type_name(tumble::JointType type) {
   return "?";
 }
 
-// The joints (type, bodies, anchor and axis in the world at the initial state), the ground and
-// the smallest initial gap.
+// Pairs listed by `check` with their smallest initial gap; more are counted, not listed.
+constexpr size_t kListedGapPairs = 20;
+
+// The joints (type, bodies, anchor, axis and coordinate in the world at the initial state), the
+// springs, the ground, the materials and the initial gaps.
 void print_joints_ground_and_gap(const tumble::Scene& scene) {
   const tumble::World& world = scene.world;
   auto body_name = [&](int body) {
@@ -72,18 +77,56 @@ void print_joints_ground_and_gap(const tumble::Scene& scene) {
     std::printf("  joint %-6s %s - %s  anchor (%.6g, %.6g, %.6g) m", joint_type_name(joint.type),
                 body_name(a.body).c_str(), body_name(joint.b.body).c_str(), anchor.x(), anchor.y(),
                 anchor.z());
-    if (joint.type == tumble::JointType::hinge || joint.type == tumble::JointType::slider)
-      std::printf("  axis (%.6g, %.6g, %.6g)", axis.x(), axis.y(), axis.z());
+    if (joint.type == tumble::JointType::hinge || joint.type == tumble::JointType::slider) {
+      const bool hinge = joint.type == tumble::JointType::hinge;
+      const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b, 0.0};
+      std::printf("  axis (%.6g, %.6g, %.6g)  %s %.6g %s", axis.x(), axis.y(), axis.z(),
+                  hinge ? "angle" : "position", coordinate.value(poses), hinge ? "rad" : "m");
+    }
     std::printf("\n");
   }
+  for (const tumble::SpringTerm& spring : world.terms.springs)
+    std::printf("  spring %s - %s  stiffness %.6g N/m  rest length %.6g m  length %.6g m\n",
+                body_name(spring.a.body).c_str(), body_name(spring.b.body).c_str(),
+                spring.stiffness, spring.rest_length, spring.length(poses));
   if (world.ground)
     std::printf("  ground: height %.6g m, normal (%.6g, %.6g, %.6g), friction %.6g\n",
                 world.ground->height, world.ground->normal.x(), world.ground->normal.y(),
                 world.ground->normal.z(), world.ground_friction);
   else
     std::printf("  ground: none\n");
+  // The materials the bodies use, with the friction in force (settings: every body's material
+  // is filled in).
+  std::map<std::string, double> materials;
+  const nlohmann::json& body_settings = scene.settings["bodies"];
+  for (size_t i = 0; i < world.bodies.size() && i < body_settings.size(); ++i)
+    materials[body_settings[i].value("material", std::string("default"))] =
+        world.bodies[i].friction;
+  std::string used;
+  for (const auto& [name, friction] : materials) {
+    char text[64];
+    std::snprintf(text, sizeof text, " %.6g", friction);
+    used += (used.empty() ? "" : ", ") + name + " friction" + text;
+  }
+  if (!used.empty()) std::printf("  materials: %s\n", used.c_str());
   tumble::World copy = world;
   const tumble::Simulation simulation(std::move(copy));
+  // The smallest gap of each body pair within the activation distance, smallest first.
+  std::map<std::pair<int, int>, double> pair_gaps;
+  for (const tumble::ContactForce& contact : simulation.contact_forces()) {
+    const auto key = std::make_pair(contact.body_a, contact.body_b);
+    const auto found = pair_gaps.find(key);
+    if (found == pair_gaps.end() || contact.gap < found->second) pair_gaps[key] = contact.gap;
+  }
+  std::vector<std::pair<double, std::pair<int, int>>> nearest;
+  for (const auto& [pair, gap] : pair_gaps) nearest.emplace_back(gap, pair);
+  std::sort(nearest.begin(), nearest.end());
+  for (size_t i = 0; i < std::min(nearest.size(), kListedGapPairs); ++i)
+    std::printf("  gap %s - %s  %.6g m\n", body_name(nearest[i].second.first).c_str(),
+                body_name(nearest[i].second.second).c_str(), nearest[i].first);
+  if (nearest.size() > kListedGapPairs)
+    std::printf("  ... and %zu more pairs within contact.activation_distance\n",
+                nearest.size() - kListedGapPairs);
   const double gap = simulation.energies().min_gap;
   if (std::isfinite(gap))
     std::printf("  smallest initial gap: %.6g m (contact.activation_distance %.6g m)\n", gap,

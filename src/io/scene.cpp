@@ -957,6 +957,7 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   }
   if (!root.is_object())
     throw SceneError(path + ": (top level): expected an object, got " + describe(root));
+  const json file_root = root;
   for (const std::string& assignment : overrides.assignments) apply_assignment(root, assignment);
   if (overrides.time_step) root["time_step"] = *overrides.time_step;
   if (overrides.steps) {
@@ -969,7 +970,30 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   }
 
   const Reader reader(path);
-  Scene scene = build_scene(reader, root, std::filesystem::path(path).parent_path());
+  const std::filesystem::path directory = std::filesystem::path(path).parent_path();
+  Scene scene;
+  try {
+    scene = build_scene(reader, root, directory);
+  } catch (const SceneError& e) {
+    // A scene that is valid as the file stands was made invalid by the command line: say so, so
+    // that the user does not look for the problem in the file (its message keeps the JSON path).
+    if (root == file_root) throw;
+    bool file_valid = true;
+    try {
+      json file_copy = file_root;
+      build_scene(reader, file_copy, directory);
+    } catch (const SceneError&) {
+      file_valid = false;
+    }
+    if (!file_valid) throw;
+    std::string changes;
+    for (const std::string& assignment : overrides.assignments)
+      changes += (changes.empty() ? "--set " : ", --set ") + assignment;
+    if (overrides.time_step || overrides.steps || overrides.duration)
+      changes += std::string(changes.empty() ? "" : ", ") + "--dt/--steps/--duration";
+    throw SceneError(std::string(e.what()) + " (the file alone is valid: caused by " + changes +
+                     ")");
+  }
   scene.path = path;
   scene.settings = root;
   return scene;

@@ -603,6 +603,23 @@ TEST_F(Cli, BadSetExitsTwoWithoutOutput) {
   EXPECT_TRUE(work_is_empty());
 }
 
+// A --set that makes a valid scene invalid (here: two bodies overlapping) is blamed on the
+// override, not on the file; an error that is in the file is reported as before.
+TEST_F(Cli, SetThatMakesBodiesOverlapIsBlamedOnTheOverride) {
+  const std::string three = scene("three_bodies.json");
+  const Result r = cli({"check", three, "--set", "bodies[2].position=[0,0,0]"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("overlaps"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(the file alone is valid: caused by --set bodies[2].position=[0,0,0])"),
+            std::string::npos)
+      << r.err;
+  const Result in_file =
+      cli({"check", (kBadScenes / "overlapping_bodies.json").string(), "--set", "time_step=0.005"});
+  EXPECT_EQ(in_file.exit_code, 2) << in_file.err;
+  EXPECT_EQ(in_file.err.find("caused by"), std::string::npos) << in_file.err;
+}
+
 // --set takes exactly one value, so `run --set k=v SCENE` keeps SCENE as the positional argument.
 TEST_F(Cli, SetBeforeTheSceneTakesOneValue) {
   const fs::path out = work_ / "out";
@@ -664,14 +681,22 @@ TEST_F(Cli, CheckListsJointsGroundAndTheSmallestGap) {
   EXPECT_NE(pendulum.out.find("smallest initial gap: none within"), std::string::npos)
       << pendulum.out;
   const Result door = cli({"check", (scenes / "door_limit.json").string()});
-  EXPECT_NE(door.out.find("  joint hinge  world - door  anchor (0, 0, 1) m  axis (0, 0, 1)\n"),
+  EXPECT_NE(door.out.find(
+                "  joint hinge  world - door  anchor (0, 0, 1) m  axis (0, 0, 1)  angle 0 rad\n"),
             std::string::npos)
       << door.out;
+  EXPECT_NE(door.out.find("  materials: default friction 0.5\n"), std::string::npos) << door.out;
+  const Result three = cli({"check", scene("three_bodies.json")});
+  EXPECT_NE(three.out.find(
+                "  spring ball - ground  stiffness 200 N/m  rest length 0.95 m  length 0.95 m\n"),
+            std::string::npos)
+      << three.out;
   const Result box = cli({"check", (scenes / "box_on_ground.json").string()});
   EXPECT_NE(box.out.find("  ground: height 0 m, normal (0, 0, 1), friction 0.5\n"),
             std::string::npos)
       << box.out;
   EXPECT_NE(box.out.find("  smallest initial gap: 0.0002 m"), std::string::npos) << box.out;
+  EXPECT_NE(box.out.find("  gap box - world  0.0002 m\n"), std::string::npos) << box.out;
   EXPECT_TRUE(work_is_empty());
 }
 

@@ -132,6 +132,87 @@ TEST(Contact, SlidingBlockAccelerationMatchesCoulomb) {
   EXPECT_NEAR(acceleration, expected, 0.01 * expected);
 }
 
+// Two materials combine as √(μ_a μ_b) (docs/scenes.md): a block of μ 0.3 on a slope of μ 0.9
+// has √0.27 = 0.52 > tan θ = 0.5 and sticks (the minimum, 0.3, or the mean of a block of 0.1,
+// 0.5, would not); a block of μ 0.25 on it has 0.474 < 0.5 and slides with
+// a = g (sin θ - 0.474 cos θ); a frictionless material makes the contact frictionless.
+std::unique_ptr<Simulation> incline(double block, double slope, long steps) {
+  SceneOverrides overrides;
+  overrides.assignments = {"materials.block.friction=" + std::to_string(block),
+                           "materials.slope.friction=" + std::to_string(slope)};
+  overrides.steps = steps;
+  return run(shipped("incline_block.json", overrides));
+}
+
+TEST(Contact, MaterialsCombineAsTheGeometricMean) {
+  const Eigen::Vector3d start = shipped("incline_block.json").world.bodies[0].position;
+  auto slid = [&](const Simulation& sim) {
+    return (sim.world().bodies[0].position - start).dot(kDownSlope);
+  };
+  const double stuck = slid(*incline(0.3, 0.9, 200));
+  std::printf("mu 0.3 on 0.9: slid %.3e m in 2 s\n", stuck);
+  EXPECT_LT(std::abs(stuck), 1e-4);
+
+  const double g = 9.81;
+  for (const auto& [block, slope] : {std::pair{0.25, 0.9}, std::pair{0.0, 0.9}}) {
+    const double mu = std::sqrt(block * slope);
+    const auto sim = incline(block, slope, 100);
+    const double expected = g * (std::sin(kTheta) - mu * std::cos(kTheta));
+    const double acceleration = sim->world().bodies[0].velocity.dot(kDownSlope) / sim->world().time;
+    std::printf("mu %.2f on %.2f: acceleration %.5f, Coulomb with sqrt rule %.5f\n", block, slope,
+                acceleration, expected);
+    EXPECT_NEAR(acceleration, expected, 0.01 * expected) << block << " on " << slope;
+  }
+}
+
+// Friction between two moving bodies: a block dropped onto a cart that slides at 1 m/s on a
+// frictionless ground. Only the block–cart friction acts horizontally, so the horizontal momentum
+// is conserved, the block accelerates at μ g and the cart decelerates at μ g m_block/m_cart until
+// they move together at v0 m_cart/(m_cart + m_block) (at t* = v0/(μ g (1 + m_block/m_cart))).
+TEST(Contact, FrictionBetweenMovingBodiesDragsTheBlockAlong) {
+  const double mu = 0.4, v0 = 1.0, g = 9.81, h = 0.005;
+  const double m_cart = 8.0, m_block = 1.0;
+  const std::string text = R"({
+    "time_step": 0.005, "steps": 200,
+    "materials": {"ice": {"friction": 0.0}, "rubber": {"friction": 0.4}},
+    "ground": {"height": 0, "material": "ice"},
+    "bodies": [
+      {"name": "cart", "shape": {"type": "box", "size": [2.0, 0.5, 0.1]}, "mass": 8,
+       "material": "rubber", "position": [0, 0, 0.0502], "velocity": [1, 0, 0]},
+      {"name": "block", "shape": {"type": "box", "size": [0.1, 0.1, 0.1]}, "mass": 1,
+       "material": "rubber", "position": [0, 0, 0.1504]}]})";
+  const std::string path = ::testing::TempDir() + "/tumble_cart.json";
+  {
+    std::ofstream out(path);
+    out << text;
+  }
+  const double t_star = v0 / (mu * g * (1.0 + m_block / m_cart));
+  double momentum_error = 0.0, block_speed_at_half = 0.0, half_time = 0.0;
+  RunChecks checks;
+  checks.each_step = [&](const Simulation& sim, long n) {
+    const double px =
+        m_cart * sim.world().bodies[0].velocity.x() + m_block * sim.world().bodies[1].velocity.x();
+    momentum_error = std::max(momentum_error, std::abs(px - m_cart * v0));
+    if (std::abs(static_cast<double>(n) * h - 0.5 * t_star) < 0.5 * h) {
+      block_speed_at_half = sim.world().bodies[1].velocity.x();
+      half_time = sim.world().time;
+    }
+  };
+  const auto sim = run(load_scene(path), checks);
+  const double common = v0 * m_cart / (m_cart + m_block);
+  std::printf(
+      "cart and block: %.6f and %.6f m/s at 1 s, common %.6f; block at %.3f s %.9f (μ g t "
+      "%.9f); largest horizontal momentum error %.2e\n",
+      sim->world().bodies[0].velocity.x(), sim->world().bodies[1].velocity.x(), common, half_time,
+      block_speed_at_half, mu * g * half_time, momentum_error);
+  EXPECT_LT(momentum_error, 1e-6 * m_cart * v0);
+  // Stuck within the creep speed of static friction (contact.slip_speed 1e-5 m/s).
+  EXPECT_NEAR(sim->world().bodies[0].velocity.x(), common, 1e-4 * common);
+  EXPECT_NEAR(sim->world().bodies[1].velocity.x(), common, 1e-4 * common);
+  // While slipping the block gains μ g per second (measured: 9e-7 relative).
+  EXPECT_NEAR(block_speed_at_half, mu * g * half_time, 1e-5 * mu * g * half_time);
+}
+
 TEST(Contact, SphereRollsWithoutSlipping) {
   const double expected = 5.0 / 7.0 * 9.81 * std::sin(kTheta);
   const Scene scene = shipped("rolling_sphere.json");

@@ -15,6 +15,16 @@ double coefficient_d(double t);
 double coefficient_e(double t);
 double coefficient_f(double t);
 
+// Branch switches, chosen by measurement (docs/so3.md): each function is its Taylor series in
+// t² for t below its switch and its closed form at and above. Public so that the tests probe the
+// switches the library uses (tests/math/test_so3_coefficients.cpp).
+inline constexpr double kSwitchA = 1.0;
+inline constexpr double kSwitchB = 2.0;
+inline constexpr double kSwitchC = 2.5;
+inline constexpr double kSwitchD = 3.0;
+inline constexpr double kSwitchE = 3.5;
+inline constexpr double kSwitchF = 2.5;
+
 // All six at once (shares one sin/cos evaluation); what the derivative formulas use.
 struct Coefficients {
   double a, b, c, d, e, f;

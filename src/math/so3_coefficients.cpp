@@ -35,7 +35,6 @@ double horner(const std::array<double, N>& c, double x) {
 //   E: (-1)^n (2n+4)(2n+2) / (2n+6)!       F: (-1)^(n+1) (2n+4)(2n+2) / (2n+5)!
 // (C = A'/t, D = B'/t, E = D'/t, F = -C'/t term by term.) The first two terms of each are the
 // note's Sec. 3 expansions.
-constexpr double kSwitchA = 1.0;
 constexpr std::array<double, 9> kSeriesA = {
     1.0,                     // 1
     -0.16666666666666666,    // -1/6
@@ -47,7 +46,6 @@ constexpr std::array<double, 9> kSeriesA = {
     -7.647163731819816e-13,  // -1/1307674368000
     2.8114572543455206e-15,  // 1/355687428096000
 };
-constexpr double kSwitchB = 2.0;
 constexpr std::array<double, 12> kSeriesB = {
     0.5,                      // 1/2
     -0.041666666666666664,    // -1/24
@@ -62,7 +60,6 @@ constexpr std::array<double, 12> kSeriesB = {
     8.896791392450574e-22,    // 1/1124000727777607680000
     -1.6117375710961184e-24,  // -1/620448401733239439360000
 };
-constexpr double kSwitchC = 2.5;
 constexpr std::array<double, 13> kSeriesC = {
     -0.3333333333333333,      // -1/3
     0.03333333333333333,      // 1/30
@@ -78,7 +75,6 @@ constexpr std::array<double, 13> kSeriesC = {
     1.5472680682522736e-24,   // 1/646300418472124416000000
     -2.387759364586842e-27,   // -1/418802671169936621568000000
 };
-constexpr double kSwitchD = 3.0;
 constexpr std::array<double, 13> kSeriesD = {
     -0.08333333333333333,     // -1/12
     0.005555555555555556,     // 1/180
@@ -94,7 +90,6 @@ constexpr std::array<double, 13> kSeriesD = {
     5.951031031739514e-26,    // 1/16803810880275234816000000
     -8.527712016381578e-29,   // -1/11726474792758225403904000000
 };
-constexpr double kSwitchE = 3.5;
 constexpr std::array<double, 14> kSeriesE = {
     0.011111111111111112,     // 1/90
     -0.0005952380952380953,   // -1/1680
@@ -111,7 +106,6 @@ constexpr std::array<double, 14> kSeriesE = {
     2.744550993777979e-30,    // 1/364358323917844860764160000000
     -3.192328234077984e-33,   // -1/313250996349635154960973824000000
 };
-constexpr double kSwitchF = 2.5;
 constexpr std::array<double, 12> kSeriesF = {
     -0.06666666666666667,     // -1/15
     0.004761904761904762,     // 1/210

@@ -73,18 +73,28 @@ const std::array<std::vector<double>, kCount> kRoots = {
 // function's typical local magnitude instead: the largest |X| of the reference within 0.5 of the
 // root (about 0.03 for C, 0.004 for F).
 constexpr double kRootWindow = 0.1;
-constexpr double kTolerance = 2e-15;
+// Worst relative error per function over the sweep, in eps, at about 1.5 times the measured
+// figures (A 0.83, B 2.03, C 2.39, D 1.86, E 2.70, F 5.30 eps; near the roots of C and F 0.34
+// and 1.07 eps of the local magnitude). The figures are deterministic for a given libm, and
+// what they guard is the placement of the switches: E's switch moved from 3.5 to 2.5 gives
+// 4.94 eps, which a bound of 3-10 times the figure would let through.
+constexpr std::array<double, kCount> kToleranceEps = {1.25, 3.0, 3.6, 2.8, 4.0, 8.0};
+constexpr std::array<double, kCount> kRootToleranceEps = {0.0, 0.0, 0.6, 0.0, 0.0, 1.6};
 // Two ulp-level errors of opposite sign make a difference of up to ~2 eps relative.
 constexpr long double kJumpTolerance = 4.5e-16L;
 
 // Branch switches (docs/so3.md): series below, closed form at and above. B and D also change
 // their closed form where cos t changes sign, at 3 pi / 2.
-const std::array<std::vector<double>, kCount> kSwitches = {std::vector<double>{1.0},
-                                                           {2.0, 1.5 * std::numbers::pi},
-                                                           {2.5},
-                                                           {3.0, 1.5 * std::numbers::pi},
-                                                           {3.5},
-                                                           {2.5}};
+// The series switches are the library's own (so3_coefficients.hpp): a moved switch is probed
+// where it now is (and the reference sweep, dense around the measured switches, must have points
+// there).
+const std::array<std::vector<double>, kCount> kSwitches = {
+    std::vector<double>{tumble::so3::kSwitchA},
+    {tumble::so3::kSwitchB, 1.5 * std::numbers::pi},
+    {tumble::so3::kSwitchC},
+    {tumble::so3::kSwitchD, 1.5 * std::numbers::pi},
+    {tumble::so3::kSwitchE},
+    {tumble::so3::kSwitchF}};
 
 struct Worst {
   long double error = 0;
@@ -142,8 +152,11 @@ TEST(So3Coefficients, SweepAgainstExactValues) {
           kNames[i], kRootWindow, near_root.error, near_root.error / kEps, near_root.t,
           near_root_relative.error, near_root_relative.t);
     }
-    EXPECT_LE(relative.error, kTolerance) << kNames[i] << " at t = " << relative.t;
-    EXPECT_LE(near_root.error, kTolerance) << kNames[i] << " at t = " << near_root.t;
+    EXPECT_LE(relative.error, kToleranceEps[index] * kEps) << kNames[i] << " at t = " << relative.t;
+    if (!roots.empty()) {
+      EXPECT_LE(near_root.error, kRootToleranceEps[index] * kEps)
+          << kNames[i] << " at t = " << near_root.t;
+    }
   }
 }
 

@@ -257,7 +257,9 @@ struct EnergyRun {
   double largest_change = 0.0;  // max |E - E₀| / scale
   double drift = 0.0;           // (mean over the last tenth - mean over the first tenth) / scale
   double max_joint_error = 0.0;
-  int nonconverged = 0;  // steps whose Newton solve did not converge
+  double largest_step_rise = 0.0;  // max (E_n - E_{n-1}) / scale
+  double min_gap = INFINITY;       // over every step, m
+  int nonconverged = 0;            // steps whose Newton solve did not converge
   bool converged() const { return nonconverged == 0; }
 };
 
@@ -271,6 +273,7 @@ EnergyRun run_energy(Simulation& sim, long steps) {
     total.push_back(e.total());
     largest_kinetic = std::max(largest_kinetic, e.kinetic);
     run.max_joint_error = std::max(run.max_joint_error, e.joint_error);
+    run.min_gap = std::min(run.min_gap, e.min_gap);
   }
   run.initial = total.front();
   run.scale = std::max(std::abs(run.initial), largest_kinetic);
@@ -279,6 +282,9 @@ EnergyRun run_energy(Simulation& sim, long steps) {
   for (size_t n = 0; n < total.size(); ++n) {
     run.largest_gain = std::max(run.largest_gain, (total[n] - run.initial) / run.scale);
     run.largest_change = std::max(run.largest_change, std::abs(total[n] - run.initial) / run.scale);
+    if (n > 0)
+      run.largest_step_rise =
+          std::max(run.largest_step_rise, (total[n] - total[n - 1]) / run.scale);
     if (n < window) first += total[n] / static_cast<double>(window);
     if (n >= total.size() - window) last += total[n] / static_cast<double>(window);
   }
@@ -386,7 +392,15 @@ TEST(Trapezoidal, JointEnergyOscillatesWithoutDrift) {
 }
 
 // Passive contact scenes (resting, sliding with friction, rolling, stacks, a mass ratio of 1000
-// and an impact): neither integrator gains energy at any step, beyond rounding of E.
+// and an impact): neither integrator gains energy over E₀, every gap stays positive and the
+// scenes at rest stay where they are. Implicit Euler, whose minimised incremental potential makes
+// E fall at every step (E(q') + ½|v' - v|²_M <= E(q) for a passive system), never rises from one
+// step to the next beyond rounding. The trapezoidal rule exchanges energy with the barrier, whose
+// contact acts in its implicit half only: E rises from one step to the next after a loss (by at
+// most 9.6e-5 of the energy scale on these scenes, 1.5e-2 after the dropped box's impacts; a
+// method property, not a gain over E₀), bounded at about 3 times those figures.
+constexpr double kTrapezoidalStepRise = 3e-4;
+constexpr double kTrapezoidalImpactStepRise = 0.05;
 class PassiveContact : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(PassiveContact, NeitherIntegratorGainsEnergy) {
@@ -395,10 +409,20 @@ TEST_P(PassiveContact, NeitherIntegratorGainsEnergy) {
     const long steps = std::min(scene.steps, 300L);
     Simulation sim(scene.world);
     const EnergyRun run = run_energy(sim, steps);
-    std::printf("%s, %s, %ld steps: largest gain %.3g, final change %.3g\n", GetParam().c_str(),
-                integrator.c_str(), steps, run.largest_gain, run.largest_change);
+    std::printf("%s, %s, %ld steps: largest gain %.3g, step rise %.3g, change %.3g, min gap %.3g\n",
+                GetParam().c_str(), integrator.c_str(), steps, run.largest_gain,
+                run.largest_step_rise, run.largest_change, run.min_gap);
     EXPECT_TRUE(run.converged()) << integrator;
     EXPECT_LE(run.largest_gain, 1e-12) << integrator;
+    EXPECT_LE(run.largest_step_rise, integrator == "trapezoidal" ? kTrapezoidalStepRise : 1e-12)
+        << integrator;
+    EXPECT_GT(run.min_gap, 0.0) << integrator;
+    const bool at_rest = GetParam() == "box_on_ground.json" || GetParam() == "incline_block.json" ||
+                         GetParam() == "tower_10.json" || GetParam() == "mass_ratio_stack.json";
+    for (size_t i = 0; at_rest && i < scene.world.bodies.size(); ++i) {
+      const double moved = (sim.world().bodies[i].position - scene.world.bodies[i].position).norm();
+      EXPECT_LT(moved, 1e-3) << integrator << ": " << scene.world.bodies[i].name << " moved";
+    }
   }
 }
 
@@ -420,12 +444,26 @@ TEST(Trapezoidal, DroppedBoxGainsNoEnergyOnImpact) {
                                             overrides)
                        .world);
     const EnergyRun run = run_energy(sim, 150);
-    std::printf("dropped box, %s: largest gain %.3g, %d of 150 steps not converged\n",
-                integrator.c_str(), run.largest_gain, run.nonconverged);
+    std::printf(
+        "dropped box, %s: largest gain %.3g, step rise %.3g, min gap %.3g, %d of 150 steps "
+        "not converged\n",
+        integrator.c_str(), run.largest_gain, run.largest_step_rise, run.min_gap, run.nonconverged);
     // Both converge at every step since the barrier acts on the true geometry (issue 11; before,
     // the trapezoidal rule's impacts ended 5 steps at contact.max_solves).
     EXPECT_TRUE(run.converged()) << integrator;
     EXPECT_LE(run.largest_gain, 1e-12) << integrator;
+    EXPECT_LE(run.largest_step_rise,
+              integrator == "trapezoidal" ? kTrapezoidalImpactStepRise : 1e-12)
+        << integrator;
+    EXPECT_GT(run.min_gap, 0.0) << integrator;
+    // It has settled on the ground, its lowest point within the barrier's reach: at rest under
+    // implicit Euler; under the trapezoidal rule, which does not damp it, still vibrating with a
+    // kinetic energy of 2e-7 of the energy scale (bound 1e-6).
+    if (integrator == "implicit_euler")
+      EXPECT_LT(sim.world().bodies[0].velocity.norm(), 1e-3);
+    else
+      EXPECT_LT(sim.energies().kinetic, 1e-6 * run.scale);
+    EXPECT_LT(sim.energies().min_gap, 1e-3) << integrator;
   }
 }
 

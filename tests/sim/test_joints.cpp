@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "scene_fixture.hpp"
 #include "tumble/sim/simulation.hpp"
@@ -14,6 +15,10 @@ namespace tumble {
 namespace {
 
 using nlohmann::json;
+
+// A step ends only once the joint error is at most this (implicit Euler; docs/joints.md), so no
+// step of a converged run may exceed it.
+constexpr double kJointTolerance = 1e-8;
 
 Scene shipped_scene(const std::string& name, const SceneOverrides& overrides = {}) {
   return load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides);
@@ -115,7 +120,7 @@ TEST(Joints, PendulumSmallOscillationPeriod) {
   print("pendulum 0.05 rad, h = 5e-4", stats);
   EXPECT_NEAR(T, theory_small, 5e-3 * theory_small);
   EXPECT_NEAR(T, exact, 1e-3 * exact);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 TEST(Joints, PendulumNinetyDegreePeriod) {
@@ -125,7 +130,7 @@ TEST(Joints, PendulumNinetyDegreePeriod) {
   std::printf("90 degree swing: T = %.6f s, theory 4√(L/g) K(1/2) = %.6f s\n", T, exact);
   print("pendulum 90 degrees, h = 5e-4", stats);
   EXPECT_NEAR(T, exact, 5e-3 * exact);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 // Implicit Euler never gains energy, and its loss over a fixed time is first order in h.
@@ -157,7 +162,7 @@ TEST(Joints, DoublePendulumEnergyAndJointErrorOverTwentySeconds) {
   print("double pendulum 20 s", stats);
   EXPECT_TRUE(stats.converged);
   EXPECT_LE(stats.max_energy_rise, 1e-9 * scale);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 TEST(Joints, HangingChainOfFiftyLinksConvergesWithoutDrift) {
@@ -165,7 +170,7 @@ TEST(Joints, HangingChainOfFiftyLinksConvergesWithoutDrift) {
   const RunStats stats = run(sim, 200);
   print("chain of 50, 2 s", stats);
   EXPECT_TRUE(stats.converged);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
   EXPECT_LE(stats.max_newton_per_step, 25);
   // The chain hangs from the origin: the last link's anchor stays within 2.5 m of it.
   const RigidBody& last = sim.world().bodies.back();
@@ -196,7 +201,7 @@ TEST(Joints, DoorStopsAtItsHingeLimit) {
   // The limit stops it inelastically and keeps it there.
   EXPECT_NEAR(angle_about_z(sim.world().bodies[0]), 0.5, 1e-3);
   EXPECT_LT(std::abs(sim.world().bodies[0].angular_velocity.z()), 1e-2);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 // The discrete rate of a wheel on a hinge through its centre of mass (in-plane isotropic, I the
@@ -236,7 +241,7 @@ TEST(Joints, MotorSpinsTheWheelUpToItsTargetSpeed) {
   print("wheel", stats);
   EXPECT_TRUE(stats.converged);
   EXPECT_NEAR(at_one_second, expected, 1e-6 * expected);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
   // Implicit Euler's own spin-down at 10 rad/s (relative (hω)² per step, 0.4 N m here) exceeds
   // the motor's 0.2 N m, so it settles below the target; the trapezoidal rule keeps a free spin
   // exactly, and the motor holds the target within its slip speed.
@@ -318,7 +323,7 @@ TEST(Joints, SliderFallsToItsLimit) {
   EXPECT_NEAR(box.position.z(), -0.5, 1e-6 * 0.19);
   EXPECT_LT(box.position.head<2>().norm(), 1e-9);
   EXPECT_LT(so3::log(box.R0).norm(), 1e-9);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 // `axis` (docs/scenes.md) is the frame_a of the smallest rotation taking z to it: for the axis
@@ -378,7 +383,7 @@ TEST(Joints, InitialCoordinatesPlaceAChainLikeForwardKinematics) {
   Simulation sim(scene.world);
   const RunStats stats = run(sim, 10);
   EXPECT_TRUE(stats.converged);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 // A weld to the world holds a box still against gravity and an applied torque.
@@ -414,7 +419,7 @@ TEST(Joints, FourBarRockerSweepsItsRange) {
   std::printf("four-bar: rocker sweep %.6f rad, theory %.6f rad\n", high - low, sweep_theory);
   EXPECT_TRUE(stats.converged);
   EXPECT_NEAR(high - low, sweep_theory, 2e-3);
-  EXPECT_LT(stats.max_joint_error, 1e-6);
+  EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
 // Slider drive along world x (frame_a turns z onto x) and a slider motor: the period
@@ -458,6 +463,87 @@ TEST(Joints, SliderDriveAndMotor) {
 }
 
 // Scene errors name the joint key.
+// Every joint type and option between two moving bodies, under both integrators: two random
+// boxes with random velocities and spins, joined at a random point, in zero gravity. The joint's
+// forces are internal, so the total linear momentum stays what it was (to rounding), the joint
+// error stays within the integrator's tolerance at every step, and a passive joint (no motor or
+// drive) under implicit Euler never raises the energy.
+TEST(Joints, EveryTypeAndOptionBetweenTwoMovingBodies) {
+  struct Case {
+    const char* type;
+    const char* option;
+  };
+  const std::vector<Case> cases = {{"ball", ""},       {"fixed", ""},       {"hinge", ""},
+                                   {"hinge", "limit"}, {"hinge", "drive"},  {"hinge", "motor"},
+                                   {"slider", ""},     {"slider", "limit"}, {"slider", "drive"},
+                                   {"slider", "motor"}};
+  for (const char* integrator : {"implicit_euler", "trapezoidal"})
+    for (size_t c = 0; c < cases.size(); ++c) {
+      const Case& k = cases[c];
+      std::mt19937 rng(static_cast<unsigned>(17 + c));
+      std::uniform_real_distribution<double> side(0.1, 0.3), unit(-1.0, 1.0), mass(0.5, 20.0);
+      auto vec = [&](double scale) {
+        return json::array({scale * unit(rng), scale * unit(rng), scale * unit(rng)});
+      };
+      const bool hinge = std::string(k.type) == "hinge";
+      json joint = {{"type", k.type},
+                    {"body_a", "a"},
+                    {"body_b", "b"},
+                    {"point_a", {0.0, 0.0, 0.2}},
+                    {"axis", {unit(rng), unit(rng), 1.0}}};
+      if (std::string(k.type) == "ball" || std::string(k.type) == "fixed") joint.erase("axis");
+      const std::string option = k.option;
+      if (option == "limit")
+        joint["limit"] =
+            hinge ? json{{"lower", -0.3}, {"upper", 0.4}} : json{{"lower", -0.05}, {"upper", 0.05}};
+      if (option == "drive") {
+        joint["drive"] = {{"target", hinge ? 0.5 : 0.03}, {"stiffness", hinge ? 5.0 : 200.0}};
+        joint["damping"] = hinge ? 0.5 : 5.0;
+      }
+      if (option == "motor")
+        joint["motor"] = hinge ? json{{"speed", 3.0}, {"max_torque", 2.0}}
+                               : json{{"speed", 0.2}, {"max_force", 20.0}};
+      const json scene = {
+          {"time_step", 0.01},
+          {"steps", 1},
+          {"integrator", integrator},
+          {"gravity", {0, 0, 0}},
+          {"bodies",
+           json::array({{{"name", "a"},
+                         {"shape", {{"type", "box"}, {"size", {side(rng), side(rng), side(rng)}}}},
+                         {"mass", mass(rng)},
+                         {"position", {0, 0, 0}},
+                         {"velocity", vec(0.5)},
+                         {"angular_velocity", vec(2.0)}},
+                        {{"name", "b"},
+                         {"shape", {{"type", "box"}, {"size", {side(rng), side(rng), side(rng)}}}},
+                         {"mass", mass(rng)},
+                         {"position", {0.05 * unit(rng), 0.05 * unit(rng), 0.4}},
+                         {"velocity", vec(0.5)},
+                         {"angular_velocity", vec(2.0)}}})},
+          {"joints", json::array({joint})}};
+      Simulation sim(testing::scene_from_json(scene).world);
+      const Eigen::Vector3d p0 = sim.energies().linear_momentum;
+      double momentum_error = 0.0;
+      const RunStats stats = run(sim, 200, [&](const Simulation& s) {
+        momentum_error = std::max(momentum_error, (s.energies().linear_momentum - p0).norm());
+      });
+      const bool trapezoidal = std::string(integrator) == "trapezoidal";
+      const double tolerance = trapezoidal ? 1e-11 : kJointTolerance;
+      const double scale = p0.norm() + 1.0;
+      std::printf("%s %s %s: max joint error %.3g, |p - p0| %.3g, largest energy rise %.3g J\n",
+                  integrator, k.type, k.option, stats.max_joint_error, momentum_error,
+                  stats.max_energy_rise);
+      EXPECT_TRUE(stats.converged) << integrator << " " << k.type << " " << k.option;
+      EXPECT_LE(stats.max_joint_error, tolerance) << integrator << " " << k.type << " " << k.option;
+      EXPECT_LT(momentum_error, 1e-9 * scale) << integrator << " " << k.type << " " << k.option;
+      const bool passive = option != "motor" && option != "drive";
+      if (!trapezoidal && passive) {
+        EXPECT_LE(stats.max_energy_rise, 1e-9) << integrator << " " << k.type << " " << k.option;
+      }
+    }
+}
+
 TEST(Joints, SceneErrors) {
   auto error_of = [](const json& joint) {
     try {

@@ -69,7 +69,7 @@ TEST(Springs, BothParametrizationsReachTheSameState) {
         "%s: 200 steps, Newton iterations recentered %ld, fixed_reference %ld; max difference "
         "%.3g\n",
         name, iterations_a, iterations_b, worst);
-    EXPECT_LT(worst, 1e-9) << name;
+    EXPECT_LT(worst, 1e-12) << name;  // measured 9.2e-14
   }
 }
 

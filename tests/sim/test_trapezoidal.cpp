@@ -157,14 +157,14 @@ TumblingRun run_tumbling(const std::string& integrator, double h, double duratio
   return run;
 }
 
-// At h = 1e-3 over 10 s, through the flips: ω within 1% of 4 rad/s of the reference, kinetic
+// At h = 1e-3 over 10 s, through the flips: ω within 1e-3 rad/s of the reference, kinetic
 // energy and |L| within 1e-4.
 TEST(Trapezoidal, TorqueFreeTumblingFollowsTheReferenceThroughTheFlips) {
   const TumblingRun run = run_tumbling("trapezoidal", 1e-3, 10.0);
   std::printf(
       "trapezoidal, h = 1e-3, 10 s: |ω - ω_ref| <= %.3g rad/s, T drift %.3g, |L| drift %.3g\n",
       run.omega_error, run.kinetic_drift, run.momentum_drift);
-  EXPECT_LT(run.omega_error, 0.04);
+  EXPECT_LT(run.omega_error, 1e-3);  // measured 2.8e-4
   EXPECT_LT(run.kinetic_drift, 1e-4);
   EXPECT_LT(run.momentum_drift, 1e-4);
 }

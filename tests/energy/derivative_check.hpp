@@ -7,18 +7,34 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cstdint>
 #include <random>
+#include <string>
 
 #include "tumble/energy/term_derivatives.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble::testing {
 
-// Each test file seeds its own generator, so a file's values do not depend on the others.
-inline std::mt19937 rng(12345);
+// The generator of the running test, seeded from its full name (FNV-1a): each test draws the
+// same cases whatever ran before it (--gtest_filter, shuffling, other files).
+inline std::mt19937& rng() {
+  static std::mt19937 generator;
+  static std::string seeded_for = "(none)";
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string name =
+      info != nullptr ? std::string(info->test_suite_name()) + "." + info->name() : "";
+  if (name != seeded_for) {
+    std::uint32_t hash = 2166136261u;
+    for (const char c : name) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
+    generator.seed(hash);
+    seeded_for = name;
+  }
+  return generator;
+}
 
 inline double uniform(double a, double b) {
-  return std::uniform_real_distribution<double>(a, b)(rng);
+  return std::uniform_real_distribution<double>(a, b)(rng());
 }
 inline Eigen::Vector3d random_vector(double scale) {
   return Eigen::Vector3d(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)) * scale;

@@ -223,6 +223,10 @@ TEST(ContactBarrier, ValueAndDerivatives) {
   EXPECT_NEAR(log_barrier_derivative(1e-3 - 1e-12, p), 0.0, 1e-10);
   EXPECT_NEAR(log_barrier_second_derivative(1e-3 - 1e-12, p), 0.0, 1e-6);
   for (double d : {1e-6, 1e-5, 3e-4, 9e-4}) {
+    // The closed form itself (not only its derivatives' consistency).
+    const double s = d - 1e-3;
+    EXPECT_NEAR(log_barrier(d, p), -7.0 * s * s * std::log(d / 1e-3),
+                1e-14 * std::abs(log_barrier(d, p)));
     const double h = 1e-4 * d;
     EXPECT_NEAR(log_barrier_derivative(d, p),
                 (log_barrier(d + h, p) - log_barrier(d - h, p)) / (2 * h),

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <random>
 
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
@@ -67,6 +68,45 @@ TEST(Contact, BoxRestsFlatOnTheGround) {
   EXPECT_LT(
       std::abs(sim->world().bodies[0].position.x()) + std::abs(sim->world().bodies[0].position.y()),
       1e-7);
+}
+
+// The documented resting gap (docs/contact.md, "Stiffness rule"): a box on four corners sits
+// where the four barrier forces carry its weight, 4 κ (2 s ln(d/d̂) + s²/d) = m g with s = d - d̂
+// and κ = 2.5e-3 m g / d̂, so at the same d (about 1e-2 d̂) whatever its mass. The d solving that
+// closed form (by bisection here) is the truth; random boxes of densities 100 to 8000 kg/m³.
+TEST(Contact, RestingGapIsTheDocumentedBarrierEquilibrium) {
+  const double d_hat = 1e-3;
+  auto excess = [&](double d) {  // 4 κ (2 s ln(d/d̂) + s²/d) / (m g) - 1, decreasing in d
+    const double s = d - d_hat;
+    return 4.0 * 2.5e-3 / d_hat * (2.0 * s * std::log(d / d_hat) + s * s / d) - 1.0;
+  };
+  double lo = 1e-9, hi = d_hat;
+  for (int it = 0; it < 200; ++it) (excess(0.5 * (lo + hi)) > 0.0 ? lo : hi) = 0.5 * (lo + hi);
+  const double expected = 0.5 * (lo + hi);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> side(0.05, 0.5), density(100.0, 8000.0), yaw(-3.0, 3.0);
+  for (int trial = 0; trial < 3; ++trial) {
+    const double sx = side(rng), sy = side(rng), sz = side(rng), rho = density(rng), a = yaw(rng);
+    const std::string text =
+        R"({"time_step": 0.01, "steps": 300, "ground": {"height": 0}, "bodies": [{"name": "box",
+            "shape": {"type": "box", "size": [)" +
+        std::to_string(sx) + "," + std::to_string(sy) + "," + std::to_string(sz) +
+        R"(]}, "density": )" + std::to_string(rho) + R"(, "position": [0, 0, )" +
+        std::to_string(0.5 * sz + 2e-4) + R"(], "orientation": {"axis": [0, 0, 1], "angle": )" +
+        std::to_string(a) + "}}]}";
+    const std::string path = ::testing::TempDir() + "/tumble_resting.json";
+    {
+      std::ofstream out(path);
+      out << text;
+    }
+    const auto sim = run(load_scene(path));
+    const double gap = sim->energies().min_gap;
+    std::printf(
+        "box %.3f x %.3f x %.3f m, %.0f kg/m^3: resting gap %.6g m, barrier equilibrium "
+        "%.6g m\n",
+        sx, sy, sz, rho, gap, expected);
+    EXPECT_NEAR(gap, expected, 1e-5 * expected);
+  }
 }
 
 // Incline with tan θ = 0.5. Down-slope direction s = -(cos θ, 0, sin θ).

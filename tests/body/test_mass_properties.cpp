@@ -179,11 +179,14 @@ TEST(MassProperties, InvalidPrimitiveArguments) {
   EXPECT_THROW(cylinder_mass_properties(0.1, -1.0, 1.0), std::invalid_argument);
   EXPECT_THROW(cylinder_mass_properties(0.0, 1.0, 1.0), std::invalid_argument);
   EXPECT_THROW(cylinder_mass_properties(0.1, 1.0, 0.0), std::invalid_argument);
+  bool threw = false;
   try {
     sphere_mass_properties(-2.0, 1.0);
   } catch (const std::invalid_argument& e) {
+    threw = true;
     EXPECT_NE(std::string(e.what()).find("radius"), std::string::npos) << e.what();
   }
+  EXPECT_TRUE(threw) << "a negative radius must be rejected";
 }
 
 TEST(MassProperties, WithMass) {

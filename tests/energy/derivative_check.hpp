@@ -61,9 +61,13 @@ inline void perturb(Poses& poses, int body, int dof, double delta) {
     pose.omega[dof - 3] += delta;
 }
 
-// Checks gradient and exact Hessian of `term` against central differences of value / gradient.
+// Checks gradient and exact Hessian of `term` against central differences of value / gradient,
+// Richardson-extrapolated from steps h and h/2 ((4 D(h/2) - D(h)) / 3: truncation O(h⁴), so the
+// comparison is limited by rounding, ~eps |E| / h, not by the step). Returns the largest error
+// relative to the gradient's and the Hessian's scales. The default tolerance is about 6 times
+// the largest measured over every energy term's test (1.6e-10, the inertia term).
 template <class Term>
-void check_derivatives(const Term& term, const Poses& poses, double tolerance = 2e-6) {
+double check_derivatives(const Term& term, const Poses& poses, double tolerance = 1e-9) {
   const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
   const double h = 1e-5;
   double scale = 1.0;
@@ -73,23 +77,35 @@ void check_derivatives(const Term& term, const Poses& poses, double tolerance = 
   }
   double hessian_scale = std::max(1.0, d.hessian.cwiseAbs().maxCoeff());
   EXPECT_LT((d.hessian - d.hessian.transpose()).cwiseAbs().maxCoeff(), 1e-12 * hessian_scale);
+  double worst = 0.0;
   for (int s = 0; s < 2; ++s) {
     const int body = d.bodies[static_cast<size_t>(s)];
     if (body == kWorld) continue;
     for (int k = 0; k < 6; ++k) {
-      Poses plus = poses, minus = poses;
-      perturb(plus, body, k, h);
-      perturb(minus, body, k, -h);
-      const double fd_gradient = (term.value(plus) - term.value(minus)) / (2 * h);
+      auto differences = [&](double step, double& value_slope,
+                             Eigen::Matrix<double, 12, 1>& gradient_slope) {
+        Poses plus = poses, minus = poses;
+        perturb(plus, body, k, step);
+        perturb(minus, body, k, -step);
+        value_slope = (term.value(plus) - term.value(minus)) / (2 * step);
+        gradient_slope = (term.derivatives(plus, HessianKind::exact).gradient -
+                          term.derivatives(minus, HessianKind::exact).gradient) /
+                         (2 * step);
+      };
+      double coarse = 0.0, fine = 0.0;
+      Eigen::Matrix<double, 12, 1> coarse_column, fine_column;
+      differences(h, coarse, coarse_column);
+      differences(0.5 * h, fine, fine_column);
+      const double fd_gradient = (4.0 * fine - coarse) / 3.0;
+      const Eigen::Matrix<double, 12, 1> fd_column = (4.0 * fine_column - coarse_column) / 3.0;
       EXPECT_NEAR(d.gradient[6 * s + k], fd_gradient, tolerance * scale)
           << "gradient slot " << s << " dof " << k;
-      const TermDerivatives dp = term.derivatives(plus, HessianKind::exact);
-      const TermDerivatives dm = term.derivatives(minus, HessianKind::exact);
-      const Eigen::Matrix<double, 12, 1> fd_column = (dp.gradient - dm.gradient) / (2 * h);
+      worst = std::max(worst, std::abs(d.gradient[6 * s + k] - fd_gradient) / scale);
       for (int r = 0; r < 12; ++r) {
         if (d.bodies[static_cast<size_t>(r / 6)] == kWorld) continue;
         EXPECT_NEAR(d.hessian(r, 6 * s + k), fd_column[r], tolerance * hessian_scale)
             << "hessian row " << r << " column " << 6 * s + k;
+        worst = std::max(worst, std::abs(d.hessian(r, 6 * s + k) - fd_column[r]) / hessian_scale);
       }
     }
   }
@@ -99,6 +115,7 @@ void check_derivatives(const Term& term, const Poses& poses, double tolerance = 
   using Solver = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>>;
   EXPECT_GT(Solver(projected).eigenvalues().minCoeff(),
             -1e-9 * std::max(1.0, projected.cwiseAbs().maxCoeff()));
+  return worst;
 }
 
 }  // namespace tumble::testing

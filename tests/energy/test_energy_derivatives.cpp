@@ -151,7 +151,7 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
         // of step 1e-5 resolve the barrier's curvature.
         term.barrier = {0.1, 50.0};
         term.radius = d.value(poses, bodies) - 0.04;
-        check_derivatives(term, poses, 5e-6);
+        check_derivatives(term, poses);
       }
     }
     FrictionTerm friction;
@@ -166,11 +166,11 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
       friction.slip_distance = 5e-2;  // several FD steps across the smoothing scale
       friction.start_separation =
           separation - slip * friction.slip_distance * friction.tangent.col(0);
-      check_derivatives(friction, poses, 5e-6);
+      check_derivatives(friction, poses);
     }
     FrictionTerm to_ground = friction;
     to_ground.b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};
-    check_derivatives(to_ground, poses, 5e-6);
+    check_derivatives(to_ground, poses);
   }
 }
 
@@ -208,7 +208,7 @@ TEST_P(EnergyDerivatives, MollifiedEdgeEdgeBarrier) {
       term.barrier = {0.1, 50.0};
       term.radius = term.distance.value(poses, bodies) - 0.04;
       ASSERT_LT(u.cross(v).squaredNorm(), term.mollifier_threshold);
-      check_derivatives(term, poses, 5e-6);
+      check_derivatives(term, poses);
     }
   }
 }

@@ -286,7 +286,18 @@ TEST(Joints, DampingDecaysTheRateAsImplicitEuler) {
               sim.world().bodies[0].angular_velocity.z(), expected, undamped, 5.0 * std::exp(-1.0));
   EXPECT_TRUE(stats.converged);
   EXPECT_NEAR(sim.world().bodies[0].angular_velocity.z(), expected, 1e-6 * expected);
-  EXPECT_LT(expected, 0.5 * undamped);
+  // Against the exact decay ω0 exp(-c t / I) (c/I = 1/s): implicit Euler also damps the spin
+  // itself (about (h ω)² per step, docs/integrators.md), so at h = 0.01 it is 9 % below; the
+  // error is first order, so at h = 1e-3 it is ten times smaller.
+  const double exact = 5.0 * std::exp(-c / inertia * 1.0);
+  Simulation fine(wheel_scene({{"damping", c}}, 1e-3, 5.0).world);
+  ASSERT_TRUE(run(fine, 1000).converged);
+  const double coarse_error = exact - sim.world().bodies[0].angular_velocity.z();
+  const double fine_error = exact - fine.world().bodies[0].angular_velocity.z();
+  std::printf("damped wheel against exp: error %.4g at h = 0.01, %.4g at h = 1e-3 (ratio %.2f)\n",
+              coarse_error, fine_error, coarse_error / fine_error);
+  EXPECT_NEAR(coarse_error / fine_error, 10.0, 3.0) << "first order (second would be 100)";
+  EXPECT_LT(std::abs(fine_error), 0.02 * exact);  // measured 1.0 %
 }
 
 // PD drive: a torsional spring k_p about the target; period 2π√(I/k_p) about θ* = 0.3 rad.

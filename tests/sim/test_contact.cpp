@@ -273,6 +273,17 @@ TEST(Contact, SphereRollsWithoutSlipping) {
       acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
   EXPECT_NEAR(acceleration, expected, 0.01 * expected);
   EXPECT_LT(worst_slip, 1e-3);
+  // The residual (-0.69 %) is implicit Euler's first-order error: it halves with h.
+  SceneOverrides finer;
+  finer.time_step = 0.5 * scene.world.settings.time_step;
+  finer.steps = 2 * scene.steps;
+  const auto half = run(shipped("rolling_sphere.json", finer));
+  const double half_acceleration =
+      half->world().bodies[0].velocity.dot(kDownSlope) / half->world().time;
+  const double ratio = (acceleration - expected) / (half_acceleration - expected);
+  std::printf("rolling: error %.4g %% at h, %.4g %% at h/2 (ratio %.2f)\n",
+              100 * (acceleration / expected - 1), 100 * (half_acceleration / expected - 1), ratio);
+  EXPECT_NEAR(ratio, 2.0, 0.3) << "first order";
 }
 
 TEST(Contact, TowerOfTenBoxesStands) {

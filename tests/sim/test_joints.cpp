@@ -130,6 +130,12 @@ TEST(Joints, PendulumNinetyDegreePeriod) {
   std::printf("90 degree swing: T = %.6f s, theory 4√(L/g) K(1/2) = %.6f s\n", T, exact);
   print("pendulum 90 degrees, h = 5e-4", stats);
   EXPECT_NEAR(T, exact, 5e-3 * exact);
+  // The residual (-0.39 %) is implicit Euler's first-order error: it halves with h.
+  const double T_half = pendulum_period(0.5 * std::numbers::pi, 2.5e-4);
+  const double ratio = (T - exact) / (T_half - exact);
+  std::printf("90 degree swing: error %.4g %% at h = 5e-4, %.4g %% at 2.5e-4 (ratio %.2f)\n",
+              100 * (T / exact - 1), 100 * (T_half / exact - 1), ratio);
+  EXPECT_NEAR(ratio, 2.0, 0.3) << "first order";
   EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 

@@ -238,6 +238,10 @@ int run(const RunOptions& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A reader that goes away (`tumble run SCENE 2>&1 | head -1`) must not kill the run with
+  // SIGPIPE halfway (run.json left "running"): writes to the closed pipe fail with EPIPE instead
+  // and are ignored (messages are lost, the output directory is complete).
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"Tumble: rigid bodies by implicit Newton steps on SO(3)", "tumble"};
   app.set_version_flag("--version", std::string("tumble ") + TUMBLE_VERSION);
   app.require_subcommand(1);

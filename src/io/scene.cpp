@@ -23,6 +23,13 @@ using nlohmann::json;
 
 namespace {
 
+// Shape lengths (radii, sizes, heights, hull coordinates) must lie within these. The collision
+// geometry (hulls, feature distances, time of impact) works in double precision with tolerances
+// scaled for contact at the millimetre activation distance: a size of 1e-320 m or 1e12 m next to
+// 0.2 m made the convex hull degenerate ("all points are coplanar") instead of a clear error.
+constexpr double kMinimumLength = 1e-6;  // m
+constexpr double kMaximumLength = 1e4;   // m
+
 size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<size_t> row(b.size() + 1);
   for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
@@ -136,6 +143,24 @@ class Reader {
       v[static_cast<Eigen::Index>(i)] = number(node[i], element_path(path, i), unit);
     return v;
   }
+  // A shape length: within [kMinimumLength, kMaximumLength] m.
+  double length(const json& node, const std::string& path) const {
+    const double value = positive(node, path, "m");
+    if (value < kMinimumLength || value > kMaximumLength) fail(path, length_expectation(node));
+    return value;
+  }
+  Eigen::Vector3d lengths(const json& node, const std::string& path) const {
+    const Eigen::Vector3d v = positive_vector3(node, path, "m");
+    if (v.minCoeff() < kMinimumLength || v.maxCoeff() > kMaximumLength)
+      fail(path, length_expectation(node));
+    return v;
+  }
+  std::string length_expectation(const json& node) const {
+    char text[96];
+    std::snprintf(text, sizeof text, "expected lengths from %g m to %g m, got ", kMinimumLength,
+                  kMaximumLength);
+    return text + describe(node);
+  }
   Eigen::Vector3d positive_vector3(const json& node, const std::string& path,
                                    const std::string& unit) const {
     const Eigen::Vector3d v = vector3(node, path, unit);
@@ -236,25 +261,24 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   };
   if (type == "sphere") {
     reader.check_keys(node, path, {"type", "radius"});
-    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
+    const double r = reader.length(required("radius"), child_path(path, "radius"));
     return {SphereShape{r}, sphere_mass_properties(r, 1.0)};
   }
   if (type == "box") {
     reader.check_keys(node, path, {"type", "size"});
-    const Eigen::Vector3d size =
-        reader.positive_vector3(required("size"), child_path(path, "size"), "m");
+    const Eigen::Vector3d size = reader.lengths(required("size"), child_path(path, "size"));
     return {BoxShape{size}, box_mass_properties(size, 1.0)};
   }
   if (type == "capsule") {
     reader.check_keys(node, path, {"type", "radius", "length"});
-    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
-    const double l = reader.positive(required("length"), child_path(path, "length"), "m");
+    const double r = reader.length(required("radius"), child_path(path, "radius"));
+    const double l = reader.length(required("length"), child_path(path, "length"));
     return {CapsuleShape{r, l}, capsule_mass_properties(r, l, 1.0)};
   }
   if (type == "cylinder") {
     reader.check_keys(node, path, {"type", "radius", "height"});
-    const double r = reader.positive(required("radius"), child_path(path, "radius"), "m");
-    const double h = reader.positive(required("height"), child_path(path, "height"), "m");
+    const double r = reader.length(required("radius"), child_path(path, "radius"));
+    const double h = reader.length(required("height"), child_path(path, "height"));
     return {CylinderShape{r, h}, cylinder_mass_properties(r, h, 1.0)};
   }
   if (type == "convex_hull") {
@@ -262,8 +286,13 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
     const std::string ppath = child_path(path, "points");
     const json& points_node = reader.array(required("points"), ppath);
     std::vector<Eigen::Vector3d> points;
-    for (size_t i = 0; i < points_node.size(); ++i)
+    for (size_t i = 0; i < points_node.size(); ++i) {
       points.push_back(reader.vector3(points_node[i], element_path(ppath, i), "m"));
+      if (points.back().cwiseAbs().maxCoeff() > kMaximumLength)
+        reader.fail(element_path(ppath, i), "expected coordinates within ±" +
+                                                std::to_string(static_cast<int>(kMaximumLength)) +
+                                                " m, got " + describe(points_node[i]));
+    }
     try {
       TriangleMesh hull = convex_hull(points);
       MassProperties unit = mesh_mass_properties(hull, 1.0);
@@ -342,14 +371,30 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
 
   if (node.contains("density") && node.contains("mass"))
     reader.fail(path, "expected either \"density\" or \"mass\", not both");
-  MassProperties props;
-  if (node.contains("mass")) {
-    props = with_mass(shape.unit, reader.positive(node["mass"], child_path(path, "mass"), "kg"));
-  } else {
-    const double density = reader.positive(with_default(node, "density", 1000.0),
-                                           child_path(path, "density"), "kg/m^3");
-    props = with_mass(shape.unit, density * shape.unit.mass);
+  const std::string mass_path = child_path(path, node.contains("mass") ? "mass" : "density");
+  const double mass = node.contains("mass") ? reader.positive(node["mass"], mass_path, "kg")
+                                            : reader.positive(with_default(node, "density", 1000.0),
+                                                              mass_path, "kg/m^3") *
+                                                  shape.unit.mass;
+  // A huge density or mass overflows the mass or the inertia (a size of 1e308 m gave "with_mass:
+  // mass must be positive and finite, got inf"); a tiny one underflows them.
+  const auto mass_failure = [&](const std::string& what) {
+    reader.fail(mass_path,
+                "expected a value giving a finite, positive mass and inertia with "
+                "this shape, got " +
+                    what);
+  };
+  if (!(std::isfinite(mass) && mass > 0.0)) {
+    char text[48];
+    std::snprintf(text, sizeof text, "a mass of %g kg", mass);
+    mass_failure(text);
   }
+  const MassProperties props = with_mass(shape.unit, mass);
+  const Eigen::Vector3d principal = props.inertia.diagonal();
+  if (!(props.inertia.allFinite() && principal.minCoeff() > 0.0))
+    mass_failure("principal moments " +
+                 describe(json::array({principal.x(), principal.y(), principal.z()})) +
+                 " kg m^2 (a shape too thin for its length loses its small moments)");
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
   body.friction = read_material(reader, node, "material", path, materials);
   body.mass = props.mass;
@@ -794,8 +839,10 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     plane.height = reader.number(with_default(ground, "height", 0.0), "ground.height", "m");
     plane.normal =
         reader.vector3(with_default(ground, "normal", json::array({0, 0, 1})), "ground.normal", "");
-    if (!(plane.normal.norm() > 1e-12)) reader.fail("ground.normal", "expected a non-zero vector");
-    plane.normal.normalize();
+    // Scaled by its largest component first: (0, 0, -1e308) has an infinite norm but a direction.
+    const double largest = plane.normal.cwiseAbs().maxCoeff();
+    if (!(largest > 0.0)) reader.fail("ground.normal", "expected a non-zero vector");
+    plane.normal = (plane.normal / largest).normalized();
     world.ground = plane;
     world.ground_friction = read_material(reader, ground, "material", "ground", materials);
   }

@@ -702,6 +702,19 @@ TEST_F(Cli, CheckListsJointsGroundAndTheSmallestGap) {
 
 // ---- signals ----------------------------------------------------------------------------------
 
+// A reader that closes the pipe at once does not kill the run: it completes, run.json says so.
+TEST_F(Cli, ClosedPipeDoesNotKillTheRun) {
+  const fs::path out = root_ / "piped";
+  const std::string command =
+      "sh -c '( \"$0\" run \"$1\" -o \"$2\" 2>&1; echo $? > \"$2.rc\" ) | "
+      "head -c 0' " +
+      std::string(TUMBLE_CLI_PATH) + " " + scene("three_bodies.json") + " " + out.string();
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  EXPECT_EQ(read_text(fs::path(out.string() + ".rc")), "0\n");
+  EXPECT_EQ(read_json(out / "run.json")["status"], "completed");
+  EXPECT_EQ(read_json(out / "run.json")["totals"]["steps"], 10);
+}
+
 void expect_interrupted_cleanly(Process process, const fs::path& out, int signal_number,
                                 int expected_exit) {
   // Wait until a few steps are on disk (the handlers are installed before step 0 is written).

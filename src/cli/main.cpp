@@ -53,6 +53,13 @@ const char* joint_type_name(tumble::JointType type) {
   return "?";
 }
 
+// `check` prints values below this as 0: rounding (2.2e-16 rad for a closed hinge) is noise to a
+// reader (m or rad).
+constexpr double kPrintedZero = 1e-12;
+double tidy(double value) {
+  return std::abs(value) < kPrintedZero ? 0.0 : value;
+}
+
 // Pairs listed by `check` with their smallest initial gap; more are counted, not listed.
 constexpr size_t kListedGapPairs = 20;
 
@@ -75,13 +82,14 @@ void print_joints_ground_and_gap(const tumble::Scene& scene) {
       axis = pose.rotation() * a.frame.col(2);
     }
     std::printf("  joint %-6s %s - %s  anchor (%.6g, %.6g, %.6g) m", joint_type_name(joint.type),
-                body_name(a.body).c_str(), body_name(joint.b.body).c_str(), anchor.x(), anchor.y(),
-                anchor.z());
+                body_name(a.body).c_str(), body_name(joint.b.body).c_str(), tidy(anchor.x()),
+                tidy(anchor.y()), tidy(anchor.z()));
     if (joint.type == tumble::JointType::hinge || joint.type == tumble::JointType::slider) {
       const bool hinge = joint.type == tumble::JointType::hinge;
       const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b, 0.0};
-      std::printf("  axis (%.6g, %.6g, %.6g)  %s %.6g %s", axis.x(), axis.y(), axis.z(),
-                  hinge ? "angle" : "position", coordinate.value(poses), hinge ? "rad" : "m");
+      std::printf("  axis (%.6g, %.6g, %.6g)  %s %.6g %s", tidy(axis.x()), tidy(axis.y()),
+                  tidy(axis.z()), hinge ? "angle" : "position", tidy(coordinate.value(poses)),
+                  hinge ? "rad" : "m");
     }
     std::printf("\n");
   }

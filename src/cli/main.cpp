@@ -86,7 +86,17 @@ void print_joints_ground_and_gap(const tumble::Scene& scene) {
                 tidy(anchor.y()), tidy(anchor.z()));
     if (joint.type == tumble::JointType::hinge || joint.type == tumble::JointType::slider) {
       const bool hinge = joint.type == tumble::JointType::hinge;
-      const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b, 0.0};
+      // Unwrapped about the reference a limit, motor or drive of this joint keeps (a hinge placed
+      // at `initial` 4 rad prints 4, not 4 - 2π); wrapped to (-π, π] without one.
+      double reference = 0.0;
+      const int index = static_cast<int>(&joint - world.terms.joints.data());
+      for (const tumble::JointLimitTerm& term : world.terms.joint_limits)
+        if (term.coordinate.joint == index) reference = term.coordinate.reference;
+      for (const tumble::JointMotorTerm& term : world.terms.joint_motors)
+        if (term.coordinate.joint == index) reference = term.coordinate.reference;
+      for (const tumble::JointSpringTerm& term : world.terms.joint_springs)
+        if (term.coordinate.joint == index) reference = term.coordinate.reference;
+      const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b, reference};
       std::printf("  axis (%.6g, %.6g, %.6g)  %s %.6g %s", tidy(axis.x()), tidy(axis.y()),
                   tidy(axis.z()), hinge ? "angle" : "position", tidy(coordinate.value(poses)),
                   hinge ? "rad" : "m");

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -86,6 +87,7 @@ std::string gnuplot_string(std::string_view text) {
 }
 
 std::string gnuplot_number(double value) {
+  if (!std::isfinite(value)) return "NaN";  // gnuplot's undefined value (it has no inf literal)
   char text[32];
   std::snprintf(text, sizeof text, "%.17g", value);
   return text;
@@ -179,7 +181,7 @@ std::string gnuplot_script(const tumble::EnergyTable& energy, const tumble::Ener
   script += "set ylabel " +
             gnuplot_string("(E - E(0)) / " + short_number(summary.energy_scale) + " J") +
             "\nset format y '%.2g'\n";
-  const bool about_com = energy.has("Lcx");
+  const bool about_com = energy.has("Lcx") && energy.has("Lcy") && energy.has("Lcz");
   const std::string L = about_com ? "Lc" : "L";
   if (summary.angular_momentum)
     // |L| usually changes far more than E, so it gets its own axis instead of flattening the

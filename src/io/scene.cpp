@@ -390,8 +390,8 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
     mass_failure(text);
   }
   const MassProperties props = with_mass(shape.unit, mass);
-  const Eigen::Vector3d principal = props.inertia.diagonal();
-  if (!(props.inertia.allFinite() && principal.minCoeff() > 0.0))
+  const Eigen::Vector3d principal = props.principal_moments;
+  if (!node.contains("inertia") && !(props.inertia.allFinite() && principal.minCoeff() > 0.0))
     mass_failure("principal moments " +
                  describe(json::array({principal.x(), principal.y(), principal.z()})) +
                  " kg m^2 (a shape too thin for its length loses its small moments)");
@@ -1005,6 +1005,8 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   if (!root.is_object())
     throw SceneError(path + ": (top level): expected an object, got " + describe(root));
   const json file_root = root;
+  const bool overridden = !overrides.assignments.empty() || overrides.time_step ||
+                          overrides.steps || overrides.duration;
   for (const std::string& assignment : overrides.assignments) apply_assignment(root, assignment);
   if (overrides.time_step) root["time_step"] = *overrides.time_step;
   if (overrides.steps) {
@@ -1024,12 +1026,12 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   } catch (const SceneError& e) {
     // A scene that is valid as the file stands was made invalid by the command line: say so, so
     // that the user does not look for the problem in the file (its message keeps the JSON path).
-    if (root == file_root) throw;
+    if (!overridden) throw;
     bool file_valid = true;
     try {
       json file_copy = file_root;
       build_scene(reader, file_copy, directory);
-    } catch (const SceneError&) {
+    } catch (...) {
       file_valid = false;
     }
     if (!file_valid) throw;

@@ -167,12 +167,14 @@ void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& repor
     if (!solve.converged) return;
     const bool had_friction = !world_.terms.friction.empty();
     if (solves > 1 && solve.iterations <= 1) return;
-    contacts_->begin_step(poses, stage_start, world_.terms.friction);
-    if (!had_friction && world_.terms.friction.empty()) return;
+    // At the cap the lag stays the one this solve used (what contact_forces() reports); the next
+    // step lags again at these poses anyway.
     if (solves == world_.contact.max_solves) {
-      ++report.friction_lag_capped;
+      if (had_friction) ++report.friction_lag_capped;
       return;
     }
+    contacts_->begin_step(poses, stage_start, world_.terms.friction);
+    if (!had_friction && world_.terms.friction.empty()) return;
   }
 }
 
@@ -427,10 +429,13 @@ std::vector<JointForce> Simulation::joint_forces() const {
   std::vector<Vector12d> effort(joints.size(), Vector12d::Zero());
   for (size_t j = 0; j < joints.size(); ++j)
     effort[j] -= joints[j].derivatives(poses, HessianKind::exact).gradient;
+  // Limits act in the trapezoidal rule's implicit half only (like contact): the step's mean is
+  // τ/h of the stage's force.
+  const double limit_mean = world_.settings.stage_step() / world_.settings.time_step;
   for (const JointLimitTerm& limit : limits)
     if (limit.coordinate.joint >= 0)
       effort[static_cast<size_t>(limit.coordinate.joint)] -=
-          limit.derivatives(poses, HessianKind::exact).gradient;
+          limit_mean * limit.derivatives(poses, HessianKind::exact).gradient;
 
   std::vector<JointForce> out(terms.joints.size());
   for (size_t j = 0; j < terms.joints.size(); ++j) {

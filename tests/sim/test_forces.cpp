@@ -93,9 +93,11 @@ TEST(Forces, ContactForcesOfARestingStackBalanceTheWeights) {
 
 // A box resting on a fixed slope (tan θ = 0.3, μ = 0.9): friction holds it, so the contact
 // force on it, normal and tangential together, is minus its weight. Random slope directions and
-// box sizes.
+// box sizes; also with the friction lag capped at one solve per step (the rows are then the lag
+// that solve used).
 TEST(Forces, FrictionOnASlopeHoldsTheWeight) {
-  for (unsigned seed = 1; seed <= 3; ++seed) {
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const int max_solves = seed == 4 ? 1 : 30;
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> side(0.1, 0.3), heading(-3.0, 3.0);
     const double slope = std::atan(0.3), azimuth = heading(rng);
@@ -113,6 +115,7 @@ TEST(Forces, FrictionOnASlopeHoldsTheWeight) {
         {"time_step", 0.01},
         {"steps", 1},
         {"materials", {{"grippy", {{"friction", 0.9}}}}},
+        {"contact", {{"max_solves", max_solves}}},
         {"bodies", json::array({{{"name", "ramp"},
                                  {"shape", box_shape(Eigen::Vector3d(2.0, 2.0, 0.1))},
                                  {"fixed", true},
@@ -224,31 +227,41 @@ TEST(Forces, EachJointOfAHangingChainCarriesTheWeightBelowIt) {
 
 // A door on a vertical hinge, driven towards 1 rad by a PD drive, rests against its upper limit
 // at 0.5 rad: the limit's torque about the hinge axis is minus the drive's, k_p (1 - 0.5). The
-// drive is actuation, not constraint, so it is not in the joint's row.
+// drive is actuation, not constraint, so it is not in the joint's row. Both integrators (the
+// trapezoidal rule's limit acts in its implicit half: the row is the step's mean).
 TEST(Forces, DoorAgainstItsLimitCarriesTheDriveTorque) {
   const double kp = 40.0, target = 1.0, upper = 0.5;
-  const json scene = {
-      {"time_step", 0.01},
-      {"steps", 1},
-      {"bodies", json::array({{{"name", "door"},
-                               {"shape", box_shape(Eigen::Vector3d(0.8, 0.04, 2.0))},
-                               {"mass", 20.0},
-                               {"position", {0.4, 0.0, 1.0}}}})},
-      {"joints", json::array({{{"type", "hinge"},
-                               {"body_a", "world"},
-                               {"point_a", {0.0, 0.0, 1.0}},
-                               {"body_b", "door"},
-                               {"damping", 20.0},
-                               {"limit", {{"lower", -1.0}, {"upper", upper}}},
-                               {"drive", {{"target", target}, {"stiffness", kp}}}}})}};
-  Simulation sim(testing::scene_from_json(scene).world);
-  ASSERT_TRUE(run(sim, 300));
-  const JointForce joint = sim.joint_forces().at(0);
-  std::printf("door: torque z %.9g, -k_p (target - upper) %.9g; force %.9g %.9g %.9g\n",
-              joint.torque.z(), -kp * (target - upper), joint.force.x(), joint.force.y(),
-              joint.force.z());
-  EXPECT_NEAR(joint.torque.z(), -kp * (target - upper), 1e-6 * kp);
-  EXPECT_LT((joint.force - Eigen::Vector3d(0.0, 0.0, 20.0 * kGravity)).norm(), 1e-6 * 200.0);
+  for (const char* integrator : {"implicit_euler", "trapezoidal"}) {
+    const json scene = {
+        {"time_step", 0.01},
+        {"steps", 1},
+        {"integrator", integrator},
+        {"bodies", json::array({{{"name", "door"},
+                                 {"shape", box_shape(Eigen::Vector3d(0.8, 0.04, 2.0))},
+                                 {"mass", 20.0},
+                                 {"position", {0.4, 0.0, 1.0}}}})},
+        {"joints", json::array({{{"type", "hinge"},
+                                 {"body_a", "world"},
+                                 {"point_a", {0.0, 0.0, 1.0}},
+                                 {"body_b", "door"},
+                                 {"damping", 20.0},
+                                 {"limit", {{"lower", -1.0}, {"upper", upper}}},
+                                 {"drive", {{"target", target}, {"stiffness", kp}}}}})}};
+    Simulation sim(testing::scene_from_json(scene).world);
+    ASSERT_TRUE(run(sim, 300)) << integrator;
+    // The trapezoidal rule does not damp the stiff limit: its force alternates from step to step
+    // about the mean (-1.57 and -38.43 N m here), so two steps are averaged.
+    JointForce joint = sim.joint_forces().at(0);
+    ASSERT_TRUE(run(sim, 1)) << integrator;
+    joint.force = 0.5 * (joint.force + sim.joint_forces().at(0).force);
+    joint.torque = 0.5 * (joint.torque + sim.joint_forces().at(0).torque);
+    std::printf("door, %s: torque z %.9g, -k_p (target - upper) %.9g; force %.9g %.9g %.9g\n",
+                integrator, joint.torque.z(), -kp * (target - upper), joint.force.x(),
+                joint.force.y(), joint.force.z());
+    EXPECT_NEAR(joint.torque.z(), -kp * (target - upper), 1e-6 * kp) << integrator;
+    EXPECT_LT((joint.force - Eigen::Vector3d(0.0, 0.0, 20.0 * kGravity)).norm(), 1e-6 * 200.0)
+        << integrator;
+  }
 }
 
 }  // namespace

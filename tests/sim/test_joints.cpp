@@ -310,6 +310,9 @@ TEST(Joints, DampingDecaysTheRateAsImplicitEuler) {
 TEST(Joints, DriveOscillatesAboutItsTarget) {
   const double h = 1e-3, kp = 0.4, inertia = 0.04, target = 0.3;
   Simulation sim(wheel_scene({{"drive", {{"target", target}, {"stiffness", kp}}}}, h, 0.0).world);
+  // The drive's stored energy, reported in energy.csv's potential: ½ k_p (θ - θ*)² at θ = 0.
+  EXPECT_NEAR(sim.energies().joint, 0.5 * kp * target * target, 1e-15);
+  EXPECT_NEAR(sim.energies().potential(), 0.5 * kp * target * target, 1e-15);
   std::vector<double> crossings;
   double previous = -target;
   const RunStats stats = run(sim, 2600, [&](const Simulation& s) {

@@ -20,6 +20,16 @@ CollisionBody make_collision_body(const RigidBody& body) {
   } else {
     ConvexCollisionShape shape = make_convex_collision_shape(body.shape);
     out.bounding_radius = bounding_radius(shape, body.center_of_mass);
+    for (const Eigen::Vector3d& v : shape.polytope.vertices)
+      out.core_offsets.push_back(v - body.center_of_mass);
+    if (shape.kind == CoreKind::cylinder) {
+      // An exact cylinder core has no vertices: the corners of its box contain it.
+      const double r = shape.cylinder_radius;
+      const double h = shape.cylinder_half_height;
+      for (double x : {-r, r})
+        for (double y : {-r, r})
+          for (double z : {-h, h}) out.core_offsets.emplace_back(Eigen::Vector3d(x, y, z) - body.center_of_mass);
+    }
     // The largest ball about the centre of mass inside the shape: its core's face planes (a point
     // or segment core has none) plus the rounding radius.
     double inscribed = shape.polytope.faces.empty() ? 0.0 : std::numeric_limits<double>::infinity();

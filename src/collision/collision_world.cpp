@@ -283,10 +283,13 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     return placement_of(motions[i].at(s), w.bodies[i].center_of_mass);
   };
   auto motion_of = [&](size_t i) { return moves[i] ? &motions[i] : nullptr; };
-  // Largest displacement of any point of body i over the step.
+  std::vector<double> spin(n, 0.0);  // spin radii (collision/conservative_advancement.hpp)
+  for (size_t i = 0; i < n; ++i)
+    if (moves[i]) spin[i] = spin_radius(w.bodies[i].core_offsets, motions[i]);
+  // Largest displacement of any core point of body i over the step, which bounds how far the
+  // shape moves as a set (its rounding radius moves with the core).
   auto reach = [&](size_t i) {
-    return moves[i] ? motions[i].dx.norm() + motions[i].theta.norm() * w.bodies[i].bounding_radius
-                    : 0.0;
+    return moves[i] ? motions[i].dx.norm() + motions[i].theta.norm() * spin[i] : 0.0;
   };
 
   std::vector<double> times(n, 1.0);
@@ -313,8 +316,8 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
         sep.normal = g.normal;
         return sep;
       };
-      t = std::min(t, conservative_advancement(separation, motion_of(i), body.bounding_radius,
-                                               nullptr, 0.0, min_separation, t));
+      t = std::min(t, conservative_advancement(separation, motion_of(i), spin[i], nullptr, 0.0,
+                                               min_separation, t));
     }
   }
 
@@ -364,8 +367,8 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
       continue;
     }
     const ConvexCollisionShape& A = *w.bodies[ia].convex();
-    const double rho_a = w.bodies[ia].bounding_radius;
-    const double rho_b = w.bodies[ib].bounding_radius;
+    const double rho_a = spin[ia];
+    const double rho_b = spin[ib];
     if (const StaticMesh* mesh = w.bodies[ib].mesh()) {
       // Per triangle, so that each advance uses the normal of that triangle's closest pair.
       const Placement mesh_from = placement_at(ib, 0.0);

@@ -24,6 +24,18 @@ BodyMotion body_motion(const BodyPose& from, const BodyPose& to) {
   return m;
 }
 
+double spin_radius(const std::vector<Eigen::Vector3d>& core_offsets, const BodyMotion& motion) {
+  const double angle = motion.theta.norm();
+  if (angle == 0.0) return 0.0;
+  const Eigen::Vector3d axis = motion.theta / angle;
+  double rho = 0.0;
+  for (const Eigen::Vector3d& offset : core_offsets) {
+    const Eigen::Vector3d r = motion.R_from * offset;
+    rho = std::max(rho, (r - axis.dot(r) * axis).norm());
+  }
+  return rho;
+}
+
 Eigen::AlignedBox3d swept_bounds(const Eigen::AlignedBox3d& box_from,
                                  const Eigen::AlignedBox3d& box_to, const BodyMotion& motion,
                                  double rho) {
@@ -50,8 +62,6 @@ double conservative_advancement(const std::function<Separation(double)>& separat
   constexpr double kStopFraction = 1e-3;
   const Eigen::Vector3d dx_a = a != nullptr ? a->dx : Eigen::Vector3d::Zero();
   const Eigen::Vector3d dx_b = b != nullptr ? b->dx : Eigen::Vector3d::Zero();
-  const double spin = (a != nullptr ? a->theta.norm() * rho_a : 0.0) +
-                      (b != nullptr ? b->theta.norm() * rho_b : 0.0);
   double s = 0.0;
   double stop = 0.0;
   for (int k = 0; k < kMaxAdvances; ++k) {
@@ -64,7 +74,9 @@ double conservative_advancement(const std::function<Separation(double)>& separat
     // The previous advance guaranteed margin >= 0 on its whole interval; a negative value here
     // is rounding, and s is still the safe end of that interval.
     if (margin <= stop) return s;
-    const double rate = std::abs(sep.normal.dot(dx_a - dx_b)) + spin;
+    const double rate = std::abs(sep.normal.dot(dx_a - dx_b)) +
+                        (a != nullptr ? sep.normal.cross(a->theta).norm() * rho_a : 0.0) +
+                        (b != nullptr ? sep.normal.cross(b->theta).norm() * rho_b : 0.0);
     if (rate <= 0.0) return t_max;
     s += margin / rate;
     if (s >= t_max) return t_max;

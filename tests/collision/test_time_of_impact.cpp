@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "collision_test_helpers.hpp"
 #include "tumble/so3.hpp"
@@ -123,6 +124,92 @@ TEST(TimeOfImpact, ZeroWhenAlreadyCloserThanTheSeparation) {
   const Poses from{pose_at(Eigen::Vector3d(0, 0, 0.1 + 1e-4))};
   const Poses to{pose_at(Eigen::Vector3d(0, 0, 0.5))};
   EXPECT_EQ(world.time_of_impact(from, to, 1e-3), 0.0);
+}
+
+// Spin radius (collision/conservative_advancement.hpp): a turn moves no core point of a sphere,
+// nor of a capsule turning about its axis, so rolling along the ground at a gap never closes it.
+TEST(TimeOfImpact, RollingSphereAndCapsuleAreNotCutByTheirSpin) {
+  const double r = 0.03;
+  const double gap = 2e-3;
+  const CollisionWorld world({body_with(SphereShape{r}), body_with(CapsuleShape{r, 0.1})},
+                             GroundPlane{});
+  const Eigen::Matrix3d lying = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2);  // axis y
+  const Poses from{pose_at(Eigen::Vector3d(0, 0, r + gap)),
+                   pose_at(Eigen::Vector3d(1, 0, r + gap), lying)};
+  // 0.6 rad of roll per step each (about y), rolling without slip along x.
+  const Poses to{pose_at(Eigen::Vector3d(0.6 * r, 0, r + gap), rot(Eigen::Vector3d::UnitY(), 0.6)),
+                 pose_at(Eigen::Vector3d(1 + 0.6 * r, 0, r + gap),
+                         rot(Eigen::Vector3d::UnitY(), 0.6) * lying)};
+  EXPECT_EQ(world.time_of_impact(from, to, 1e-3), 1.0);
+  // The same capsule turning end over end (about x) does sweep its ends into the ground.
+  const Poses tumble_to{pose_at(Eigen::Vector3d(0.6 * r, 0, r + gap)),
+                        pose_at(Eigen::Vector3d(1, 0, r + gap),
+                                rot(Eigen::Vector3d::UnitX(), -1.2) * lying)};
+  expect_safe_and_tight(world, from, tumble_to, 1e-3);
+}
+
+// Generated pairs: random shapes of every convex type with their centre of mass off the shape
+// origin, random orientations, random motions with turns up to 2.5 rad. The time of impact must
+// never pass the first time the pair comes within min_separation (by dense sampling), and must
+// be a safe configuration.
+TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
+  std::mt19937 rng(20261217);
+  std::uniform_real_distribution<double> size(0.03, 0.2);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  auto random_vector = [&](double scale) -> Eigen::Vector3d {
+    return Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) * scale;
+  };
+  auto random_rotation = [&](double max_angle) {
+    return rot(random_vector(1.0), max_angle * 0.5 * (1.0 + unit(rng)));
+  };
+  auto random_body = [&](int kind) {
+    RigidBody body;
+    switch (kind) {
+      case 0:
+        body = body_with(SphereShape{size(rng)});
+        break;
+      case 1:
+        body = body_with(BoxShape{Eigen::Vector3d(size(rng), size(rng), size(rng))});
+        break;
+      case 2:
+        body = body_with(CapsuleShape{0.5 * size(rng), size(rng)});
+        break;
+      case 3:
+        body = body_with(CylinderShape{size(rng), size(rng)});
+        break;
+      default: {
+        std::vector<Eigen::Vector3d> points;
+        for (int i = 0; i < 10; ++i) points.push_back(random_vector(0.1));
+        body = body_with(ConvexHullShape{convex_hull(points)});
+      }
+    }
+    body.center_of_mass = random_vector(0.02);
+    return body;
+  };
+  int checked = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const bool ground = trial % 4 == 0;
+    std::vector<RigidBody> bodies{random_body(trial % 5)};
+    if (!ground) bodies.push_back(random_body((trial / 5) % 5));
+    const CollisionWorld world(bodies, ground ? std::optional<GroundPlane>(GroundPlane{})
+                                              : std::nullopt);
+    Poses from{pose_at(Eigen::Vector3d(0, 0, 0.35), random_rotation(3.0))};
+    Poses to{pose_at(from[0].x + random_vector(0.15) - Eigen::Vector3d(0, 0, 0.2),
+                     random_rotation(2.5) * from[0].rotation())};
+    if (!ground) {
+      from.push_back(pose_at(Eigen::Vector3d(0, 0, 0), random_rotation(3.0)));
+      to.push_back(pose_at(random_vector(0.1), random_rotation(2.5) * from[1].rotation()));
+    }
+    const double min_sep = 1e-3;
+    if (world.min_distance(from, 1.0) <= min_sep) continue;
+    const double t = world.time_of_impact(from, to, min_sep);
+    const double truth = first_time_below(world, from, to, min_sep);
+    EXPECT_LE(t, truth + 1e-9) << "trial " << trial;
+    EXPECT_GE(world.min_distance(interpolate(from, to, t), 1.0), min_sep - 1e-12)
+        << "trial " << trial;
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);
 }
 
 }  // namespace

@@ -24,6 +24,9 @@ struct CollisionBody {
   bool is_static = false;  // fixed bodies
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();
   double bounding_radius = 0.0;  // about the centre of mass
+  // The core's vertices relative to the centre of mass, body frame (none for a static mesh): the
+  // points whose motion bounds the shape's (spin_radius, collision/conservative_advancement.hpp).
+  std::vector<Eigen::Vector3d> core_offsets;
   // Radius of the largest ball about the centre of mass inside the body (0 for a static mesh):
   // a motion shorter than this cannot carry another body through it.
   double inscribed_radius = 0.0;

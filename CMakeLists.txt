@@ -12,6 +12,7 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 option(TUMBLE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(TUMBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUMBLE_BUILD_BENCHMARKS "Build the Google Benchmark tools" ON)
+option(TUMBLE_BUILD_PYTHON "Build the Python bindings (pybind11) into build/python/tumble" ON)
 
 # Dependencies: all from Debian packages (tools/setup installs them).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -40,9 +41,13 @@ endif()
 
 # The library: one folder per room of the architecture (see docs/architecture.md).
 file(GLOB_RECURSE TUMBLE_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-list(FILTER TUMBLE_SOURCES EXCLUDE REGEX "/src/cli/")
+list(FILTER TUMBLE_SOURCES EXCLUDE REGEX "/src/(cli|python)/")
 add_library(tumble STATIC ${TUMBLE_SOURCES})
-target_include_directories(tumble PUBLIC include)
+add_library(tumble::tumble ALIAS tumble)
+# Position independent, so that the Python module (a shared object) can link it.
+set_target_properties(tumble PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(tumble PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                         $<INSTALL_INTERFACE:include>)
 target_link_libraries(tumble
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE tumble_warnings CHOLMOD::CHOLMOD tinyobjloader::tinyobjloader
@@ -60,6 +65,47 @@ target_include_directories(tumble_scenegen PUBLIC tools/scenegen)
 target_link_libraries(tumble_scenegen PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE tumble_warnings)
 add_executable(gen_scene tools/scenegen/gen_scene.cpp)
 target_link_libraries(gen_scene PRIVATE tumble_scenegen tumble_warnings)
+
+# Python bindings: Debian's interpreter and its numpy/pybind11 (the first python3 on PATH may be
+# another one without them; docs/python.md).
+if(TUMBLE_BUILD_PYTHON)
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG REQUIRED)
+  pybind11_add_module(tumble_python src/python/module.cpp)
+  set_target_properties(tumble_python PROPERTIES OUTPUT_NAME _tumble
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/tumble)
+  target_link_libraries(tumble_python PRIVATE tumble tumble_warnings)
+  configure_file(src/python/tumble/__init__.py ${CMAKE_BINARY_DIR}/python/tumble/__init__.py
+                 COPYONLY)
+endif()
+
+# cmake --install: the library and its headers, the CLI, the CMake package (tumble::tumble) and
+# the Python package.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(TUMBLE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/tumble)
+install(TARGETS tumble tumble_bullet tumble_warnings EXPORT tumbleTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS tumble_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT tumbleTargets NAMESPACE tumble:: DESTINATION ${TUMBLE_CMAKE_DIR})
+configure_package_config_file(cmake/tumbleConfig.cmake.in
+                              ${CMAKE_BINARY_DIR}/tumbleConfig.cmake
+                              INSTALL_DESTINATION ${TUMBLE_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/tumbleConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/tumbleConfig.cmake ${CMAKE_BINARY_DIR}/tumbleConfigVersion.cmake
+              cmake/FindCHOLMOD.cmake
+        DESTINATION ${TUMBLE_CMAKE_DIR})
+if(TUMBLE_BUILD_PYTHON)
+  set(TUMBLE_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
+      "Where cmake --install puts the Python package tumble (relative to the prefix)")
+  install(TARGETS tumble_python LIBRARY DESTINATION ${TUMBLE_PYTHON_INSTALL_DIR}/tumble)
+  install(FILES src/python/tumble/__init__.py DESTINATION ${TUMBLE_PYTHON_INSTALL_DIR}/tumble)
+endif()
 
 if(TUMBLE_BUILD_TESTS)
   enable_testing()

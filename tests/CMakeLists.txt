@@ -15,3 +15,20 @@ target_compile_definitions(tumble_tests PRIVATE
 add_dependencies(tumble_tests tumble_cli)
 gtest_discover_tests(tumble_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+
+# The Python bindings' pytest suite (tests/python), under the interpreter the bindings were built
+# for, with the built package first on the path.
+if(TUMBLE_BUILD_PYTHON)
+  add_test(NAME python_bindings
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_bindings PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_GEN_SCENE=$<TARGET_FILE:gen_scene>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+  add_dependencies(tumble_tests tumble_python gen_scene)
+endif()
+
+# cmake --install, then a consumer project (examples/cpp) with find_package(tumble).
+add_test(NAME install_and_consume
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
+                 -DWORK=${CMAKE_BINARY_DIR}/install-test
+                 "-DPYTHON=$<$<BOOL:${TUMBLE_BUILD_PYTHON}>:${Python3_EXECUTABLE}>"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/consume.cmake)

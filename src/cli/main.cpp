@@ -8,7 +8,6 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -19,6 +18,7 @@
 
 #include "report.hpp"
 #include "tumble/io/output_writer.hpp"
+#include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
 
@@ -178,78 +178,50 @@ int run(const RunOptions& options) {
       options.output.empty()
           ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
           : std::filesystem::path(options.output);
-  const long steps = scene.steps;
-  const long output_every = scene.output_every;
-  const tumble::FailurePolicy on_failure = scene.world.settings.on_failure;
   tumble::OutputWriter writer(directory, scene);
-  tumble::RunTotals totals;
   // run.json says "running" from the moment the CSVs are (re)created, and "failed" whenever the
   // run ends by an exception, so it never describes an earlier run.
-  writer.write_summary("running", totals, 0);
-  const auto start = std::chrono::steady_clock::now();
-  auto wall = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  };
-  std::unique_ptr<tumble::Simulation> simulation_owner;
-  long step = 0;
+  writer.write_summary("running", tumble::RunTotals{}, 0);
+  std::unique_ptr<tumble::Simulation> simulation;
   try {
-    simulation_owner = std::make_unique<tumble::Simulation>(std::move(scene.world));
-    tumble::Simulation& simulation = *simulation_owner;
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
-    const bool progress = isatty(STDERR_FILENO) != 0;
-    writer.write_step(simulation, tumble::StepReport{}, true);
-    for (step = 1; step <= steps; ++step) {
-      const tumble::StepReport report = simulation.step();
-      totals.steps = step;
-      totals.newton_iterations += report.newton.iterations;
-      totals.line_search_steps += report.newton.line_search_steps;
-      totals.friction_lag_capped_steps += report.friction_lag_capped > 0 ? 1 : 0;
-      // The last step, and a step after which the run stops, always gets its trajectory rows.
-      const bool stopping = g_stop_signal != 0 ||
-                            (!report.newton.converged && on_failure == tumble::FailurePolicy::stop);
-      writer.write_step(simulation, report, step % output_every == 0 || step == steps || stopping);
-      if (!report.newton.converged) {
-        ++totals.nonconverged_steps;
-        const std::string reason = simulation.failure_message(report);
-        if (totals.failures.size() < tumble::RunTotals::kListedFailures)
-          totals.failures.push_back({step, simulation.world().time, reason});
-        std::fprintf(stderr, "tumble: step %ld (t = %.6g s) did not converge: %s\n", step,
-                     simulation.world().time, reason.c_str());
-        if (on_failure == tumble::FailurePolicy::stop) {
-          totals.wall_seconds = wall();
-          writer.write_summary("failed", totals, simulation.symbolic_analyses(),
-                               "step " + std::to_string(step) + " did not converge: " + reason);
-          return kExitNotConverged;
-        }
-      }
-      if (g_stop_signal != 0) {
-        totals.wall_seconds = wall();
-        writer.write_summary("interrupted", totals, simulation.symbolic_analyses());
-        std::fprintf(stderr, "\ntumble: stopped by signal %d after step %ld; output in %s\n",
-                     static_cast<int>(g_stop_signal), step, directory.c_str());
-        return 128 + static_cast<int>(g_stop_signal);
-      }
-      if (progress && (step % 10 == 0 || step == steps))
-        std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", step, steps,
-                     simulation.world().time, static_cast<double>(step) / std::max(wall(), 1e-9));
-    }
-    if (progress) std::fprintf(stderr, "\n");
+    simulation = std::make_unique<tumble::Simulation>(std::move(scene.world));
   } catch (const std::exception& e) {
-    totals.wall_seconds = wall();
-    writer.write_summary("failed", totals,
-                         simulation_owner ? simulation_owner->symbolic_analyses() : 0,
-                         "step " + std::to_string(step) + ": " + e.what());
+    writer.write_summary("failed", tumble::RunTotals{}, 0, std::string("step 0: ") + e.what());
     throw;
   }
-  tumble::Simulation& simulation = *simulation_owner;
-  totals.wall_seconds = wall();
-  writer.write_summary("completed", totals, simulation.symbolic_analyses());
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  const bool progress = isatty(STDERR_FILENO) != 0;
+  tumble::RunCallbacks callbacks;
+  callbacks.stop_requested = [] { return g_stop_signal != 0; };
+  callbacks.failed_step = [](long step, double time, const std::string& reason) {
+    std::fprintf(stderr, "tumble: step %ld (t = %.6g s) did not converge: %s\n", step, time,
+                 reason.c_str());
+  };
+  if (progress)
+    callbacks.progress = [&](long done, long steps, double wall) {
+      if (done % 10 == 0 || done == steps)
+        std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", done, steps,
+                     simulation->world().time, static_cast<double>(done) / std::max(wall, 1e-9));
+    };
+  const tumble::RunOutcome outcome =
+      tumble::run_steps(*simulation, writer, scene.steps, scene.output_every, callbacks);
+  if (progress) std::fprintf(stderr, "\n");
+  switch (outcome.status) {
+    case tumble::RunStatus::failed:
+      return kExitNotConverged;
+    case tumble::RunStatus::interrupted:
+      std::fprintf(stderr, "\ntumble: stopped by signal %d after step %ld; output in %s\n",
+                   static_cast<int>(g_stop_signal), outcome.last_step, directory.c_str());
+      return 128 + static_cast<int>(g_stop_signal);
+    case tumble::RunStatus::completed:
+      break;
+  }
   std::fprintf(
       stderr,
       "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged); output in %s\n",
-      totals.steps, totals.wall_seconds, totals.newton_iterations, totals.nonconverged_steps,
-      directory.c_str());
+      outcome.totals.steps, outcome.totals.wall_seconds, outcome.totals.newton_iterations,
+      outcome.totals.nonconverged_steps, directory.c_str());
   return 0;
 }
 

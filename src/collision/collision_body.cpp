@@ -28,7 +28,8 @@ CollisionBody make_collision_body(const RigidBody& body) {
       const double h = shape.cylinder_half_height;
       for (double x : {-r, r})
         for (double y : {-r, r})
-          for (double z : {-h, h}) out.core_offsets.emplace_back(Eigen::Vector3d(x, y, z) - body.center_of_mass);
+          for (double z : {-h, h})
+            out.core_offsets.emplace_back(Eigen::Vector3d(x, y, z) - body.center_of_mass);
     }
     // The largest ball about the centre of mass inside the shape: its core's face planes (a point
     // or segment core has none) plus the rounding radius.

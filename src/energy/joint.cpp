@@ -147,11 +147,15 @@ Eigen::Matrix<double, 6, 12> JointConstraintTerm::jacobian(const Poses& poses) c
 
 double JointConstraintTerm::error(const Poses& poses, double length_scale) const {
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
+  // A plain loop: GCC 12 sees head(n)/segment(n, m) of a fixed-size 6-vector as out of bounds
+  // (-Warray-bounds, a false positive at -O2 -fPIC).
   const int n = positional_count();
-  const double positional = c.head(n).cwiseAbs().maxCoeff() / length_scale;
-  const double angular =
-      angular_count() > 0 ? c.segment(n, angular_count()).cwiseAbs().maxCoeff() : 0.0;
-  return std::max(positional, angular);
+  double positional = 0.0, angular = 0.0;
+  for (int i = 0; i < count(); ++i) {
+    double& part = i < n ? positional : angular;
+    part = std::max(part, std::abs(c[i]));
+  }
+  return std::max(positional / length_scale, angular);
 }
 
 void JointConstraintTerm::update_multipliers(const Poses& poses, double fraction) {

@@ -31,6 +31,35 @@ void write_all(std::FILE* file, const std::string& text, const char* name) {
 
 }  // namespace
 
+std::vector<EnergyColumn> energy_columns(const EnergyReport& e, const StepReport& report, long step,
+                                         double time) {
+  return {{"step", static_cast<double>(step), true},
+          {"time", time},
+          {"kinetic", e.kinetic},
+          {"potential", e.potential()},
+          {"total", e.total()},
+          {"gravity", e.gravity},
+          {"spring", e.spring},
+          {"force", e.force},
+          {"px", e.linear_momentum.x()},
+          {"py", e.linear_momentum.y()},
+          {"pz", e.linear_momentum.z()},
+          {"Lx", e.angular_momentum.x()},
+          {"Ly", e.angular_momentum.y()},
+          {"Lz", e.angular_momentum.z()},
+          {"newton_iterations", static_cast<double>(report.newton.iterations), true},
+          {"gradient_norm", report.newton.gradient_norm},
+          {"line_search_steps", static_cast<double>(report.newton.line_search_steps), true},
+          {"step_seconds", report.seconds},
+          {"contact", e.contact},
+          {"contacts", static_cast<double>(e.contacts), true},
+          {"min_gap", e.min_gap},
+          {"joint_error", e.joint_error},
+          {"Lcx", e.angular_momentum_com.x()},
+          {"Lcy", e.angular_momentum_com.y()},
+          {"Lcz", e.angular_momentum_com.z()}};
+}
+
 OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& scene)
     : directory_(directory) {
   std::error_code error;
@@ -41,14 +70,11 @@ OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& 
   trajectory_ = open_for_writing(directory_ / "trajectory.csv");
   energy_ = open_for_writing(directory_ / "energy.csv");
   write_all(trajectory_, "step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n", "trajectory.csv");
-  write_all(energy_,
-            "step,time,kinetic,potential,total,gravity,spring,force,px,py,pz,Lx,Ly,Lz,"
-            "newton_iterations,gradient_norm,line_search_steps,step_seconds,contact,contacts,min_"
-            "gap,joint_error,Lcx,Lcy,Lcz\n",
-            "energy.csv");
+  std::string header;
+  for (const EnergyColumn& column : energy_columns(EnergyReport{}, StepReport{}, 0, 0.0))
+    header += (header.empty() ? "" : ",") + std::string(column.name);
+  write_all(energy_, header + "\n", "energy.csv");
   if (!scene.output_forces) return;
-  body_names_.push_back("world");
-  for (const RigidBody& body : scene.world.bodies) body_names_.push_back(body.name);
   contacts_ = open_for_writing(directory_ / "contacts.csv");
   joints_ = open_for_writing(directory_ / "joints.csv");
   write_all(contacts_, "step,time,body_a,body_b,px,py,pz,nx,ny,nz,gap,normal_force,fx,fy,fz\n",
@@ -69,53 +95,40 @@ void OutputWriter::write_step(const Simulation& simulation, const StepReport& re
   const std::string prefix = std::to_string(world.step);
   if (trajectory_row) {
     buffer_.clear();
-    for (const RigidBody& body : world.bodies) {
-      // Rows describe the body frame (the shape origin): position and velocity of that point.
-      const Eigen::Matrix3d R = body.R0;
-      const Eigen::Vector3d com_offset = R * body.center_of_mass;
-      const Eigen::Vector3d origin = body.position - com_offset;
-      const Eigen::Vector3d origin_velocity =
-          body.velocity - body.angular_velocity.cross(com_offset);
-      Eigen::Quaterniond q(R);
+    const std::vector<BodyState> states = simulation.body_states();
+    for (size_t i = 0; i < states.size(); ++i) {
+      const BodyState& state = states[i];
+      Eigen::Quaterniond q(state.rotation);
       q.normalize();
       if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // canonical sign: w >= 0
       buffer_ += prefix;
       append(buffer_, world.time);
       buffer_ += ",";
-      buffer_ += body.name;
+      buffer_ += world.bodies[i].name;
       for (double v :
-           {origin.x(), origin.y(), origin.z(), q.w(), q.x(), q.y(), q.z(), origin_velocity.x(),
-            origin_velocity.y(), origin_velocity.z(), body.angular_velocity.x(),
-            body.angular_velocity.y(), body.angular_velocity.z()})
+           {state.position.x(), state.position.y(), state.position.z(), q.w(), q.x(), q.y(), q.z(),
+            state.velocity.x(), state.velocity.y(), state.velocity.z(), state.angular_velocity.x(),
+            state.angular_velocity.y(), state.angular_velocity.z()})
         append(buffer_, v);
       buffer_ += "\n";
     }
     write_all(trajectory_, buffer_, "trajectory.csv");
     if (contacts_ != nullptr) write_forces(simulation, prefix);
   }
-  const EnergyReport e = simulation.energies();
   buffer_ = prefix;
-  for (double v : {world.time, e.kinetic, e.potential(), e.total(), e.gravity, e.spring, e.force,
-                   e.linear_momentum.x(), e.linear_momentum.y(), e.linear_momentum.z(),
-                   e.angular_momentum.x(), e.angular_momentum.y(), e.angular_momentum.z()})
-    append(buffer_, v);
-  buffer_ += "," + std::to_string(report.newton.iterations);
-  append(buffer_, report.newton.gradient_norm);
-  buffer_ += "," + std::to_string(report.newton.line_search_steps);
-  append(buffer_, report.seconds);
-  append(buffer_, e.contact);
-  buffer_ += "," + std::to_string(e.contacts);
-  append(buffer_, e.min_gap);
-  append(buffer_, e.joint_error);
-  for (double v :
-       {e.angular_momentum_com.x(), e.angular_momentum_com.y(), e.angular_momentum_com.z()})
-    append(buffer_, v);
+  const std::vector<EnergyColumn> columns =
+      energy_columns(simulation.energies(), report, world.step, world.time);
+  for (size_t c = 1; c < columns.size(); ++c) append(buffer_, columns[c].value);
   buffer_ += "\n";
   write_all(energy_, buffer_, "energy.csv");
 }
 
 void OutputWriter::write_forces(const Simulation& simulation, const std::string& prefix) {
   const double time = simulation.world().time;
+  if (body_names_.empty()) {
+    body_names_.push_back("world");
+    for (const RigidBody& body : simulation.world().bodies) body_names_.push_back(body.name);
+  }
   buffer_.clear();
   for (const ContactForce& c : simulation.contact_forces()) {
     buffer_ += prefix;

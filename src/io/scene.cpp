@@ -992,7 +992,11 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
     throw SceneError(path + ": cannot read the file (it is a directory)");
   std::stringstream buffer;
   buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  return parse_scene(buffer.str(), path, std::filesystem::path(path).parent_path(), overrides);
+}
+
+Scene parse_scene(const std::string& text, const std::string& path,
+                  const std::filesystem::path& directory, const SceneOverrides& overrides) {
   json root;
   try {
     root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
@@ -1019,7 +1023,6 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides) {
   }
 
   const Reader reader(path);
-  const std::filesystem::path directory = std::filesystem::path(path).parent_path();
   Scene scene;
   try {
     scene = build_scene(reader, root, directory);

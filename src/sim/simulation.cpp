@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <utility>
 
 #include "tumble/so3.hpp"
@@ -175,6 +176,67 @@ void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& repor
     }
     contacts_->begin_step(poses, stage_start, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
+  }
+}
+
+std::vector<BodyState> Simulation::body_states() const {
+  std::vector<BodyState> states;
+  states.reserve(world_.bodies.size());
+  for (const RigidBody& body : world_.bodies) {
+    BodyState state;
+    state.rotation =
+        body.omega.isZero(0.0) ? body.R0 : Eigen::Matrix3d(so3::exp(body.omega) * body.R0);
+    const Eigen::Vector3d com_offset = state.rotation * body.center_of_mass;
+    state.position = body.position - com_offset;
+    state.velocity = body.velocity - body.angular_velocity.cross(com_offset);
+    state.angular_velocity = body.angular_velocity;
+    states.push_back(state);
+  }
+  return states;
+}
+
+void Simulation::set_body_states(const std::vector<BodyState>& states) {
+  if (states.size() != world_.bodies.size())
+    throw std::invalid_argument("expected the states of " + std::to_string(world_.bodies.size()) +
+                                " bodies, got " + std::to_string(states.size()));
+  constexpr double kRotationTolerance = 1e-9;  // |RᵀR - I| and |det R - 1|
+  std::vector<RigidBody> bodies = world_.bodies;
+  const std::vector<BodyState> current = body_states();
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const BodyState& s = states[i];
+    RigidBody& body = bodies[i];
+    const std::string name = "body \"" + body.name + "\"";
+    if (!s.position.allFinite() || !s.rotation.allFinite() || !s.velocity.allFinite() ||
+        !s.angular_velocity.allFinite())
+      throw std::invalid_argument(name + ": the state is not finite");
+    if ((s.rotation.transpose() * s.rotation - Eigen::Matrix3d::Identity()).norm() >
+            kRotationTolerance ||
+        std::abs(s.rotation.determinant() - 1.0) > kRotationTolerance)
+      throw std::invalid_argument(name + ": the orientation is not a rotation");
+    if (body.fixed) {
+      if (s.position != current[i].position || s.rotation != current[i].rotation ||
+          !s.velocity.isZero(0.0) || !s.angular_velocity.isZero(0.0))
+        throw std::invalid_argument(name + " is fixed: its state cannot change");
+      continue;
+    }
+    const Eigen::Vector3d com_offset = s.rotation * body.center_of_mass;
+    body.position = s.position + com_offset;
+    body.R0 = s.rotation;
+    body.omega.setZero();
+    body.velocity = s.velocity + s.angular_velocity.cross(com_offset);
+    body.angular_velocity = s.angular_velocity;
+  }
+  Poses poses(bodies.size());
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    poses[i].x = bodies[i].position;
+    poses[i].R0 = bodies[i].R0;
+  }
+  if (!valid_state(poses))
+    throw std::invalid_argument("the configuration is not intersection-free (a gap <= 0)");
+  world_.bodies = std::move(bodies);
+  if (world_.settings.integrator == Integrator::trapezoidal) {
+    predict(state_one_stage_back(world_, world_.settings.stage_step()));
+    forces_ = smooth_forces(world_.terms, current_poses(world_));
   }
 }
 

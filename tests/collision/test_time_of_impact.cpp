@@ -142,9 +142,9 @@ TEST(TimeOfImpact, RollingSphereAndCapsuleAreNotCutByTheirSpin) {
                          rot(Eigen::Vector3d::UnitY(), 0.6) * lying)};
   EXPECT_EQ(world.time_of_impact(from, to, 1e-3), 1.0);
   // The same capsule turning end over end (about x) does sweep its ends into the ground.
-  const Poses tumble_to{pose_at(Eigen::Vector3d(0.6 * r, 0, r + gap)),
-                        pose_at(Eigen::Vector3d(1, 0, r + gap),
-                                rot(Eigen::Vector3d::UnitX(), -1.2) * lying)};
+  const Poses tumble_to{
+      pose_at(Eigen::Vector3d(0.6 * r, 0, r + gap)),
+      pose_at(Eigen::Vector3d(1, 0, r + gap), rot(Eigen::Vector3d::UnitX(), -1.2) * lying)};
   expect_safe_and_tight(world, from, tumble_to, 1e-3);
 }
 
@@ -191,8 +191,8 @@ TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
     const bool ground = trial % 4 == 0;
     std::vector<RigidBody> bodies{random_body(trial % 5)};
     if (!ground) bodies.push_back(random_body((trial / 5) % 5));
-    const CollisionWorld world(bodies, ground ? std::optional<GroundPlane>(GroundPlane{})
-                                              : std::nullopt);
+    const CollisionWorld world(bodies,
+                               ground ? std::optional<GroundPlane>(GroundPlane{}) : std::nullopt);
     Poses from{pose_at(Eigen::Vector3d(0, 0, 0.35), random_rotation(3.0))};
     Poses to{pose_at(from[0].x + random_vector(0.15) - Eigen::Vector3d(0, 0, 0.2),
                      random_rotation(2.5) * from[0].rotation())};

@@ -25,6 +25,16 @@
 
 namespace tumble {
 
+// One column of energy.csv for the state after `report`. The file's header is the names in this
+// order; a count (`integer`) holds a whole number, which %.17g prints without a decimal point.
+struct EnergyColumn {
+  const char* name;
+  double value;
+  bool integer = false;
+};
+std::vector<EnergyColumn> energy_columns(const EnergyReport& energies, const StepReport& report,
+                                         long step, double time);
+
 // A step that did not converge, as run.json lists it.
 struct FailedStep {
   long step = 0;

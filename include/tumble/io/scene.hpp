@@ -6,6 +6,7 @@
 // -1"). Unknown keys are errors, with the nearest valid key suggested.
 #pragma once
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -40,6 +41,10 @@ struct Scene {
 };
 
 Scene load_scene(const std::string& path, const SceneOverrides& overrides = {});
+// The same from the text of a scene: `path` names it in messages and in run.json, relative mesh
+// files are looked up in `directory`.
+Scene parse_scene(const std::string& text, const std::string& path,
+                  const std::filesystem::path& directory, const SceneOverrides& overrides = {});
 
 // Applies one "path=value" assignment; the path uses dots and [i] or .i for array elements
 // (solver.tolerance, bodies[0].velocity, bodies.0.mass). Throws SceneError.

@@ -76,6 +76,16 @@ struct JointForce {
   Eigen::Vector3d torque = Eigen::Vector3d::Zero();  // N m
 };
 
+// A body's kinematic state in the frame trajectory.csv uses: the body frame's origin (the shape
+// origin) and that point's velocity, the rotation body frame -> world, the angular velocity
+// (world). World keeps the centre of mass instead (body/rigid_body.hpp).
+struct BodyState {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();          // m/s
+  Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();  // rad/s
+};
+
 class Simulation {
  public:
   explicit Simulation(World world);
@@ -94,6 +104,14 @@ class Simulation {
   std::vector<ContactForce> contact_forces() const;
   std::vector<JointForce> joint_forces() const;
   int symbolic_analyses() const { return solver_.symbolic_analyses(); }
+  // One per body, in scene order.
+  std::vector<BodyState> body_states() const;
+  // Replaces the state of every body, as if the scene had started there (the trapezoidal rule's
+  // force cache is rebuilt; joint multipliers, the hinge angles' unwrapping and the step count
+  // carry on). A fixed body's state cannot change. Throws std::invalid_argument, naming the body,
+  // when a value is not finite, a rotation is not orthonormal with determinant 1 (within 1e-9),
+  // or the configuration is not intersection-free; the state is then unchanged.
+  void set_body_states(const std::vector<BodyState>& states);
 
  private:
   StageState stage_start() const;

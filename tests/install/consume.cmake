@@ -1,0 +1,34 @@
+# The installed package, consumed as a user would (CTest: install_and_consume). Installs the build
+# tree into a scratch prefix, configures and builds examples/cpp against it with find_package,
+# runs it on free fall (checked against the closed form), and imports the installed Python
+# package. Variables: BUILD, SOURCE, WORK, PYTHON (empty without the bindings).
+file(REMOVE_RECURSE ${WORK})
+function(run)
+  execute_process(COMMAND ${ARGV} RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT code EQUAL 0)
+    message(FATAL_ERROR "failed (${code}): ${ARGV}\n${out}\n${err}")
+  endif()
+  set(output "${out}" PARENT_SCOPE)
+endfunction()
+run(${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix)
+foreach(file bin/tumble lib/libtumble.a include/tumble/so3.hpp lib/cmake/tumble/tumbleConfig.cmake)
+  if(NOT EXISTS ${WORK}/prefix/${file})
+    message(FATAL_ERROR "not installed: ${file}")
+  endif()
+endforeach()
+run(${CMAKE_COMMAND} -S ${SOURCE}/examples/cpp -B ${WORK}/app -DCMAKE_PREFIX_PATH=${WORK}/prefix
+    -DCMAKE_BUILD_TYPE=Release)
+run(${CMAKE_COMMAND} --build ${WORK}/app -j 2)
+run(${WORK}/app/drop_and_print ${SOURCE}/scenes/free_fall.json)
+message(STATUS "${output}")
+string(REGEX MATCH "[^\n]+\n$" last "${output}")
+string(STRIP "${last}" last)
+run(${WORK}/prefix/bin/tumble check ${SOURCE}/scenes/free_fall.json)
+# The installed Python package, and the program's last line against free fall's closed form
+# (implicit Euler: v_n = v_0 + n h g exactly, so the kinetic energy is ½ m |v_n|²).
+if(PYTHON)
+  set(ENV{PYTHONPATH} ${WORK}/prefix/lib/python3/dist-packages)
+  run(${PYTHON} ${SOURCE}/tests/install/check_free_fall.py ${SOURCE}/scenes/free_fall.json
+      "${last}")
+  message(STATUS "python: ${output}")
+endif()

@@ -32,3 +32,10 @@ add_test(NAME install_and_consume
                  -DWORK=${CMAKE_BINARY_DIR}/install-test
                  "-DPYTHON=$<$<BOOL:${TUMBLE_BUILD_PYTHON}>:${Python3_EXECUTABLE}>"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/consume.cmake)
+
+# The Slurm executor on a single-node cluster the test starts itself (root only: skipped, exit 77,
+# for other users).
+add_test(NAME sweep_slurm
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep/slurm_sweep_test.sh $<TARGET_FILE:tumble_cli>
+                 ${PROJECT_SOURCE_DIR}/scenes ${CMAKE_BINARY_DIR}/sweep-slurm-test)
+set_tests_properties(sweep_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -1,4 +1,5 @@
-// The `tumble` command: run a scene headless, or check it.
+// The `tumble` command: run a scene headless, check it, report on a run, or sweep parameters
+// (sweep.hpp has its own exit codes).
 //
 // Exit codes: 0 success; 1 I/O or internal error; 2 bad input (scene, mesh, options);
 // 3 a step did not converge under solver.on_failure = "stop"; 128 + signal when stopped by
@@ -17,6 +18,7 @@
 #include <memory>
 
 #include "report.hpp"
+#include "sweep.hpp"
 #include "tumble/io/output_writer.hpp"
 #include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
@@ -269,6 +271,37 @@ int main(int argc, char** argv) {
       "report", "Plot and summarise the energy of a run: DIR/energy.png, DIR/report.txt");
   report_command->add_option("dir", report_directory, "Output directory of tumble run")->required();
 
+  tumble::cli::SweepOptions sweep_options;
+  CLI::App* sweep_command = app.add_subcommand(
+      "sweep", "Run a parameter sweep or ensemble (docs/sweeps.md), locally or on Slurm");
+  sweep_command->add_option("spec", sweep_options.spec, "Sweep SPEC file (JSON)");
+  sweep_command->add_option("-o,--output", sweep_options.output, "Sweep directory");
+  sweep_command->add_option("--executor", sweep_options.executor, "local (default) or slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  sweep_command
+      ->add_option("--jobs", sweep_options.jobs,
+                   "local: worker processes (default: the core count); slurm: tasks "
+                   "running at once (the array's %% throttle)")
+      ->check(CLI::Range(1, 100000));
+  sweep_command
+      ->add_option("--slurm-arg", sweep_options.slurm_args,
+                   "An sbatch option, e.g. --slurm-arg=--partition=short (repeat for more)")
+      ->allow_extra_args(false);
+  sweep_command->add_flag("--no-wait", sweep_options.no_wait,
+                          "slurm: submit and return (then tumble sweep --collect DIR)");
+  auto* collect = sweep_command->add_option("--collect", sweep_options.collect,
+                                            "Write DIR/summary.csv of a sweep's finished tasks");
+  auto* plot = sweep_command
+                   ->add_option("--plot", sweep_options.plot,
+                                "DIR X Y: draw summary column Y against X into DIR/Y_vs_X.png")
+                   ->expected(3);
+  auto* task = sweep_command
+                   ->add_option("--task", sweep_options.task,
+                                "DIR ID: run one task (what DIR/sweep.sbatch runs)")
+                   ->expected(2);
+  collect->excludes(plot)->excludes(task);
+  plot->excludes(task);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -279,6 +312,7 @@ int main(int argc, char** argv) {
   try {
     if (run_command->parsed()) return run(options);
     if (report_command->parsed()) return tumble::cli::report(report_directory);
+    if (sweep_command->parsed()) return tumble::cli::sweep(sweep_options);
     tumble::SceneOverrides overrides;
     overrides.assignments = check_assignments;
     print_body_table(tumble::load_scene(check_scene, overrides));

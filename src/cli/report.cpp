@@ -62,7 +62,7 @@ class TemporaryFile {
   fs::path path_;
 };
 
-void write_atomically(const fs::path& target, const std::string& text) {
+void replace_file(const fs::path& target, const std::string& text) {
   TemporaryFile temporary(temporary_path(target));
   std::ofstream out(temporary.path(), std::ios::binary | std::ios::trunc);
   out << text;
@@ -238,7 +238,7 @@ UniqueFile anonymous_file() {
 // Runs gnuplot in `directory` with `script` on its stdin (an unlinked temporary file, so no
 // pipe to fill and no path in a shell command), its stdout discarded and its stderr kept for the
 // error message.
-void run_gnuplot(const fs::path& directory, const std::string& script) {
+void run_gnuplot(const fs::path& directory, const std::string& script, const fs::path& target) {
   const UniqueFile input = anonymous_file();
   const UniqueFile errors = anonymous_file();
   if (std::fwrite(script.data(), 1, script.size(), input.get()) != script.size() ||
@@ -273,8 +273,7 @@ void run_gnuplot(const fs::path& directory, const std::string& script) {
                               ? "exit code " + std::to_string(WEXITSTATUS(status))
                               : "killed by signal " + std::to_string(WTERMSIG(status));
   const std::string message = last_message_line(errors.get());
-  throw std::runtime_error("gnuplot failed (" + how + ") drawing " +
-                           (directory / "energy.png").string() +
+  throw std::runtime_error("gnuplot failed (" + how + ") drawing " + target.string() +
                            (message.empty() ? "" : ": " + message));
 }
 
@@ -284,7 +283,8 @@ void plot_energy(const fs::path& directory, const tumble::EnergyTable& energy,
   TemporaryFile image(temporary_path(target));
   const std::string title = directory_name(directory) + ": " + std::to_string(summary.steps) +
                             " steps of " + short_number(summary.time_step) + " s";
-  run_gnuplot(directory, gnuplot_script(energy, summary, title, image.path().filename().string()));
+  run_gnuplot(directory, gnuplot_script(energy, summary, title, image.path().filename().string()),
+              target);
   std::error_code error;
   const std::uintmax_t size = fs::file_size(image.path(), error);
   if (error || size == 0)
@@ -293,6 +293,31 @@ void plot_energy(const fs::path& directory, const tumble::EnergyTable& energy,
 }
 
 }  // namespace
+
+void write_atomically(const fs::path& target, const std::string& text) {
+  replace_file(target, text);
+}
+
+void plot_csv_columns(const fs::path& directory, const std::string& csv_name, const std::string& x,
+                      const std::string& y, const fs::path& target, const std::string& title) {
+  TemporaryFile image(temporary_path(target));
+  std::string script = "set terminal pngcairo size " + std::to_string(kPlotWidth) + "," +
+                       std::to_string(kPlotHeight / 2) + " noenhanced font ',10'\n";
+  script += "set output " + gnuplot_string(image.path().filename().string()) + "\n";
+  script += "set datafile separator ','\nset datafile columnheaders\n";
+  // Empty fields (a task without that figure) are missing points, inf and nan undefined ones.
+  script += "finite(x) = (x == x && abs(x) < 1e308) ? x : NaN\n";
+  script += "set key off\nset grid\nset title " + gnuplot_string(title) + "\n";
+  script += "set xlabel " + gnuplot_string(x) + "\nset ylabel " + gnuplot_string(y) + "\n";
+  script += "plot " + gnuplot_string(csv_name) + " using (" + finite_column(x) + "):(" +
+            finite_column(y) + ") with points pt 7 ps 1.2 lc 'web-blue'\nunset output\n";
+  run_gnuplot(directory, script, target);
+  std::error_code error;
+  const std::uintmax_t size = fs::file_size(image.path(), error);
+  if (error || size == 0)
+    throw std::runtime_error("gnuplot wrote no image to " + image.path().string());
+  image.rename_to(target);
+}
 
 int report(const fs::path& directory) {
   std::error_code error;
@@ -311,7 +336,7 @@ int report(const fs::path& directory) {
     return kExitBadInput;
   }
   const std::string text = tumble::format_energy_summary(summary);
-  write_atomically(directory / "report.txt", text);
+  replace_file(directory / "report.txt", text);
   std::fwrite(text.data(), 1, text.size(), stdout);
   std::fflush(stdout);
   plot_energy(directory, energy, summary);

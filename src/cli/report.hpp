@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 namespace tumble::cli {
 
@@ -13,5 +14,15 @@ namespace tumble::cli {
 // is malformed. Throws std::runtime_error (exit code 1) when a file cannot be read or written, or
 // gnuplot is missing or fails.
 int report(const std::filesystem::path& directory);
+
+// Shared with `tumble sweep`. Replaces `target` atomically (a temporary file in its folder, then
+// a rename); throws std::runtime_error when it cannot be written.
+void write_atomically(const std::filesystem::path& target, const std::string& text);
+// Draws column `y` against column `x` (header names) of the CSV file `csv_name` in `directory` as
+// points into the PNG `target`, by the same gnuplot path as the report; throws
+// std::runtime_error when gnuplot is missing or fails.
+void plot_csv_columns(const std::filesystem::path& directory, const std::string& csv_name,
+                      const std::string& x, const std::string& y,
+                      const std::filesystem::path& target, const std::string& title);
 
 }  // namespace tumble::cli

@@ -211,6 +211,26 @@ TEST_F(Sweep, BadSpecsExitTwoNamingTheJsonPath) {
   EXPECT_EQ(missing.exit_code, 2);
 }
 
+TEST_F(Sweep, AFailedTaskIsListedWithItsLogAndExitsThree) {
+  // One Newton iteration cannot converge: under on_failure "stop" that run fails at step 1.
+  const fs::path path = spec("failing.json", {{"scene", (kScenes / "tumbling_box.json").string()},
+                                              {"grid", {{"solver.max_iterations", {50, 1}}}},
+                                              {"run", {{"steps", 20}}}});
+  const fs::path out = root_ / "failing";
+  const Result r = cli({"sweep", path.string(), "-o", out.string()});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  const auto rows = rows_of(out / "summary.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("status"), "completed");
+  EXPECT_EQ(rows[1].at("status"), "failed");
+  EXPECT_EQ(rows[1].at("steps"), "1");
+  const fs::path log = out / "logs" / "0001.log";
+  EXPECT_NE(r.err.find("task 1 {\"solver.max_iterations\":1}: failed (log: " + log.string() + ")"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(read_text(log).find("did not converge"), std::string::npos);
+}
+
 TEST_F(Sweep, PlotDrawsOneSummaryColumnAgainstAnother) {
   const fs::path path = spec("plot.json", {{"scene", (kScenes / "tumbling_box.json").string()},
                                            {"grid", {{"time_step", {0.002, 0.001}}}},

@@ -59,6 +59,22 @@ done
 "$tumble" sweep --collect "$work/nowait"
 diff <(strip_wall "$work/local/summary.csv") <(strip_wall "$work/nowait/summary.csv") ||
   fail "--collect's summary differs from the local one's"
+# A task that fails (one Newton iteration cannot converge; on_failure "stop") is listed with its
+# Slurm log, and the sweep exits 3.
+cat > "$work/failing.json" <<SPEC
+{"scene": "$scenes/incline_block.json", "grid": {"solver.max_iterations": [50, 1]},
+ "run": {"steps": 5}}
+SPEC
+set +e
+"$tumble" sweep "$work/failing.json" -o "$work/failing" --executor slurm 2> "$work/failing.err"
+code=$?
+set -e
+[ "$code" -eq 3 ] || fail "a failed task gave exit code $code, not 3: $(cat "$work/failing.err")"
+job=$(cat "$work/failing/slurm/job_id")
+grep -q "task 1 .*: failed (log: $work/failing/slurm/${job}_1.out)" "$work/failing.err" ||
+  fail "the failed task is not listed with its log: $(cat "$work/failing.err")"
+[ -s "$work/failing/slurm/${job}_1.out" ] || fail "no Slurm log for the failed task"
+grep -q "did not converge" "$work/failing/slurm/${job}_1.out" || fail "the log lacks the failure"
 end=$(date +%s.%N)
 printf 'sweep_slurm: 12 tasks through Slurm in %.1f s (submission to summary.csv); whole test %.1f s\n' \
   "$(echo "$t1 - $t0" | bc)" "$(echo "$end - $start" | bc)"

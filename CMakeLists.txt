@@ -13,6 +13,14 @@ option(TUMBLE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(TUMBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUMBLE_BUILD_BENCHMARKS "Build the Google Benchmark tools" ON)
 option(TUMBLE_BUILD_PYTHON "Build the Python bindings (pybind11) into build/python/tumble" ON)
+option(TUMBLE_SANITIZE "Build everything with AddressSanitizer and UBSan (tools/test --sanitize)" OFF)
+if(TUMBLE_SANITIZE)
+  # Every target, so that the library, the CLI and the tests agree; UBSan stops at the first
+  # report, so that a finding fails the test that triggered it.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Dependencies: all from Debian packages (tools/setup installs them).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

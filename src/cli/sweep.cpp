@@ -370,11 +370,15 @@ int sweep(const SweepOptions& options) {
   if (!options.task.empty()) {
     // One task, as sweep.sbatch runs it: replaced by `tumble run` with the task's arguments.
     const fs::path dir = options.task[0];
-    const long id = std::stol(options.task[1]);
+    const std::string& text = options.task[1];
+    if (text.empty() || text.size() > 9 ||
+        text.find_first_not_of("0123456789") != std::string::npos)
+      throw SceneError("--task " + dir.string() + " " + text + ": expected a task id (0, 1, ...)");
+    const long id = std::stol(text);
     const SweepSpec spec = load_sweep_spec(dir / "sweep.json");
     const std::vector<SweepTask> tasks = read_tasks_jsonl(dir / "tasks.jsonl");
     if (id < 0 || id >= static_cast<long>(tasks.size()))
-      throw SceneError(dir.string() + ": no task " + options.task[1] + " (the sweep has " +
+      throw SceneError(dir.string() + ": no task " + text + " (the sweep has " +
                        std::to_string(tasks.size()) + ")");
     std::vector<std::string> args{"tumble"};
     for (std::string& a : task_run_arguments(spec, tasks[static_cast<size_t>(id)], dir))
@@ -404,7 +408,7 @@ int sweep(const SweepOptions& options) {
   if (options.executor == "slurm") {
     std::string job;
     if (!p.pending.empty()) job = run_slurm(p, dir, options);
-    if (options.no_wait) {
+    if (options.no_wait && !job.empty()) {
       std::printf("%s\n", job.c_str());
       std::fprintf(stderr,
                    "tumble sweep: submitted job %s; when it ends: tumble sweep --collect %s\n",

@@ -13,12 +13,17 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 
 #include "report.hpp"
 #include "sweep.hpp"
+#include "tumble/io/checkpoint.hpp"
+#include "tumble/io/energy_report.hpp"
 #include "tumble/io/output_writer.hpp"
 #include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
@@ -39,6 +44,13 @@ struct RunOptions {
   std::string scene;
   std::string output;
   tumble::SceneOverrides overrides;
+  std::optional<long> checkpoint_every;  // --checkpoint-every (else output.checkpoint_every)
+};
+
+struct ResumeOptions {
+  std::string directory;
+  std::optional<long> steps;
+  std::optional<double> duration;
 };
 
 const char* joint_type_name(tumble::JointType type) {
@@ -174,41 +186,28 @@ void print_body_table(const tumble::Scene& scene) {
   print_joints_ground_and_gap(scene);
 }
 
-int run(const RunOptions& options) {
-  tumble::Scene scene = tumble::load_scene(options.scene, options.overrides);
-  const std::filesystem::path directory =
-      options.output.empty()
-          ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
-          : std::filesystem::path(options.output);
-  tumble::OutputWriter writer(directory, scene);
-  // run.json says "running" from the moment the CSVs are (re)created, and "failed" whenever the
-  // run ends by an exception, so it never describes an earlier run.
-  writer.write_summary("running", tumble::RunTotals{}, 0);
-  std::unique_ptr<tumble::Simulation> simulation;
-  try {
-    simulation = std::make_unique<tumble::Simulation>(std::move(scene.world));
-  } catch (const std::exception& e) {
-    writer.write_summary("failed", tumble::RunTotals{}, 0, std::string("step 0: ") + e.what());
-    throw;
-  }
+// The callbacks of a run on the command line: signals, failure lines, a progress line on a
+// terminal.
+tumble::RunCallbacks command_line_callbacks(const tumble::Simulation& simulation) {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
-  const bool progress = isatty(STDERR_FILENO) != 0;
   tumble::RunCallbacks callbacks;
   callbacks.stop_requested = [] { return g_stop_signal != 0; };
   callbacks.failed_step = [](long step, double time, const std::string& reason) {
     std::fprintf(stderr, "tumble: step %ld (t = %.6g s) did not converge: %s\n", step, time,
                  reason.c_str());
   };
-  if (progress)
-    callbacks.progress = [&](long done, long steps, double wall) {
+  if (isatty(STDERR_FILENO) != 0)
+    callbacks.progress = [&simulation](long done, long steps, double wall) {
       if (done % 10 == 0 || done == steps)
         std::fprintf(stderr, "\rstep %ld/%ld  t = %.4g s  %.1f steps/s   ", done, steps,
-                     simulation->world().time, static_cast<double>(done) / std::max(wall, 1e-9));
+                     simulation.world().time, static_cast<double>(done) / std::max(wall, 1e-9));
     };
-  const tumble::RunOutcome outcome =
-      tumble::run_steps(*simulation, writer, scene.steps, scene.output_every, callbacks);
-  if (progress) std::fprintf(stderr, "\n");
+  return callbacks;
+}
+
+int finish_run(const tumble::RunOutcome& outcome, const std::filesystem::path& directory) {
+  if (isatty(STDERR_FILENO) != 0) std::fprintf(stderr, "\n");
   switch (outcome.status) {
     case tumble::RunStatus::failed:
       return kExitNotConverged;
@@ -225,6 +224,112 @@ int run(const RunOptions& options) {
       outcome.totals.steps, outcome.totals.wall_seconds, outcome.totals.newton_iterations,
       outcome.totals.nonconverged_steps, directory.c_str());
   return 0;
+}
+
+int run(const RunOptions& options) {
+  tumble::Scene scene = tumble::load_scene(options.scene, options.overrides);
+  const std::filesystem::path directory =
+      options.output.empty()
+          ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
+          : std::filesystem::path(options.output);
+  tumble::OutputWriter writer(directory, scene);
+  // run.json says "running" from the moment the CSVs are (re)created, and "failed" whenever the
+  // run ends by an exception, so it never describes an earlier run.
+  writer.write_summary("running", tumble::RunTotals{}, 0);
+  std::error_code ignored;
+  std::filesystem::remove(directory / "checkpoint", ignored);  // an earlier run's
+  std::unique_ptr<tumble::Simulation> simulation;
+  tumble::RunPlan plan;
+  plan.last_step = scene.steps;
+  plan.output_every = scene.output_every;
+  plan.checkpoint_every = options.checkpoint_every.value_or(scene.checkpoint_every);
+  plan.scene_hash = tumble::scene_hash(scene);
+  try {
+    simulation = std::make_unique<tumble::Simulation>(std::move(scene.world));
+  } catch (const std::exception& e) {
+    writer.write_summary("failed", tumble::RunTotals{}, 0, std::string("step 0: ") + e.what());
+    throw;
+  }
+  const tumble::RunOutcome outcome =
+      tumble::run_steps(*simulation, writer, plan, command_line_callbacks(*simulation));
+  return finish_run(outcome, directory);
+}
+
+// `tumble resume DIR`: the scene as run.json recorded it, the state of DIR/checkpoint, the CSVs
+// cut back to the checkpoint's step, and the run continued in place.
+int resume(const ResumeOptions& options) {
+  namespace fs = std::filesystem;
+  const fs::path directory = options.directory;
+  const fs::path run_json = directory / "run.json";
+  nlohmann::json run;
+  {
+    std::ifstream in(run_json);
+    if (!in)
+      throw tumble::SceneError(run_json.string() +
+                               ": cannot read (expected the output "
+                               "directory of tumble run)");
+    run = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  }
+  if (!run.is_object() || !run.contains("settings") || !run["scene"].is_string())
+    throw tumble::SceneError(run_json.string() + ": not a run.json written by tumble run");
+  if (!fs::exists(directory / "checkpoint"))
+    throw tumble::SceneError((directory / "checkpoint").string() +
+                             ": no checkpoint (run with --checkpoint-every N or "
+                             "output.checkpoint_every)");
+  const std::string scene_path = run["scene"].get<std::string>();
+  tumble::Scene scene =
+      tumble::parse_scene(run["settings"].dump(), scene_path, fs::path(scene_path).parent_path());
+  const std::uint64_t hash = tumble::scene_hash(scene);
+  tumble::Checkpoint checkpoint;
+  try {
+    checkpoint = tumble::read_checkpoint(directory / "checkpoint");
+  } catch (const tumble::RunOutputError& e) {
+    throw tumble::SceneError(e.what());
+  }
+  if (checkpoint.scene_hash != hash)
+    throw tumble::SceneError((directory / "checkpoint").string() +
+                             ": a checkpoint of another scene or version than " +
+                             run_json.string() + " records");
+  long last_step = scene.steps;
+  const double h = scene.world.settings.time_step;
+  if (options.steps) last_step = *options.steps;
+  if (options.duration) last_step = static_cast<long>(std::ceil(*options.duration / h - 1e-9));
+  if (last_step < checkpoint.step)
+    throw tumble::SceneError("--steps/--duration: the checkpoint is at step " +
+                             std::to_string(checkpoint.step) + ", after " +
+                             std::to_string(last_step));
+  auto simulation = std::make_unique<tumble::Simulation>(std::move(scene.world));
+  try {
+    simulation->load_state(checkpoint.state);
+  } catch (const std::invalid_argument& e) {
+    throw tumble::SceneError((directory / "checkpoint").string() + ": " + e.what());
+  }
+  // The files as a run that stopped after the checkpoint's step would have left them: its
+  // trajectory rows exist only at output steps (a row an interrupted run added at its last step
+  // goes).
+  const long k = checkpoint.step;
+  const std::optional<long> off_schedule =
+      k % scene.output_every != 0 && k != last_step ? std::optional<long>(k) : std::nullopt;
+  tumble::truncate_csv_rows(directory / "trajectory.csv", k, off_schedule);
+  tumble::truncate_csv_rows(directory / "energy.csv", k);
+  if (scene.output_forces) {
+    tumble::truncate_csv_rows(directory / "contacts.csv", k, off_schedule);
+    tumble::truncate_csv_rows(directory / "joints.csv", k, off_schedule);
+  }
+  tumble::OutputWriter writer(directory, scene, /*append=*/true);
+  writer.write_summary("running", checkpoint.totals, 0);
+  tumble::RunPlan plan;
+  plan.last_step = last_step;
+  plan.output_every = scene.output_every;
+  plan.checkpoint_every =
+      scene.checkpoint_every > 0 ? scene.checkpoint_every : std::max<long>(1, last_step);
+  plan.scene_hash = hash;
+  plan.initial_rows = false;
+  plan.totals = checkpoint.totals;
+  std::fprintf(stderr, "tumble: resuming %s at step %ld of %ld\n", directory.c_str(), k, last_step);
+  const tumble::RunOutcome outcome =
+      tumble::run_steps(*simulation, writer, plan, command_line_callbacks(*simulation));
+  return finish_run(outcome, directory);
 }
 
 }  // namespace
@@ -253,6 +358,11 @@ int main(int argc, char** argv) {
                           "Time step in s (overrides time_step)");
   // One value per --set (repeat the option for more), so `--set k=v SCENE` keeps SCENE positional.
   run_command
+      ->add_option("--checkpoint-every", options.checkpoint_every,
+                   "Write DIR/checkpoint every N steps, for tumble resume (overrides "
+                   "output.checkpoint_every; 0: none)")
+      ->check(CLI::Range(0L, 1000000000L));
+  run_command
       ->add_option(
           "--set", options.overrides.assignments,
           "Override any scene key: path=value, e.g. solver.tolerance=1e-8 or bodies[0].mass=2")
@@ -270,6 +380,18 @@ int main(int argc, char** argv) {
   CLI::App* report_command = app.add_subcommand(
       "report", "Plot and summarise the energy of a run: DIR/energy.png, DIR/report.txt");
   report_command->add_option("dir", report_directory, "Output directory of tumble run")->required();
+
+  ResumeOptions resume_options;
+  CLI::App* resume_command = app.add_subcommand(
+      "resume", "Continue a run from DIR/checkpoint, in place (byte-identical output)");
+  resume_command->add_option("dir", resume_options.directory, "Output directory of tumble run")
+      ->required();
+  auto* resume_steps = resume_command->add_option(
+      "--steps", resume_options.steps, "Run up to this step count (default: the scene's)");
+  resume_command
+      ->add_option("--duration", resume_options.duration,
+                   "Run up to this simulated time in s (default: the scene's)")
+      ->excludes(resume_steps);
 
   tumble::cli::SweepOptions sweep_options;
   CLI::App* sweep_command = app.add_subcommand(
@@ -313,6 +435,7 @@ int main(int argc, char** argv) {
     if (run_command->parsed()) return run(options);
     if (report_command->parsed()) return tumble::cli::report(report_directory);
     if (sweep_command->parsed()) return tumble::cli::sweep(sweep_options);
+    if (resume_command->parsed()) return resume(resume_options);
     tumble::SceneOverrides overrides;
     overrides.assignments = check_assignments;
     print_body_table(tumble::load_scene(check_scene, overrides));

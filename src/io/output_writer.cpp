@@ -10,8 +10,8 @@ namespace tumble {
 
 namespace {
 
-std::FILE* open_for_writing(const std::filesystem::path& path) {
-  std::FILE* file = std::fopen(path.c_str(), "wb");
+std::FILE* open_for_writing(const std::filesystem::path& path, bool append = false) {
+  std::FILE* file = std::fopen(path.c_str(), append ? "ab" : "wb");
   if (file == nullptr)
     throw std::runtime_error(path.string() + ": cannot write (" + std::strerror(errno) + ")");
   return file;
@@ -60,15 +60,22 @@ std::vector<EnergyColumn> energy_columns(const EnergyReport& e, const StepReport
           {"Lcz", e.angular_momentum_com.z()}};
 }
 
-OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& scene)
+OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& scene, bool append)
     : directory_(directory) {
   std::error_code error;
   std::filesystem::create_directories(directory_, error);
   if (error)
     throw std::runtime_error(directory_.string() + ": cannot create (" + error.message() + ")");
   scene_info_ = {{"scene", scene.path}, {"version", TUMBLE_VERSION}, {"settings", scene.settings}};
-  trajectory_ = open_for_writing(directory_ / "trajectory.csv");
-  energy_ = open_for_writing(directory_ / "energy.csv");
+  trajectory_ = open_for_writing(directory_ / "trajectory.csv", append);
+  energy_ = open_for_writing(directory_ / "energy.csv", append);
+  if (append) {
+    if (scene.output_forces) {
+      contacts_ = open_for_writing(directory_ / "contacts.csv", true);
+      joints_ = open_for_writing(directory_ / "joints.csv", true);
+    }
+    return;
+  }
   write_all(trajectory_, "step,time,body,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n", "trajectory.csv");
   std::string header;
   for (const EnergyColumn& column : energy_columns(EnergyReport{}, StepReport{}, 0, 0.0))

@@ -827,8 +827,10 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
                             : FailurePolicy::continue_;
 
   json& output = with_default(root, "output", json::object());
-  reader.check_keys(output, "output", {"every", "forces"});
+  reader.check_keys(output, "output", {"every", "forces", "checkpoint_every"});
   scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
+  scene.checkpoint_every = reader.integer(with_default(output, "checkpoint_every", 0),
+                                          "output.checkpoint_every", 0);
   scene.output_forces = reader.boolean(with_default(output, "forces", false), "output.forces");
 
   const Materials materials = read_materials(reader, root);

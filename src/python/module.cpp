@@ -140,10 +140,13 @@ class PySimulation {
       interrupted = PyErr_CheckSignals() != 0;
       return interrupted;
     };
+    RunPlan plan;
+    plan.last_step = simulation_->world().step + count;
+    plan.output_every = scene_.output_every;
     RunOutcome outcome;
     {
       py::gil_scoped_release release;
-      outcome = run_steps(*simulation_, writer, count, scene_.output_every, callbacks);
+      outcome = run_steps(*simulation_, writer, plan, callbacks);
     }
     if (interrupted) throw py::error_already_set();
     py::dict out;
@@ -249,6 +252,14 @@ class PySimulation {
   long step_index() const { return simulation_->world().step; }
   double time_step() const { return simulation_->world().settings.time_step; }
   const Scene& scene() const { return scene_; }
+  py::bytes save_state() const { return py::bytes(simulation_->save_state()); }
+  void load_state(const py::bytes& bytes) {
+    try {
+      simulation_->load_state(std::string(bytes));
+    } catch (const std::invalid_argument& e) {
+      throw py::value_error(std::string("load_state: ") + e.what());
+    }
+  }
 
  private:
   template <typename Fill>
@@ -378,6 +389,11 @@ PYBIND11_MODULE(_tumble, m) {
            "Replace any subset of the state (arrays as the properties give them). Raises "
            "ValueError, leaving the state unchanged, for a wrong shape, a non-finite value, a "
            "non-unit quaternion, a change to a fixed body or an intersecting configuration.")
+      .def("save_state", &PySimulation::save_state,
+           "Everything the next step depends on, as bytes (what tumble run's checkpoint holds).")
+      .def("load_state", &PySimulation::load_state, py::arg("state"),
+           "Restore a save_state() of a simulation of the same scene: stepping then gives "
+           "bitwise the states the saved one would have. ValueError for other bytes.")
       .def("energy", &PySimulation::energy,
            "The energy.csv row of the current state, as a dict keyed by its columns.")
       .def_property_readonly("positions", &PySimulation::positions,

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -238,6 +240,137 @@ void Simulation::set_body_states(const std::vector<BodyState>& states) {
     predict(state_one_stage_back(world_, world_.settings.stage_step()));
     forces_ = smooth_forces(world_.terms, current_poses(world_));
   }
+}
+
+namespace {
+
+// The state's bytes: a tag and format version, then counts and doubles in a fixed order.
+constexpr char kStateTag[8] = {'T', 'M', 'B', 'S', 'T', 'A', 'T', '1'};
+
+class StateWriter {
+ public:
+  void count(std::uint64_t n) { raw(&n, sizeof n); }
+  void number(double x) { raw(&x, sizeof x); }
+  template <typename Derived>
+  void numbers(const Eigen::MatrixBase<Derived>& m) {
+    for (Eigen::Index i = 0; i < m.size(); ++i) number(m.derived().data()[i]);
+  }
+  void raw(const void* data, size_t size) { bytes.append(static_cast<const char*>(data), size); }
+  std::string bytes;
+};
+
+class StateReader {
+ public:
+  explicit StateReader(const std::string& bytes) : bytes_(bytes) {}
+  std::uint64_t count() {
+    std::uint64_t n = 0;
+    raw(&n, sizeof n);
+    return n;
+  }
+  double number() {
+    double x = 0.0;
+    raw(&x, sizeof x);
+    return x;
+  }
+  template <typename Derived>
+  void numbers(Eigen::MatrixBase<Derived>& m) {
+    for (Eigen::Index i = 0; i < m.size(); ++i) m.derived().data()[i] = number();
+  }
+  void expect_count(std::uint64_t expected, const char* what) {
+    const std::uint64_t n = count();
+    if (n != expected)
+      throw std::invalid_argument(std::string("the state has ") + std::to_string(n) + " " + what +
+                                  ", the scene " + std::to_string(expected));
+  }
+  void raw(void* out, size_t size) {
+    if (bytes_.size() - offset_ < size) throw std::invalid_argument("the state is truncated");
+    std::memcpy(out, bytes_.data() + offset_, size);
+    offset_ += size;
+  }
+  bool done() const { return offset_ == bytes_.size(); }
+
+ private:
+  const std::string& bytes_;
+  size_t offset_ = 0;
+};
+
+}  // namespace
+
+std::string Simulation::save_state() const {
+  StateWriter w;
+  w.raw(kStateTag, sizeof kStateTag);
+  w.count(static_cast<std::uint64_t>(world_.step));
+  w.number(world_.time);
+  w.number(world_.torque_work);
+  w.count(world_.bodies.size());
+  for (const RigidBody& body : world_.bodies) {
+    w.numbers(body.position);
+    w.numbers(body.R0);
+    w.numbers(body.omega);
+    w.numbers(body.velocity);
+    w.numbers(body.angular_velocity);
+  }
+  const EnergyTerms& t = world_.terms;
+  w.count(t.joints.size());
+  for (const JointConstraintTerm& joint : t.joints) w.numbers(joint.multipliers);
+  w.count(t.joint_limits.size());
+  for (const JointLimitTerm& limit : t.joint_limits) {
+    w.number(limit.lower_multiplier);
+    w.number(limit.upper_multiplier);
+    w.number(limit.coordinate.reference);
+  }
+  w.count(t.joint_motors.size());
+  for (const JointMotorTerm& motor : t.joint_motors) w.number(motor.coordinate.reference);
+  w.count(t.joint_springs.size());
+  for (const JointSpringTerm& spring : t.joint_springs) w.number(spring.coordinate.reference);
+  w.count(forces_.size());
+  for (const Vector6d& f : forces_) w.numbers(f);
+  return std::move(w.bytes);
+}
+
+void Simulation::load_state(const std::string& bytes) {
+  StateReader r(bytes);
+  char tag[sizeof kStateTag];
+  r.raw(tag, sizeof tag);
+  if (std::memcmp(tag, kStateTag, sizeof tag) != 0)
+    throw std::invalid_argument("not a Tumble simulation state (or another format version)");
+  // Read into copies: a bad state leaves this one as it was.
+  std::vector<RigidBody> bodies = world_.bodies;
+  EnergyTerms t = world_.terms;
+  std::vector<Vector6d> forces = forces_;
+  const long step = static_cast<long>(r.count());
+  const double time = r.number();
+  const double torque_work = r.number();
+  r.expect_count(bodies.size(), "bodies");
+  for (RigidBody& body : bodies) {
+    r.numbers(body.position);
+    r.numbers(body.R0);
+    r.numbers(body.omega);
+    r.numbers(body.velocity);
+    r.numbers(body.angular_velocity);
+  }
+  r.expect_count(t.joints.size(), "joints");
+  for (JointConstraintTerm& joint : t.joints) r.numbers(joint.multipliers);
+  r.expect_count(t.joint_limits.size(), "joint limits");
+  for (JointLimitTerm& limit : t.joint_limits) {
+    limit.lower_multiplier = r.number();
+    limit.upper_multiplier = r.number();
+    limit.coordinate.reference = r.number();
+  }
+  r.expect_count(t.joint_motors.size(), "joint motors");
+  for (JointMotorTerm& motor : t.joint_motors) motor.coordinate.reference = r.number();
+  r.expect_count(t.joint_springs.size(), "joint drives");
+  for (JointSpringTerm& spring : t.joint_springs) spring.coordinate.reference = r.number();
+  r.expect_count(forces.size(), "trapezoidal force blocks");
+  for (Vector6d& f : forces) r.numbers(f);
+  if (!r.done()) throw std::invalid_argument("the state has trailing bytes");
+  // The collision world and the contact stage refer to world_, which stays where it is.
+  world_.step = step;
+  world_.time = time;
+  world_.torque_work = torque_work;
+  world_.bodies = std::move(bodies);
+  world_.terms = std::move(t);
+  forces_ = std::move(forces);
 }
 
 bool Simulation::valid_state(const Poses& poses) const {

@@ -56,8 +56,9 @@ struct RunTotals {
 
 class OutputWriter {
  public:
-  // Creates the directory and writes the CSV headers. Throws std::runtime_error on I/O failure.
-  OutputWriter(const std::filesystem::path& directory, const Scene& scene);
+  // Creates the directory and writes the CSV headers; with `append` (a resumed run) the CSVs are
+  // opened for appending instead, headers and rows kept. Throws std::runtime_error on I/O failure.
+  OutputWriter(const std::filesystem::path& directory, const Scene& scene, bool append = false);
   ~OutputWriter();
   OutputWriter(const OutputWriter&) = delete;
   OutputWriter& operator=(const OutputWriter&) = delete;
@@ -67,6 +68,7 @@ class OutputWriter {
   // status: "running", "completed", "interrupted" or "failed".
   void write_summary(const std::string& status, const RunTotals& totals, int symbolic_analyses,
                      const std::string& message = "");
+  const std::filesystem::path& directory() const { return directory_; }
 
  private:
   std::filesystem::path directory_;

@@ -5,6 +5,7 @@
 // asks to stop (a signal). The writer must already have written run.json "running".
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <string>
 
@@ -30,9 +31,19 @@ struct RunCallbacks {
   std::function<void(long done, long steps, double wall_seconds)> progress;
 };
 
-// Runs `steps` steps from the simulation's current state, writing the current state first as
-// the run's initial rows. An exception from a step is rethrown after run.json says "failed".
-RunOutcome run_steps(Simulation& simulation, OutputWriter& writer, long steps, long output_every,
+struct RunPlan {
+  long last_step = 0;            // the run ends after the step that brings the step count here
+  long output_every = 1;         // trajectory rows at step counts divisible by this, and the last
+  long checkpoint_every = 0;     // DIR/checkpoint at step counts divisible by this (0: none), and
+                                 // when the run ends or is interrupted
+  std::uint64_t scene_hash = 0;  // io/checkpoint.hpp
+  bool initial_rows = true;      // rows for the current state first (false: a resumed run's)
+  RunTotals totals;              // so far (a resumed run's, from its checkpoint)
+};
+
+// Steps the simulation from its current state up to plan.last_step. An exception from a step is
+// rethrown after run.json says "failed".
+RunOutcome run_steps(Simulation& simulation, OutputWriter& writer, const RunPlan& plan,
                      const RunCallbacks& callbacks);
 
 const char* to_string(RunStatus status);

@@ -37,6 +37,7 @@ struct Scene {
   long steps = 0;              // number of time steps to run
   long output_every = 1;       // trajectory rows every this many steps
   bool output_forces = false;  // contacts.csv and joints.csv at the output steps
+  long checkpoint_every = 0;   // DIR/checkpoint every this many steps (0: none)
   nlohmann::json settings;     // the scene as run: file + overrides + defaults filled in
 };
 

@@ -112,6 +112,17 @@ class Simulation {
   // when a value is not finite, a rotation is not orthonormal with determinant 1 (within 1e-9),
   // or the configuration is not intersection-free; the state is then unchanged.
   void set_body_states(const std::vector<BodyState>& states);
+  // Everything the next step depends on, as bytes (a checkpoint's payload, io/checkpoint.hpp):
+  // the bodies' poses and velocities, time, step count, the constant torques' accumulated work,
+  // the joints' and limits' multipliers, the unwrapping references of the joint coordinates, and
+  // the trapezoidal rule's forces at the current state. Doubles are stored bit for bit, so a
+  // simulation loaded from them steps exactly as the one saved. Everything else is rebuilt by
+  // each step (the lagged friction, the predictions, the Newton system) or is the scene's.
+  std::string save_state() const;
+  // Restores a save_state() of a simulation of the same scene. Throws std::invalid_argument,
+  // leaving the state unchanged, when the bytes are not such a state (another scene's counts, a
+  // truncated or foreign blob).
+  void load_state(const std::string& bytes);
 
  private:
   StageState stage_start() const;

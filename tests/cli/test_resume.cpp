@@ -1,0 +1,163 @@
+// Checkpoint and resume (`tumble run --checkpoint-every N`, `tumble resume DIR`): a run killed
+// with SIGKILL at several points and resumed gives byte-identical trajectory.csv and energy.csv
+// (but for step_seconds) to an uninterrupted run, on generated scenes (a pile with friction, an
+// articulation with motors and limits under the trapezoidal rule) and a shipped one; a checkpoint
+// of another scene is refused; a completed run extends.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_helpers.hpp"
+#include "random_scenes.hpp"
+
+namespace {
+
+using namespace tumble_cli_test;
+using nlohmann::json;
+
+class Resume : public TemporaryRootTest {
+ protected:
+  Resume() : TemporaryRootTest("tumble_resume") {}
+  Result cli(const std::vector<std::string>& args) {
+    Process process = spawn_cli(args, root_, capture_, "run" + std::to_string(++runs_));
+    return wait_cli(process, std::chrono::seconds(300));
+  }
+  fs::path write_scene(const std::string& name, const json& scene) {
+    const fs::path path = root_ / name;
+    write_text(path, scene.dump(2));
+    return path;
+  }
+  // Runs SCENE into DIR with a checkpoint every `every` steps and kills it (SIGKILL) once
+  // energy.csv has `rows` rows.
+  void run_and_kill(const fs::path& scene, const fs::path& dir, int every, size_t rows,
+                    const std::vector<std::string>& extra) {
+    std::vector<std::string> args{"run",        scene.string(),       "-o",
+                                  dir.string(), "--checkpoint-every", std::to_string(every)};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Process process = spawn_cli(args, root_, capture_, "kill" + std::to_string(++runs_));
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (split_lines(read_text(dir / "energy.csv")).size() < rows + 1 &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    kill(process.pid, SIGKILL);
+    const Result r = wait_cli(process);
+    EXPECT_EQ(r.term_signal, SIGKILL) << "the run ended before it was killed: " << r.err;
+  }
+};
+
+// energy.csv without its step_seconds column.
+std::string energy_without_seconds(const fs::path& file) {
+  const Csv csv = read_csv(file);
+  const size_t seconds = column_index(csv, "step_seconds");
+  std::string out = csv.header + "\n";
+  for (const auto& row : csv.rows) {
+    for (size_t c = 0; c < row.size(); ++c)
+      if (c != seconds) out += row[c] + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+void expect_same_run(const fs::path& a, const fs::path& b, const std::string& what) {
+  EXPECT_EQ(read_text(a / "trajectory.csv"), read_text(b / "trajectory.csv")) << what;
+  EXPECT_EQ(energy_without_seconds(a / "energy.csv"), energy_without_seconds(b / "energy.csv"))
+      << what;
+}
+
+TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
+  tumble::scenegen::PileSettings pile;
+  pile.bodies = 8;
+  pile.seed = 4;
+  pile.duration = 0.6;
+  tumble::scenegen::ArticulationSettings articulation;
+  articulation.links = 8;
+  articulation.seed = 3;
+  articulation.integrator = "trapezoidal";
+  articulation.duration = 1.5;
+  const std::vector<std::pair<fs::path, std::vector<std::string>>> scenes = {
+      {write_scene("pile.json", tumble::scenegen::random_pile(pile)), {"--set", "output.every=4"}},
+      {write_scene("articulation.json", tumble::scenegen::random_articulation(articulation)),
+       {"--set", "output.forces=true"}},
+      {fs::path(TUMBLE_SCENES_DIR) / "tumbling_box.json",
+       {"--steps", "4000", "--set", "output.every=7"}},
+  };
+  for (const auto& [scene, extra] : scenes) {
+    const std::string name = scene.stem().string();
+    const fs::path whole = root_ / (name + "_whole");
+    std::vector<std::string> args{"run", scene.string(), "-o", whole.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Result r = cli(args);
+    ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 3) << r.err;
+    const size_t steps = read_csv(whole / "energy.csv").rows.size() - 1;
+    for (const double fraction : {0.2, 0.55, 0.9}) {
+      const fs::path dir = root_ / (name + "_" + std::to_string(fraction));
+      run_and_kill(scene, dir, 5, static_cast<size_t>(fraction * static_cast<double>(steps)),
+                   extra);
+      r = cli({"resume", dir.string()});
+      ASSERT_EQ(r.exit_code, 0) << name << " " << fraction << ": " << r.err;
+      expect_same_run(whole, dir, name + " killed at " + std::to_string(fraction));
+      for (const char* forces : {"contacts.csv", "joints.csv"}) {
+        EXPECT_EQ(fs::exists(whole / forces), fs::exists(dir / forces));
+        if (fs::exists(whole / forces)) {
+          EXPECT_EQ(read_text(whole / forces), read_text(dir / forces)) << name << " " << forces;
+        }
+      }
+      EXPECT_EQ(json::parse(read_text(dir / "run.json"))["status"], "completed");
+    }
+  }
+}
+
+TEST_F(Resume, InterruptedRunResumesWithoutItsExtraRow) {
+  // SIGINT writes the trajectory row of the step it stops at, off the output.every schedule;
+  // the resumed run has only the scheduled rows, as the uninterrupted one.
+  const fs::path scene = fs::path(TUMBLE_SCENES_DIR) / "tumbling_box.json";
+  const std::vector<std::string> extra{"--steps", "6000", "--set", "output.every=9"};
+  const fs::path whole = root_ / "whole", dir = root_ / "interrupted";
+  std::vector<std::string> args{"run", scene.string(), "-o", whole.string()};
+  args.insert(args.end(), extra.begin(), extra.end());
+  ASSERT_EQ(cli(args).exit_code, 0);
+  args = {"run", scene.string(), "-o", dir.string(), "--checkpoint-every", "1000"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  Process process = spawn_cli(args, root_, capture_, "sigint");
+  while (split_lines(read_text(dir / "energy.csv")).size() < 2500)
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  kill(process.pid, SIGINT);
+  Result r = wait_cli(process);
+  ASSERT_EQ(r.exit_code, 130) << r.err;
+  r = cli({"resume", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_run(whole, dir, "SIGINT");
+}
+
+TEST_F(Resume, ACompletedRunExtendsAndOtherCheckpointsAreRefused) {
+  const fs::path scene = fs::path(TUMBLE_SCENES_DIR) / "double_pendulum.json";
+  const fs::path short_run = root_ / "short", long_run = root_ / "long";
+  ASSERT_EQ(cli({"run", scene.string(), "-o", short_run.string(), "--steps", "150",
+                 "--checkpoint-every", "50"})
+                .exit_code,
+            0);
+  ASSERT_EQ(cli({"run", scene.string(), "-o", long_run.string(), "--steps", "300"}).exit_code, 0);
+  Result r = cli({"resume", short_run.string(), "--steps", "300"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_run(long_run, short_run, "extended");
+  // Refused: no checkpoint, another scene's checkpoint, a damaged one.
+  r = cli({"resume", long_run.string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no checkpoint"), std::string::npos) << r.err;
+  const fs::path other = root_ / "other";
+  ASSERT_EQ(cli({"run", (fs::path(TUMBLE_SCENES_DIR) / "pendulum.json").string(), "-o",
+                 other.string(), "--steps", "20", "--checkpoint-every", "10"})
+                .exit_code,
+            0);
+  fs::copy_file(other / "checkpoint", long_run / "checkpoint");
+  r = cli({"resume", long_run.string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("another scene"), std::string::npos) << r.err;
+  const std::string bytes = read_text(other / "checkpoint");
+  write_text(other / "checkpoint", bytes.substr(0, bytes.size() / 2));
+  r = cli({"resume", other.string(), "--steps", "40"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+}
+
+}  // namespace

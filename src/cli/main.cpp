@@ -44,7 +44,7 @@ struct RunOptions {
   std::string scene;
   std::string output;
   tumble::SceneOverrides overrides;
-  std::optional<long> checkpoint_every;  // --checkpoint-every (else output.checkpoint_every)
+  std::optional<long> checkpoint_every;  // --checkpoint-every: output.checkpoint_every
 };
 
 struct ResumeOptions {
@@ -227,7 +227,13 @@ int finish_run(const tumble::RunOutcome& outcome, const std::filesystem::path& d
 }
 
 int run(const RunOptions& options) {
-  tumble::Scene scene = tumble::load_scene(options.scene, options.overrides);
+  // --checkpoint-every is output.checkpoint_every: validated like it, and recorded in run.json's
+  // settings, so that a resumed run keeps checkpointing.
+  tumble::SceneOverrides overrides = options.overrides;
+  if (options.checkpoint_every)
+    overrides.assignments.push_back("output.checkpoint_every=" +
+                                    std::to_string(*options.checkpoint_every));
+  tumble::Scene scene = tumble::load_scene(options.scene, overrides);
   const std::filesystem::path directory =
       options.output.empty()
           ? std::filesystem::path("out") / std::filesystem::path(options.scene).stem()
@@ -242,7 +248,7 @@ int run(const RunOptions& options) {
   tumble::RunPlan plan;
   plan.last_step = scene.steps;
   plan.output_every = scene.output_every;
-  plan.checkpoint_every = options.checkpoint_every.value_or(scene.checkpoint_every);
+  plan.checkpoint_every = scene.checkpoint_every;
   plan.scene_hash = tumble::scene_hash(scene);
   try {
     simulation = std::make_unique<tumble::Simulation>(std::move(scene.world));

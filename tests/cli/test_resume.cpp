@@ -107,6 +107,39 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
   }
 }
 
+TEST_F(Resume, TheSceneKeyCheckpointsAndAResumedRunKeepsCheckpointing) {
+  // output.checkpoint_every in the scene (here by --set); killed, resumed, killed again while
+  // resuming, resumed again: still the uninterrupted run's files.
+  tumble::scenegen::PileSettings pile;
+  pile.bodies = 6;
+  pile.seed = 9;
+  pile.duration = 1.0;
+  const fs::path scene = write_scene("pile.json", tumble::scenegen::random_pile(pile));
+  const fs::path whole = root_ / "whole", dir = root_ / "twice";
+  ASSERT_EQ(cli({"run", scene.string(), "-o", whole.string()}).exit_code, 0);
+  const size_t steps = read_csv(whole / "energy.csv").rows.size() - 1;
+  Process process =
+      spawn_cli({"run", scene.string(), "-o", dir.string(), "--set", "output.checkpoint_every=4"},
+                root_, capture_, "first");
+  auto kill_at = [&](Process& p, size_t rows) {
+    while (split_lines(read_text(dir / "energy.csv")).size() < rows + 1)
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    kill(p.pid, SIGKILL);
+    EXPECT_EQ(wait_cli(p).term_signal, SIGKILL);
+  };
+  kill_at(process, steps / 3);
+  EXPECT_TRUE(fs::exists(dir / "checkpoint"));
+  Process again = spawn_cli({"resume", dir.string()}, root_, capture_, "second");
+  kill_at(again, 2 * steps / 3);
+  const Result r = cli({"resume", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_run(whole, dir, "killed twice");
+  const Result bad = cli({"run", scene.string(), "-o", (root_ / "bad").string(), "--set",
+                          "output.checkpoint_every=-1"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("output.checkpoint_every"), std::string::npos) << bad.err;
+}
+
 TEST_F(Resume, InterruptedRunResumesWithoutItsExtraRow) {
   // SIGINT writes the trajectory row of the step it stops at, off the output.every schedule;
   // the resumed run has only the scheduled rows, as the uninterrupted one.

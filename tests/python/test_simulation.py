@@ -215,3 +215,23 @@ def test_the_gil_is_released_while_stepping(random_scene):
     worker.join()
     assert sim.step_index == 40
     assert ticks > 1000
+
+
+def test_save_and_load_state_continue_bitwise(random_scene):
+    scene = random_scene("articulation", "--links", "6", "--seed", "4", "--integrator",
+                         "trapezoidal", "--duration", "0.3")
+    a = tumble.Simulation.from_file(scene)
+    a.step(10)
+    saved = a.save_state()
+    assert isinstance(saved, bytes)
+    a.step(15)
+    b = tumble.Simulation.from_file(scene)
+    b.load_state(saved)
+    assert b.step_index == 10
+    b.step(15)
+    assert np.array_equal(state_rows(a), state_rows(b))
+    with pytest.raises(ValueError, match="load_state"):
+        b.load_state(saved[:-3])
+    other = tumble.Simulation.from_file(random_scene("pile", "--bodies", "3", "--seed", "1"))
+    with pytest.raises(ValueError, match="bodies"):
+        other.load_state(saved)

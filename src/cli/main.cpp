@@ -242,8 +242,6 @@ int run(const RunOptions& options) {
   // run.json says "running" from the moment the CSVs are (re)created, and "failed" whenever the
   // run ends by an exception, so it never describes an earlier run.
   writer.write_summary("running", tumble::RunTotals{}, 0);
-  std::error_code ignored;
-  std::filesystem::remove(directory / "checkpoint", ignored);  // an earlier run's
   std::unique_ptr<tumble::Simulation> simulation;
   tumble::RunPlan plan;
   plan.last_step = scene.steps;
@@ -297,9 +295,14 @@ int resume(const ResumeOptions& options) {
                              ": a checkpoint of another scene or version than " +
                              run_json.string() + " records");
   long last_step = scene.steps;
-  const double h = scene.world.settings.time_step;
   if (options.steps) last_step = *options.steps;
-  if (options.duration) last_step = static_cast<long>(std::ceil(*options.duration / h - 1e-9));
+  if (options.duration) {
+    try {
+      last_step = tumble::steps_for_duration(*options.duration, scene.world.settings.time_step);
+    } catch (const std::invalid_argument& e) {
+      throw tumble::SceneError(std::string("--duration: ") + e.what());
+    }
+  }
   if (last_step < checkpoint.step)
     throw tumble::SceneError("--steps/--duration: the checkpoint is at step " +
                              std::to_string(checkpoint.step) + ", after " +
@@ -316,13 +319,20 @@ int resume(const ResumeOptions& options) {
   const long k = checkpoint.step;
   const std::optional<long> off_schedule =
       k % scene.output_every != 0 && k != last_step ? std::optional<long>(k) : std::nullopt;
-  tumble::truncate_csv_rows(directory / "trajectory.csv", k, off_schedule);
-  tumble::truncate_csv_rows(directory / "energy.csv", k);
+  // A run whose new end is the checkpoint's step gets that step's trajectory rows as its last
+  // (written below unless they are there).
+  const bool end_here = k == last_step && k % scene.output_every != 0;
+  const std::optional<long> drop = end_here ? std::optional<long>(k) : off_schedule;
+  tumble::truncate_csv_rows(directory / "trajectory.csv", k, drop);
+  if (tumble::truncate_csv_rows(directory / "energy.csv", k) != k)
+    throw tumble::SceneError((directory / "energy.csv").string() + ": ends before step " +
+                             std::to_string(k) + " of DIR/checkpoint (the files were changed)");
   if (scene.output_forces) {
-    tumble::truncate_csv_rows(directory / "contacts.csv", k, off_schedule);
-    tumble::truncate_csv_rows(directory / "joints.csv", k, off_schedule);
+    tumble::truncate_csv_rows(directory / "contacts.csv", k, drop);
+    tumble::truncate_csv_rows(directory / "joints.csv", k, drop);
   }
   tumble::OutputWriter writer(directory, scene, /*append=*/true);
+  if (end_here) writer.write_state_rows(*simulation);
   writer.write_summary("running", checkpoint.totals, 0);
   tumble::RunPlan plan;
   plan.last_step = last_step;

@@ -235,16 +235,17 @@ void run_local(const Prepared& p, const fs::path& dir, int jobs) {
       running[spawn(self, args, local_log(dir, task.id), env)] = task.id;
     }
     if (running.empty()) break;
+    // A signal (it may have arrived at any point of the loop): pass it on once (a terminal's
+    // Ctrl-C already reached the whole group), then wait for the runs to write their last step
+    // and run.json.
+    if (g_sweep_signal != 0 && !forwarded) {
+      for (const auto& [child, id] : running) kill(child, g_sweep_signal);
+      forwarded = true;
+    }
     int status = 0;
     const pid_t pid = waitpid(-1, &status, 0);
     if (pid < 0) {
       if (errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
-      // A signal: pass it on once (a terminal's Ctrl-C already reached the whole group), then
-      // wait for the runs to write their last step and run.json.
-      if (g_sweep_signal != 0 && !forwarded) {
-        for (const auto& [child, id] : running) kill(child, g_sweep_signal);
-        forwarded = true;
-      }
       continue;
     }
     running.erase(pid);
@@ -301,6 +302,7 @@ std::string run_slurm(const Prepared& p, const fs::path& dir, const SweepOptions
   const fs::path out = dir / "slurm" / "sbatch.out";
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) env.emplace_back(*e);
+  catch_stop_signals();  // before submitting: a Ctrl-C during sbatch still cancels the job
   const int status = wait_for(spawn("sbatch", args, out, env, /*search_path=*/true));
   // --parsable: the job id is the first line ("id" or "id;cluster").
   std::string job;
@@ -311,12 +313,14 @@ std::string run_slurm(const Prepared& p, const fs::path& dir, const SweepOptions
     throw std::runtime_error("sbatch did not submit the array: " + read_file(out));
   write_atomically(dir / "slurm" / "job_id", job + "\n");
   if (options.no_wait) return job;
-  catch_stop_signals();
   const bool progress = isatty(STDERR_FILENO) != 0;
+  bool cancelled = false;
   for (int failures = 0;;) {
-    if (g_sweep_signal != 0) {
+    // Cancelled: the tasks get SIGTERM and write run.json "interrupted"; the summary waits
+    // until they have left the queue.
+    if (g_sweep_signal != 0 && !cancelled) {
       wait_for(spawn("scancel", {"scancel", job}, dir / "slurm" / "scancel.out", env, true));
-      break;
+      cancelled = true;
     }
     const std::optional<bool> queued = job_queued(job, dir, env);
     if (queued && !*queued) break;

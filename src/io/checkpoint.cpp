@@ -136,24 +136,26 @@ Checkpoint read_checkpoint(const fs::path& file) {
   return c;
 }
 
-void truncate_csv_rows(const fs::path& file, long last_step, std::optional<long> drop_step) {
+long truncate_csv_rows(const fs::path& file, long last_step, std::optional<long> drop_step) {
   const std::string text = read_all(file);
-  std::string kept;
   size_t start = text.find('\n');
-  if (start == std::string::npos) return;  // a header only (or less): nothing to cut
-  kept = text.substr(0, start + 1);
-  for (++start; start < text.size();) {
+  if (start == std::string::npos) return -1;  // a header only (or less): nothing to cut
+  ++start;
+  // The rows kept are a prefix (steps only grow, and drop_step is at most last_step, so its
+  // rows come last): the file is cut at one offset, never rewritten.
+  size_t cut = start;
+  long last_kept = -1;
+  while (start < text.size()) {
     const size_t end = text.find('\n', start);
     if (end == std::string::npos) break;  // an incomplete line: the run was killed writing it
     const long step = std::strtol(text.c_str() + start, nullptr, 10);
-    if (step > last_step) break;
-    if (!(drop_step && step == *drop_step)) kept.append(text, start, end + 1 - start);
+    if (step > last_step || (drop_step && step == *drop_step)) break;
+    last_kept = step;
     start = end + 1;
+    cut = start;
   }
-  if (kept.size() == text.size()) return;
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out << kept;
-  if (!out.flush()) throw std::runtime_error(file.string() + ": cannot write");
+  if (cut < text.size()) fs::resize_file(file, cut);
+  return last_kept;
 }
 
 }  // namespace tumble

@@ -1,6 +1,8 @@
 #include "tumble/io/output_writer.hpp"
 
+#include <unistd.h>
 #include <Eigen/Geometry>
+
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -67,6 +69,12 @@ OutputWriter::OutputWriter(const std::filesystem::path& directory, const Scene& 
   if (error)
     throw std::runtime_error(directory_.string() + ": cannot create (" + error.message() + ")");
   scene_info_ = {{"scene", scene.path}, {"version", TUMBLE_VERSION}, {"settings", scene.settings}};
+  if (!append) {
+    // An earlier run's checkpoint would not match the files about to be written.
+    std::error_code ignored;
+    std::filesystem::remove(directory_ / "checkpoint", ignored);
+    std::filesystem::remove(directory_ / "checkpoint.tmp", ignored);
+  }
   trajectory_ = open_for_writing(directory_ / "trajectory.csv", append);
   energy_ = open_for_writing(directory_ / "energy.csv", append);
   if (append) {
@@ -96,32 +104,43 @@ OutputWriter::~OutputWriter() {
   if (joints_ != nullptr) std::fclose(joints_);
 }
 
+void OutputWriter::write_state_rows(const Simulation& simulation) {
+  const World& world = simulation.world();
+  const std::string prefix = std::to_string(world.step);
+  buffer_.clear();
+  const std::vector<BodyState> states = simulation.body_states();
+  for (size_t i = 0; i < states.size(); ++i) {
+    const BodyState& state = states[i];
+    Eigen::Quaterniond q(state.rotation);
+    q.normalize();
+    if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // canonical sign: w >= 0
+    buffer_ += prefix;
+    append(buffer_, world.time);
+    buffer_ += ",";
+    buffer_ += world.bodies[i].name;
+    for (double v :
+         {state.position.x(), state.position.y(), state.position.z(), q.w(), q.x(), q.y(), q.z(),
+          state.velocity.x(), state.velocity.y(), state.velocity.z(), state.angular_velocity.x(),
+          state.angular_velocity.y(), state.angular_velocity.z()})
+      append(buffer_, v);
+    buffer_ += "\n";
+  }
+  write_all(trajectory_, buffer_, "trajectory.csv");
+  if (contacts_ != nullptr) write_forces(simulation, prefix);
+}
+
+void OutputWriter::sync() {
+  for (std::FILE* file : {trajectory_, energy_, contacts_, joints_})
+    if (file != nullptr && (std::fflush(file) != 0 || ::fdatasync(fileno(file)) != 0))
+      throw std::runtime_error(directory_.string() + ": cannot write the output to disk (" +
+                               std::strerror(errno) + ")");
+}
+
 void OutputWriter::write_step(const Simulation& simulation, const StepReport& report,
                               bool trajectory_row) {
   const World& world = simulation.world();
   const std::string prefix = std::to_string(world.step);
-  if (trajectory_row) {
-    buffer_.clear();
-    const std::vector<BodyState> states = simulation.body_states();
-    for (size_t i = 0; i < states.size(); ++i) {
-      const BodyState& state = states[i];
-      Eigen::Quaterniond q(state.rotation);
-      q.normalize();
-      if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // canonical sign: w >= 0
-      buffer_ += prefix;
-      append(buffer_, world.time);
-      buffer_ += ",";
-      buffer_ += world.bodies[i].name;
-      for (double v :
-           {state.position.x(), state.position.y(), state.position.z(), q.w(), q.x(), q.y(), q.z(),
-            state.velocity.x(), state.velocity.y(), state.velocity.z(), state.angular_velocity.x(),
-            state.angular_velocity.y(), state.angular_velocity.z()})
-        append(buffer_, v);
-      buffer_ += "\n";
-    }
-    write_all(trajectory_, buffer_, "trajectory.csv");
-    if (contacts_ != nullptr) write_forces(simulation, prefix);
-  }
+  if (trajectory_row) write_state_rows(simulation);
   buffer_ = prefix;
   const std::vector<EnergyColumn> columns =
       energy_columns(simulation.energies(), report, world.step, world.time);

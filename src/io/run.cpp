@@ -32,6 +32,7 @@ RunOutcome run_steps(Simulation& simulation, OutputWriter& writer, const RunPlan
   };
   auto checkpoint = [&] {
     if (plan.checkpoint_every <= 0) return;
+    writer.sync();  // the checkpoint is never ahead of the rows on disk
     totals.wall_seconds = wall();
     write_checkpoint(writer.directory() / "checkpoint",
                      {plan.scene_hash, simulation.world().step, totals, simulation.save_state()});

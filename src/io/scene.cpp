@@ -790,9 +790,7 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
       reader.fail("duration", "expected at most 1e15 time steps (duration / time_step), got " +
                                   describe(root["duration"]) + " s / " +
                                   describe(root["time_step"]) + " s");
-    scene.steps = std::abs(ratio - std::round(ratio)) < 1e-9 * std::max(1.0, ratio)
-                      ? static_cast<long>(std::llround(ratio))
-                      : static_cast<long>(std::ceil(ratio));
+    scene.steps = steps_for_duration(duration, settings.time_step);
   }
   world.gravity =
       reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
@@ -829,8 +827,8 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   json& output = with_default(root, "output", json::object());
   reader.check_keys(output, "output", {"every", "forces", "checkpoint_every"});
   scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
-  scene.checkpoint_every = reader.integer(with_default(output, "checkpoint_every", 0),
-                                          "output.checkpoint_every", 0);
+  scene.checkpoint_every =
+      reader.integer(with_default(output, "checkpoint_every", 0), "output.checkpoint_every", 0);
   scene.output_forces = reader.boolean(with_default(output, "forces", false), "output.forces");
 
   const Materials materials = read_materials(reader, root);
@@ -983,6 +981,17 @@ void apply_assignment(json& scene, const std::string& assignment) {
     }
     if (last) *node = value;
   }
+}
+
+long steps_for_duration(double duration, double time_step) {
+  const double ratio = duration / time_step;
+  if (!(ratio >= 0.0 && ratio < 1e15))
+    throw std::invalid_argument("a duration of " + std::to_string(duration) + " s at " +
+                                std::to_string(time_step) + " s per step is not 0 to 1e15 steps");
+  // A duration that is a whole number of steps up to rounding gives exactly that many.
+  return std::abs(ratio - std::round(ratio)) < 1e-9 * std::max(1.0, ratio)
+             ? static_cast<long>(std::llround(ratio))
+             : static_cast<long>(std::ceil(ratio));
 }
 
 Scene load_scene(const std::string& path, const SceneOverrides& overrides) {

@@ -286,7 +286,10 @@ std::vector<SweepTask> expand_tasks(const SweepSpec& spec) {
   if (spec.sample_count > 0) {
     samples.clear();
     for (long s = 0; s < spec.sample_count; ++s) {
-      SplitMix64 rng{spec.seed + static_cast<std::uint64_t>(s)};
+      // Sample s of seed S: its own stream, seeded by hashing S and then s (seed + s would make
+      // seed 8's samples seed 7's shifted by one).
+      SplitMix64 rng{
+          SplitMix64{SplitMix64{spec.seed}.next() ^ static_cast<std::uint64_t>(s)}.next()};
       json sample = json::object();
       for (const SampledParameter& p : spec.sampled) {
         const double u = rng.unit();

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "tumble/io/checkpoint.hpp"
 #include "tumble/io/output_writer.hpp"
 #include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
@@ -108,6 +109,7 @@ class PySimulation {
 
   PyStepReport step(long n) {
     if (n < 1) throw py::value_error("step(n): n must be at least 1, got " + std::to_string(n));
+    const Busy busy(*this);
     PyStepReport last;
     for (long i = 0; i < n; ++i) {
       {
@@ -129,8 +131,15 @@ class PySimulation {
     const double h = simulation_->world().settings.time_step;
     long count = scene_.steps;
     if (steps) count = *steps;
-    if (duration) count = std::lround(*duration / h);
+    if (duration) {
+      try {
+        count = steps_for_duration(*duration, h);
+      } catch (const std::invalid_argument& e) {
+        throw py::value_error(std::string("run: duration: ") + e.what());
+      }
+    }
     if (count < 0) throw py::value_error("run: the number of steps must not be negative");
+    const Busy busy(*this);
     OutputWriter writer(directory, scene_);
     writer.write_summary("running", RunTotals{}, 0);
     RunCallbacks callbacks;
@@ -143,6 +152,8 @@ class PySimulation {
     RunPlan plan;
     plan.last_step = simulation_->world().step + count;
     plan.output_every = scene_.output_every;
+    plan.checkpoint_every = scene_.checkpoint_every;
+    plan.scene_hash = scene_hash(scene_);
     RunOutcome outcome;
     {
       py::gil_scoped_release release;
@@ -188,6 +199,7 @@ class PySimulation {
 
   void set_state(const py::object& positions, const py::object& orientations,
                  const py::object& velocities, const py::object& angular_velocities) {
+    check_idle();
     std::vector<BodyState> states = simulation_->body_states();
     const size_t n = states.size();
     auto read = [&](const py::object& value, const char* name, long columns) -> Rows {
@@ -232,6 +244,7 @@ class PySimulation {
   }
 
   py::dict energy() const {
+    check_idle();
     const World& world = simulation_->world();
     py::dict out;
     for (const EnergyColumn& c :
@@ -252,8 +265,12 @@ class PySimulation {
   long step_index() const { return simulation_->world().step; }
   double time_step() const { return simulation_->world().settings.time_step; }
   const Scene& scene() const { return scene_; }
-  py::bytes save_state() const { return py::bytes(simulation_->save_state()); }
+  py::bytes save_state() const {
+    check_idle();
+    return py::bytes(simulation_->save_state());
+  }
   void load_state(const py::bytes& bytes) {
+    check_idle();
     try {
       simulation_->load_state(std::string(bytes));
     } catch (const std::invalid_argument& e) {
@@ -262,8 +279,24 @@ class PySimulation {
   }
 
  private:
+  // While step() or run() has released the GIL, another Python thread must not touch this
+  // simulation: every member checks and raises RuntimeError instead of racing.
+  struct Busy {
+    explicit Busy(PySimulation& s) : sim(s) {
+      if (sim.busy_) throw std::runtime_error("the simulation is stepping in another thread");
+      sim.busy_ = true;
+    }
+    ~Busy() { sim.busy_ = false; }
+    PySimulation& sim;
+  };
+  void check_idle() const {
+    if (busy_) throw std::runtime_error("the simulation is stepping in another thread");
+  }
+  bool busy_ = false;
+
   template <typename Fill>
   Rows rows(long columns, Fill fill) const {
+    check_idle();
     const std::vector<BodyState> states = simulation_->body_states();
     Rows out({static_cast<py::ssize_t>(states.size()), static_cast<py::ssize_t>(columns)});
     for (size_t i = 0; i < states.size(); ++i)

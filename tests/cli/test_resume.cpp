@@ -15,6 +15,17 @@ namespace {
 using namespace tumble_cli_test;
 using nlohmann::json;
 
+// Waits until DIR/energy.csv has `rows` rows; fails (instead of hanging) when the process ends
+// first or a minute passes.
+void wait_for_rows(const Process& process, const fs::path& dir, size_t rows) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (split_lines(read_text(dir / "energy.csv")).size() < rows + 1) {
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "no row " << rows << " in a minute";
+    ASSERT_EQ(kill(process.pid, 0), 0) << "the run ended before row " << rows;
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+}
+
 class Resume : public TemporaryRootTest {
  protected:
   Resume() : TemporaryRootTest("tumble_resume") {}
@@ -35,10 +46,7 @@ class Resume : public TemporaryRootTest {
                                   dir.string(), "--checkpoint-every", std::to_string(every)};
     args.insert(args.end(), extra.begin(), extra.end());
     Process process = spawn_cli(args, root_, capture_, "kill" + std::to_string(++runs_));
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-    while (split_lines(read_text(dir / "energy.csv")).size() < rows + 1 &&
-           std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    wait_for_rows(process, dir, rows);
     kill(process.pid, SIGKILL);
     const Result r = wait_cli(process);
     EXPECT_EQ(r.term_signal, SIGKILL) << "the run ended before it was killed: " << r.err;
@@ -122,8 +130,7 @@ TEST_F(Resume, TheSceneKeyCheckpointsAndAResumedRunKeepsCheckpointing) {
       spawn_cli({"run", scene.string(), "-o", dir.string(), "--set", "output.checkpoint_every=4"},
                 root_, capture_, "first");
   auto kill_at = [&](Process& p, size_t rows) {
-    while (split_lines(read_text(dir / "energy.csv")).size() < rows + 1)
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    wait_for_rows(p, dir, rows);
     kill(p.pid, SIGKILL);
     EXPECT_EQ(wait_cli(p).term_signal, SIGKILL);
   };
@@ -152,11 +159,14 @@ TEST_F(Resume, InterruptedRunResumesWithoutItsExtraRow) {
   args = {"run", scene.string(), "-o", dir.string(), "--checkpoint-every", "1000"};
   args.insert(args.end(), extra.begin(), extra.end());
   Process process = spawn_cli(args, root_, capture_, "sigint");
-  while (split_lines(read_text(dir / "energy.csv")).size() < 2500)
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  wait_for_rows(process, dir, 2500);
   kill(process.pid, SIGINT);
   Result r = wait_cli(process);
   ASSERT_EQ(r.exit_code, 130) << r.err;
+  // The run stopped off the output.every schedule (else this test shows nothing): its last
+  // trajectory row is not at a multiple of 9.
+  const Csv stopped = read_csv(dir / "trajectory.csv");
+  EXPECT_NE(std::stol(stopped.rows.back()[0]) % 9, 0) << "stopped on the schedule; rerun";
   r = cli({"resume", dir.string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same_run(whole, dir, "SIGINT");
@@ -173,6 +183,26 @@ TEST_F(Resume, ACompletedRunExtendsAndOtherCheckpointsAreRefused) {
   Result r = cli({"resume", short_run.string(), "--steps", "300"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same_run(long_run, short_run, "extended");
+  // A new end at a checkpoint's own step, off the output schedule (a longer run's checkpoint,
+  // whose trajectory has no rows there): that step's rows are written as the last, as a run of
+  // that length writes them. The longer run is stood in for by removing the rows of step 200.
+  const fs::path at = root_ / "at", direct = root_ / "direct";
+  ASSERT_EQ(cli({"run", scene.string(), "-o", at.string(), "--steps", "200", "--set",
+                 "output.every=7", "--checkpoint-every", "100"})
+                .exit_code,
+            0);
+  ASSERT_EQ(cli({"run", scene.string(), "-o", direct.string(), "--steps", "200", "--set",
+                 "output.every=7"})
+                .exit_code,
+            0);
+  std::string kept;
+  for (const std::string& line : split_lines(read_text(at / "trajectory.csv")))
+    if (!line.starts_with("200,")) kept += line + "\n";
+  write_text(at / "trajectory.csv", kept);
+  ASSERT_NE(read_text(at / "trajectory.csv"), read_text(direct / "trajectory.csv"));
+  r = cli({"resume", at.string(), "--steps", "200"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same_run(direct, at, "resumed to its checkpoint's step");
   // Refused: no checkpoint, another scene's checkpoint, a damaged one.
   r = cli({"resume", long_run.string()});
   EXPECT_EQ(r.exit_code, 2);

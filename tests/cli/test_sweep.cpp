@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "cli_helpers.hpp"
 
@@ -108,7 +109,14 @@ TEST_F(Sweep, SamplesAreSeededReproducibleAndWithinTheirLaws) {
     tasks.push_back(read_text(root_ / name / "tasks.jsonl"));
   }
   EXPECT_EQ(tasks[0], tasks[1]);
-  EXPECT_NE(tasks[0], tasks[2]);
+  // Another seed, other samples: no sample of seed 8 is one of seed 7 (seed + s would shift).
+  std::set<double> seven;
+  for (const std::string& line : split_lines(tasks[0]))
+    seven.insert(json::parse(line)["overrides"]["bodies[0].angular_velocity[1]"].get<double>());
+  for (const std::string& line : split_lines(tasks[2]))
+    EXPECT_EQ(
+        seven.count(json::parse(line)["overrides"]["bodies[0].angular_velocity[1]"].get<double>()),
+        0u);
   for (const std::string& line : split_lines(tasks[0])) {
     const json task = json::parse(line)["overrides"];
     const double w = task["bodies[0].angular_velocity[1]"], mass = task["bodies[0].mass"];

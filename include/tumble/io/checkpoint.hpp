@@ -34,9 +34,10 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& check
 Checkpoint read_checkpoint(const std::filesystem::path& file);
 
 // Cuts a CSV that tumble run writes (first column: step) back to the rows of steps <= last_step,
-// dropping also the rows of step `drop_step` and an incomplete last line: what a run that had
-// stopped after last_step would have written.
-void truncate_csv_rows(const std::filesystem::path& file, long last_step,
+// dropping also the rows of step `drop_step` (at most last_step) and an incomplete last line:
+// what a run that had stopped after last_step would have written. The file is truncated in
+// place (the kept rows are a prefix). Returns the step of the last row kept (-1: none).
+long truncate_csv_rows(const std::filesystem::path& file, long last_step,
                        std::optional<long> drop_step = std::nullopt);
 
 }  // namespace tumble

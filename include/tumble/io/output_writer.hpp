@@ -56,8 +56,9 @@ struct RunTotals {
 
 class OutputWriter {
  public:
-  // Creates the directory and writes the CSV headers; with `append` (a resumed run) the CSVs are
-  // opened for appending instead, headers and rows kept. Throws std::runtime_error on I/O failure.
+  // Creates the directory, removes an earlier run's checkpoint and writes the CSV headers; with
+  // `append` (a resumed run) the CSVs are opened for appending instead, headers and rows kept.
+  // Throws std::runtime_error on I/O failure.
   OutputWriter(const std::filesystem::path& directory, const Scene& scene, bool append = false);
   ~OutputWriter();
   OutputWriter(const OutputWriter&) = delete;
@@ -65,6 +66,11 @@ class OutputWriter {
 
   // Rows for the state after `report` (step 0: the initial state, with an empty report).
   void write_step(const Simulation& simulation, const StepReport& report, bool trajectory_row);
+  // Only the trajectory (and force) rows of the current state: a resumed run whose end is its
+  // checkpoint's step, which the run it resumes had not written as the last.
+  void write_state_rows(const Simulation& simulation);
+  // The CSVs flushed to disk (fdatasync): before a checkpoint, so that it is never ahead of them.
+  void sync();
   // status: "running", "completed", "interrupted" or "failed".
   void write_summary(const std::string& status, const RunTotals& totals, int symbolic_analyses,
                      const std::string& message = "");

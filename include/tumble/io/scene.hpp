@@ -47,6 +47,11 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides = {});
 Scene parse_scene(const std::string& text, const std::string& path,
                   const std::filesystem::path& directory, const SceneOverrides& overrides = {});
 
+// The number of steps a scene's `duration` gives: duration / time_step rounded up, or the whole
+// number it is within rounding of. Throws std::invalid_argument beyond 0 to 1e15 steps (and for
+// NaN).
+long steps_for_duration(double duration, double time_step);
+
 // Applies one "path=value" assignment; the path uses dots and [i] or .i for array elements
 // (solver.tolerance, bodies[0].velocity, bodies.0.mass). Throws SceneError.
 void apply_assignment(nlohmann::json& scene, const std::string& assignment);

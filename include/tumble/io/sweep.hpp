@@ -49,7 +49,8 @@ nlohmann::json sweep_spec_json(const SweepSpec& spec);
 
 // Grid points × samples, ids 0..n-1 in that order (every grid point gets the same samples: common
 // random numbers). Sample s draws its parameters in key order from SplitMix64 seeded with
-// seed + s, so a sample does not depend on the count or on the other parameters' kinds.
+// h(h(seed) ^ s), h one SplitMix64 output: a sample does not depend on the count, and other
+// seeds give other samples.
 std::vector<SweepTask> expand_tasks(const SweepSpec& spec);
 
 // The parameter names, in summary.csv's column order: grid keys, then sampled keys.

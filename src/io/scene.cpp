@@ -794,11 +794,14 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   }
   world.gravity =
       reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
-  settings.integrator =
-      reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
-                    {"implicit_euler", "trapezoidal"}) == "trapezoidal"
-          ? Integrator::trapezoidal
-          : Integrator::implicit_euler;
+  {
+    const std::string integrator =
+        reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
+                      {"implicit_euler", "trapezoidal", "bdf2"});
+    settings.integrator = integrator == "trapezoidal" ? Integrator::trapezoidal
+                          : integrator == "bdf2"      ? Integrator::bdf2
+                                                      : Integrator::implicit_euler;
+  }
 
   json& solver = with_default(root, "solver", json::object());
   reader.check_keys(solver, "solver",

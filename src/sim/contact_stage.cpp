@@ -89,7 +89,7 @@ std::vector<ContactForce> ContactStage::forces(const Poses& poses,
                                                const std::vector<FrictionTerm>& friction) const {
   // The trapezoidal rule's contact acts in its implicit half alone: the impulse h F of the step
   // is delivered in the stage τ = h/2, so the mean force of the step is τ/h of the stage's.
-  const double mean = world_.settings.stage_step() / world_.settings.time_step;
+  const double mean = world_.settings.implicit_impulse_share();
   std::vector<ContactForce> out;
   for (const Contact& contact :
        collision_.barrier_pairs(poses, world_.contact.activation_distance)) {
@@ -144,10 +144,10 @@ void ContactStage::build_pattern(const std::vector<std::pair<int, int>>& extra,
   system.build(dof_block_, couplings_);
 }
 
-void ContactStage::begin_step(const Poses& poses, const Poses& stage_start,
+void ContactStage::begin_step(const Poses& poses, const StageState& stage,
                               std::vector<FrictionTerm>& friction) {
   const auto start = Clock::now();
-  const double h = world_.settings.stage_step();
+  const double h = stage.tau;
   auto friction_of = [&](int body) {
     return body == kWorld ? world_.ground_friction
                           : world_.bodies[static_cast<size_t>(body)].friction;
@@ -161,8 +161,9 @@ void ContactStage::begin_step(const Poses& poses, const Poses& stage_start,
     if (mu <= 0.0 || force <= 0.0) continue;
     FrictionTerm term;
     std::tie(term.a, term.b) = surface_points(contact, poses);
-    term.start_separation =
-        attachment_position(stage_start, term.a) - attachment_position(stage_start, term.b);
+    term.start_separation = stage.start_value([&](const Poses& p) -> Eigen::Vector3d {
+      return attachment_position(p, term.a) - attachment_position(p, term.b);
+    });
     term.tangent = tangent_basis(contact.normal);
     term.coefficient = mu;
     term.normal_force = force;

@@ -10,7 +10,8 @@
 namespace tumble {
 
 StageState current_state(const World& world) {
-  StageState state{current_poses(world), {}, {}};
+  StageState state;
+  state.poses = current_poses(world);
   for (const RigidBody& body : world.bodies) {
     state.velocity.push_back(body.fixed ? Eigen::Vector3d::Zero() : body.velocity);
     state.angular_velocity.push_back(body.fixed ? Eigen::Vector3d::Zero() : body.angular_velocity);
@@ -20,6 +21,7 @@ StageState current_state(const World& world) {
 
 StageState state_one_stage_back(const World& world, double tau) {
   StageState back = current_state(world);
+  back.tau = tau;
   for (size_t i = 0; i < world.bodies.size(); ++i) {
     const RigidBody& body = world.bodies[i];
     if (body.fixed) continue;
@@ -93,6 +95,114 @@ HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rota
     residual = next_residual;
   }
   return {-psi / tau, residual.norm() <= 1e-12 * scale};
+}
+
+namespace {
+
+// ṘRᵀ = [ω]x plus a symmetric part (the normal component of a chord velocity): ω is its skew part.
+Eigen::Vector3d rate_angular_velocity(const Eigen::Matrix3d& rate, const Eigen::Matrix3d& R) {
+  const Eigen::Matrix3d W = rate * R.transpose();
+  return 0.5 * Eigen::Vector3d(W(2, 1) - W(1, 2), W(0, 2) - W(2, 0), W(1, 0) - W(0, 1));
+}
+
+}  // namespace
+
+Bdf2History bdf2_starting_history(const World& world, const std::vector<Vector6d>& accelerations) {
+  const double h = world.settings.time_step;
+  Bdf2History history;
+  history.started = true;
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    const RigidBody& body = world.bodies[i];
+    const Eigen::Matrix3d R =
+        body.omega.isZero(0.0) ? body.R0 : Eigen::Matrix3d(so3::exp(body.omega) * body.R0);
+    Bdf2History::Body past;
+    past.position = body.position;
+    past.rotation = R;
+    if (!body.fixed) {
+      const Vector6d a = accelerations.empty() ? Vector6d::Zero() : accelerations[i];
+      past.position = body.position - h * body.velocity + 0.5 * h * h * a.head<3>();
+      past.velocity = body.velocity - h * a.head<3>();
+      const Eigen::Vector3d omega_back = body.angular_velocity - h * a.tail<3>();
+      past.rotation = so3::exp(-h * body.angular_velocity + 0.5 * h * h * a.tail<3>()) * R;
+      past.rotation_rate = so3::cross(omega_back) * past.rotation;
+      past.current_rotation_rate = so3::cross(body.angular_velocity) * R;
+    }
+    history.bodies.push_back(past);
+  }
+  return history;
+}
+
+std::vector<Vector6d> bdf2_accelerations(const World& world, const StageState& stage,
+                                         const Poses& end) {
+  std::vector<Vector6d> accelerations(world.bodies.size(), Vector6d::Zero());
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    const RigidBody& body = world.bodies[i];
+    if (body.fixed) continue;
+    const Eigen::Matrix3d R = end[i].rotation();
+    const Eigen::Vector3d v = (end[i].x - stage.poses[i].x) / stage.tau;
+    const Eigen::Vector3d omega =
+        rate_angular_velocity((R - stage.rotation_start[i]) / stage.tau, R);
+    accelerations[i] << (v - stage.velocity[i]) / stage.tau,
+        (omega - stage.angular_velocity[i]) / stage.tau;
+  }
+  return accelerations;
+}
+
+StageState bdf2_stage(const World& world, const Bdf2History& history) {
+  const double h = world.settings.time_step;
+  StageState stage = current_state(world);
+  const size_t n = world.bodies.size();
+  stage.rotation_start.assign(n, Eigen::Matrix3d::Identity());
+  stage.rotation_prediction.assign(n, Eigen::Matrix3d::Identity());
+  constexpr double a = 4.0 / 3.0, b = -1.0 / 3.0;  // BDF2: y_{t+1} - (4 y_t - y_{t-1})/3 = τ ẏ
+  stage.tau = 2.0 * h / 3.0;
+  StageState::Weighted current{a, stage.poses}, previous{b, stage.poses};
+  for (size_t i = 0; i < n; ++i) {
+    const RigidBody& body = world.bodies[i];
+    const Bdf2History::Body& past = history.bodies[i];
+    const Eigen::Matrix3d R = stage.poses[i].rotation();
+    if (body.fixed) {
+      stage.rotation_start[i] = stage.rotation_prediction[i] = R;
+      continue;
+    }
+    previous.poses[i] = {past.position, past.rotation, Eigen::Vector3d::Zero()};
+    const Eigen::Matrix3d R_hat = a * R + b * past.rotation;
+    stage.rotation_start[i] = R_hat;
+    stage.rotation_prediction[i] =
+        R_hat + stage.tau * (a * past.current_rotation_rate + b * past.rotation_rate);
+    stage.poses[i] = {a * body.position + b * past.position,
+                      so3::exp(-b * so3::log(R * past.rotation.transpose())) * R,
+                      Eigen::Vector3d::Zero()};
+    stage.velocity[i] = a * body.velocity + b * past.velocity;
+    stage.angular_velocity[i] =
+        a * body.angular_velocity + b * rate_angular_velocity(past.rotation_rate, past.rotation);
+  }
+  stage.combination = {std::move(current), std::move(previous)};
+  return stage;
+}
+
+void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2History& history) {
+  history.bodies.resize(world.bodies.size());
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    RigidBody& body = world.bodies[i];
+    Bdf2History::Body& past = history.bodies[i];
+    const Eigen::Matrix3d R_t =
+        body.omega.isZero(0.0) ? body.R0 : Eigen::Matrix3d(so3::exp(body.omega) * body.R0);
+    const Eigen::Matrix3d rate_t = history.started
+                                       ? past.current_rotation_rate
+                                       : Eigen::Matrix3d(so3::cross(body.angular_velocity) * R_t);
+    if (body.fixed) {
+      past = {body.position, Eigen::Vector3d::Zero(), R_t, Eigen::Matrix3d::Zero(),
+              Eigen::Matrix3d::Zero()};
+      continue;
+    }
+    const Eigen::Matrix3d R = end[i].rotation();
+    const Eigen::Matrix3d rate = (R - stage.rotation_start[i]) / stage.tau;
+    past = {body.position, body.velocity, R_t, rate_t, rate};
+    body.velocity = (end[i].x - stage.poses[i].x) / stage.tau;
+    body.angular_velocity = rate_angular_velocity(rate, R);
+  }
+  history.started = true;
 }
 
 std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses) {

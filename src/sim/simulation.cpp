@@ -65,12 +65,64 @@ StepReport Simulation::step() {
   const auto start_time = Clock::now();
   const Poses start = current_poses(world_);
   StepReport report;
-
-  StageState stage = stage_start();
-  predict(stage);
-  Poses poses = start;  // Newton starts from the current, collision-free configuration
   contacts_->reset_collision_seconds();
-  contacts_->begin_step(poses, stage.poses, world_.terms.friction);
+  StageState stage;
+  Poses poses = start;  // Newton starts from the current, collision-free configuration
+  const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
+  if (bdf2 && !history_.started) {
+    // BDF2's starter (sim/integrator.hpp, bdf2_starting_history): a trial step on the history
+    // of constant velocities gives the accelerations that the history's velocities need.
+    history_ = bdf2_starting_history(world_, {});
+    stage = stage_start();
+    solve_stage(poses, stage, report);
+    if (report.newton.converged) {
+      history_ = bdf2_starting_history(world_, bdf2_accelerations(world_, stage, poses));
+      poses = start;
+      report.failure = StepFailure::none;
+    }
+  }
+  if (!bdf2 || report.newton.converged || report.solves == 0) {
+    stage = stage_start();
+    solve_stage(poses, stage, report);
+  }
+  if (!stage.exact) {  // trapezoidal: see explicit_half_step
+    report.newton.converged = false;
+    if (report.failure == StepFailure::none) report.failure = StepFailure::explicit_half_step;
+  }
+  // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
+  // by construction (the line search rejects an infinite energy); should one still not be, the
+  // step ends where it began, as not converged.
+  if (!valid_state(poses)) {
+    poses = start;
+    report.newton.converged = false;
+    report.failure = StepFailure::invalid_state;
+    // BDF2: the starter's stage, so that the velocities become zero like implicit Euler's, and
+    // the history starts again from here.
+  }
+  update_velocities(stage, poses);
+  if (bdf2 && report.failure == StepFailure::invalid_state) {
+    // Like implicit Euler's, the velocities of an undone step are zero; BDF2 starts again.
+    for (RigidBody& body : world_.bodies) {
+      body.velocity.setZero();
+      body.angular_velocity.setZero();
+    }
+    history_.started = false;
+  }
+  report.collision_seconds = contacts_->collision_seconds();
+
+  for (const ForceTerm& force : world_.terms.forces)
+    world_.torque_work += force.torque_work(start, poses);
+  ++world_.step;
+  world_.time =
+      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
+  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+  return report;
+}
+
+// The stage's solve: predict, lag friction, then the augmented-Lagrangian rounds of Newton solves.
+void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report) {
+  predict(stage);
+  contacts_->begin_step(poses, stage, world_.terms.friction);
   // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
   // the multipliers; done when the error is below the integrator's joint tolerance. The updated
   // multipliers also warm-start the next step, so one round usually suffices. The trapezoidal
@@ -83,7 +135,7 @@ StepReport Simulation::step() {
   // from the same configuration with the classic update, which only moves λ by k c.
   MultiplierRestore restore;
   for (report.joint_iterations = 1;; ++report.joint_iterations) {
-    solve(poses, stage.poses, report);
+    solve(poses, stage, report);
     if (!report.newton.converged && restore.newton_step) {
       world_.terms.joints = std::move(restore.joints);
       world_.terms.joint_limits = std::move(restore.limits);
@@ -118,35 +170,13 @@ StepReport Simulation::step() {
       predict(stage);
     }
   }
-  if (!stage.exact) {  // trapezoidal: see explicit_half_step
-    report.newton.converged = false;
-    if (report.failure == StepFailure::none) report.failure = StepFailure::explicit_half_step;
-  }
-  // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
-  // by construction (the line search rejects an infinite energy); should one still not be, the
-  // step ends where it began, as not converged.
-  if (!valid_state(poses)) {
-    poses = start;
-    report.newton.converged = false;
-    report.failure = StepFailure::invalid_state;
-  }
-  update_velocities(stage, poses);
-  report.collision_seconds = contacts_->collision_seconds();
-
-  for (const ForceTerm& force : world_.terms.forces)
-    world_.torque_work += force.torque_work(start, poses);
-  ++world_.step;
-  world_.time =
-      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
-  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
-  return report;
 }
 
 // Newton on the stage's incremental potential, the barrier on the true geometry; then friction
 // lagged again at the solution (normal forces, tangent bases and material points of its pairs)
 // and solved again, until a solve starts at its own solution (one iteration), at most
 // contact.max_solves solves (docs/contact.md, "Friction").
-void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& report) {
+void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report) {
   NewtonResult& total = report.newton;
   for (int solves = 1;; ++solves) {
     ++report.solves;
@@ -176,7 +206,7 @@ void Simulation::solve(Poses& poses, const Poses& stage_start, StepReport& repor
       if (had_friction) ++report.friction_lag_capped;
       return;
     }
-    contacts_->begin_step(poses, stage_start, world_.terms.friction);
+    contacts_->begin_step(poses, stage, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
   }
 }
@@ -236,6 +266,7 @@ void Simulation::set_body_states(const std::vector<BodyState>& states) {
   if (!valid_state(poses))
     throw std::invalid_argument("the configuration is not intersection-free (a gap <= 0)");
   world_.bodies = std::move(bodies);
+  history_.started = false;  // BDF2 starts again from the new state
   if (world_.settings.integrator == Integrator::trapezoidal) {
     predict(state_one_stage_back(world_, world_.settings.stage_step()));
     forces_ = smooth_forces(world_.terms, current_poses(world_));
@@ -325,6 +356,15 @@ std::string Simulation::save_state() const {
   for (const JointSpringTerm& spring : t.joint_springs) w.number(spring.coordinate.reference);
   w.count(forces_.size());
   for (const Vector6d& f : forces_) w.numbers(f);
+  w.count(history_.started ? history_.bodies.size() : 0);
+  if (history_.started)
+    for (const Bdf2History::Body& past : history_.bodies) {
+      w.numbers(past.position);
+      w.numbers(past.velocity);
+      w.numbers(past.rotation);
+      w.numbers(past.rotation_rate);
+      w.numbers(past.current_rotation_rate);
+    }
   return std::move(w.bytes);
 }
 
@@ -363,6 +403,25 @@ void Simulation::load_state(const std::string& bytes) {
   for (JointSpringTerm& spring : t.joint_springs) spring.coordinate.reference = r.number();
   r.expect_count(forces.size(), "trapezoidal force blocks");
   for (Vector6d& f : forces) r.numbers(f);
+  Bdf2History history;
+  const std::uint64_t history_bodies = r.count();
+  if (history_bodies != 0) {
+    if (world_.settings.integrator != Integrator::bdf2 || history_bodies != bodies.size())
+      throw std::invalid_argument("the state has a BDF2 history of " +
+                                  std::to_string(history_bodies) + " bodies, the scene " +
+                                  (world_.settings.integrator == Integrator::bdf2
+                                       ? std::to_string(bodies.size())
+                                       : std::string("does not use BDF2")));
+    history.started = true;
+    history.bodies.resize(bodies.size());
+    for (Bdf2History::Body& past : history.bodies) {
+      r.numbers(past.position);
+      r.numbers(past.velocity);
+      r.numbers(past.rotation);
+      r.numbers(past.rotation_rate);
+      r.numbers(past.current_rotation_rate);
+    }
+  }
   if (!r.done()) throw std::invalid_argument("the state has trailing bytes");
   // The collision world and the contact stage refer to world_, which stays where it is.
   world_.step = step;
@@ -371,6 +430,7 @@ void Simulation::load_state(const std::string& bytes) {
   world_.bodies = std::move(bodies);
   world_.terms = std::move(t);
   forces_ = std::move(forces);
+  history_ = std::move(history);
 }
 
 bool Simulation::valid_state(const Poses& poses) const {
@@ -507,43 +567,75 @@ double Simulation::joint_error(const Poses& poses) const {
 // smooth forces of the last implicit stage and the joints' constraint forces at the current
 // configuration with the current multipliers (sim/integrator.hpp).
 StageState Simulation::stage_start() const {
-  if (world_.settings.integrator != Integrator::trapezoidal) return current_state(world_);
-  std::vector<Vector6d> forces = joint_constraint_forces(world_.terms, current_poses(world_));
-  for (size_t i = 0; i < forces.size(); ++i) forces[i] += forces_[i];
-  return explicit_half_step(world_, forces, world_.settings.stage_step());
+  switch (world_.settings.integrator) {
+    case Integrator::trapezoidal: {
+      std::vector<Vector6d> forces = joint_constraint_forces(world_.terms, current_poses(world_));
+      for (size_t i = 0; i < forces.size(); ++i) forces[i] += forces_[i];
+      StageState half = explicit_half_step(world_, forces, world_.settings.stage_step());
+      half.tau = world_.settings.stage_step();
+      return half;
+    }
+    case Integrator::bdf2:
+      return bdf2_stage(world_, history_);
+    case Integrator::implicit_euler:
+      break;
+  }
+  StageState current = current_state(world_);
+  current.tau = world_.settings.time_step;
+  return current;
 }
 
 // x̃ = x_s + τ v_s and Q̃ = R_s + (I - exp(-τ ω_s)) R_s for the inertia terms, τ the stage step and s
 // the stage start; the values at the stage start that the damping and torque potentials are
 // measured from.
 void Simulation::predict(const StageState& stage) {
-  const double h = world_.settings.stage_step();
+  const double h = stage.tau;
   const Poses& start = stage.poses;
+  const bool given_prediction = !stage.rotation_prediction.empty();  // BDF2
   world_.terms.inertia.clear();
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
     const RigidBody& body = world_.bodies[i];
     if (body.fixed) continue;
     const Eigen::Matrix3d R = start[i].rotation();
-    world_.terms.inertia.push_back({static_cast<int>(i), body.mass, body.second_moment,
-                                    start[i].x + h * stage.velocity[i],
-                                    predicted_rotation(R, stage.angular_velocity[i], h), h});
+    world_.terms.inertia.push_back(
+        {static_cast<int>(i), body.mass, body.second_moment, start[i].x + h * stage.velocity[i],
+         given_prediction ? stage.rotation_prediction[i]
+                          : predicted_rotation(R, stage.angular_velocity[i], h),
+         h});
   }
-  for (ForceTerm& force : world_.terms.forces)
-    force.start_rotation = start[static_cast<size_t>(force.body)].rotation();
+  // A torque's work potential has the exact torque as its gradient at its reference rotation,
+  // and an error of ½ θ × T at a turn θ from it: implicit Euler and the trapezoidal rule refer it
+  // to the stage start (an O(h) error, within their order); BDF2 to the predicted end rotation,
+  // exp(τ ω̂) R̂, so that the error is O(h²) and the method keeps its order.
+  for (ForceTerm& force : world_.terms.forces) {
+    const size_t b = static_cast<size_t>(force.body);
+    force.start_rotation =
+        given_prediction
+            ? Eigen::Matrix3d(so3::exp(h * stage.angular_velocity[b]) * start[b].rotation())
+            : start[b].rotation();
+  }
   for (SpringTerm& spring : world_.terms.springs) {
-    spring.start_length = spring.length(start);
+    spring.start_length = stage.start_value([&](const Poses& p) { return spring.length(p); });
     spring.time_step = h;
   }
-  // q_s of the joint coordinates, unwrapped from the previous step's.
-  for (JointLimitTerm& limit : world_.terms.joint_limits)
-    limit.coordinate.reference = limit.coordinate.value(start);
+  // q_s of the joint coordinates: each state's coordinate unwrapped from the previous step's,
+  // then combined.
+  auto set_reference = [&](JointCoordinate& coordinate) {
+    const double unwrap = coordinate.reference;
+    coordinate.reference = stage.start_value([&](const Poses& p) {
+      JointCoordinate c = coordinate;
+      c.reference = unwrap;
+      return c.value(p);
+    });
+  };
+  for (JointLimitTerm& limit : world_.terms.joint_limits) set_reference(limit.coordinate);
   for (JointMotorTerm& motor : world_.terms.joint_motors) {
-    motor.coordinate.reference = motor.coordinate.value(start);
+    set_reference(motor.coordinate);
     motor.time_step = h;
-    motor.effort_scale = world_.settings.time_step / h;
+    motor.effort_scale = 1.0 / world_.settings.implicit_impulse_share();
   }
   for (JointSpringTerm& spring : world_.terms.joint_springs) {
-    spring.coordinate.reference = spring.coordinate.value(start);
+    set_reference(spring.coordinate);
     spring.time_step = h;
   }
 }
@@ -552,7 +644,9 @@ void Simulation::predict(const StageState& stage) {
 // incremental potential is built on (see docs/integrators.md). For the trapezoidal rule, also the
 // smooth forces at the new state, which its next explicit half step applies.
 void Simulation::update_velocities(const StageState& stage, const Poses& end) {
-  const double h = world_.settings.stage_step();
+  const double h = stage.tau;
+  const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
+  if (bdf2) bdf2_update(world_, stage, end, history_);
   Poses recentred = end;
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
     RigidBody& body = world_.bodies[i];
@@ -560,8 +654,10 @@ void Simulation::update_velocities(const StageState& stage, const Poses& end) {
     // Re-orthonormalise through the quaternion: products of exp() drift by rounding over many
     // steps; this moves R by O(1e-16) per step.
     const Eigen::Matrix3d R = Eigen::Quaterniond(end[i].rotation()).normalized().toRotationMatrix();
-    body.velocity = (end[i].x - stage.poses[i].x) / h;
-    body.angular_velocity = so3::log(R * stage.poses[i].rotation().transpose()) / h;
+    if (!bdf2) {
+      body.velocity = (end[i].x - stage.poses[i].x) / h;
+      body.angular_velocity = so3::log(R * stage.poses[i].rotation().transpose()) / h;
+    }
     body.position = end[i].x;
     body.R0 = R;
     body.omega.setZero();
@@ -626,7 +722,7 @@ std::vector<JointForce> Simulation::joint_forces() const {
     effort[j] -= joints[j].derivatives(poses, HessianKind::exact).gradient;
   // Limits act in the trapezoidal rule's implicit half only (like contact): the step's mean is
   // τ/h of the stage's force.
-  const double limit_mean = world_.settings.stage_step() / world_.settings.time_step;
+  const double limit_mean = world_.settings.implicit_impulse_share();
   for (const JointLimitTerm& limit : limits)
     if (limit.coordinate.joint >= 0)
       effort[static_cast<size_t>(limit.coordinate.joint)] -=

@@ -32,8 +32,10 @@ struct ArticulationCase {
 std::string case_name(const ::testing::TestParamInfo<ArticulationCase>& info) {
   const ArticulationCase& c = info.param;
   return std::string(c.tree ? "tree" : "chain") + std::to_string(c.links) + "_" +
-         (std::string(c.integrator) == "trapezoidal" ? "trap" : "ie") + "_h" +
-         std::to_string(static_cast<int>(std::lround(1.0 / c.time_step))) + "_seed" +
+         (std::string(c.integrator) == "trapezoidal" ? "trap"
+          : std::string(c.integrator) == "bdf2"      ? "bdf2"
+                                                     : "ie") +
+         "_h" + std::to_string(static_cast<int>(std::lround(1.0 / c.time_step))) + "_seed" +
          std::to_string(c.seed) + (c.motors ? "" : "_passive");
 }
 
@@ -55,8 +57,9 @@ TEST_P(RandomArticulation, EveryStepConvergesWithinTheJointTolerance) {
   const double tolerance = trapezoidal ? 1e-11 : 1e-8;
   Simulation sim(std::move(scene.world));
   int nonconverged = 0, rounds = 0, iterations = 0;
-  double worst_error = 0.0, worst_rise = -1e300;
-  double previous = sim.energies().total();
+  double worst_error = 0.0, worst_rise = -1e300, worst_gain = -1e300;
+  const double initial = sim.energies().total();
+  double previous = initial;
   const double scale = std::max(1.0, std::abs(previous));
   for (long n = 0; n < scene.steps; ++n) {
     const StepReport report = sim.step();
@@ -66,20 +69,25 @@ TEST_P(RandomArticulation, EveryStepConvergesWithinTheJointTolerance) {
     iterations += report.newton.iterations;
     worst_error = std::max(worst_error, e.joint_error);
     worst_rise = std::max(worst_rise, (e.total() - previous) / scale);
+    worst_gain = std::max(worst_gain, (e.total() - initial) / scale);
     previous = e.total();
   }
   std::printf(
       "%s: %d of %ld steps not converged, %.1f Newton iterations/step, at most %d rounds, "
-      "largest joint error %.3g, largest relative energy rise %.3g\n",
+      "largest joint error %.3g, largest relative energy rise %.3g (over E0 %.3g)\n",
       case_name({c, 0}).c_str(), nonconverged, scene.steps,
       static_cast<double>(iterations) / static_cast<double>(scene.steps), rounds, worst_error,
-      worst_rise);
+      worst_rise, worst_gain);
   EXPECT_EQ(nonconverged, 0);
   EXPECT_LE(worst_error, tolerance);
   // Implicit Euler dissipates: without motors (which do work) the energy may only rise by
   // rounding in the energy itself.
-  if (!trapezoidal && !c.motors) {
+  if (std::string(c.integrator) == "implicit_euler" && !c.motors) {
     EXPECT_LE(worst_rise, 1e-12);
+  }
+  // BDF2 dissipates too, though not at every step: never above the initial energy.
+  if (std::string(c.integrator) == "bdf2" && !c.motors) {
+    EXPECT_LE(worst_gain, 1e-9);
   }
 }
 
@@ -89,7 +97,13 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(ArticulationCase{false, 8, "implicit_euler", 0.01, 1, true},
                       ArticulationCase{false, 8, "implicit_euler", 0.01, 2, false},
                       ArticulationCase{false, 8, "implicit_euler", 0.01, 3, true},
-                      ArticulationCase{false, 8, "implicit_euler", kH60, 4, false}),
+                      ArticulationCase{false, 8, "implicit_euler", kH60, 4, false},
+                      ArticulationCase{false, 8, "bdf2", 0.01, 1, true},
+                      ArticulationCase{false, 8, "bdf2", 0.01, 2, false},
+                      ArticulationCase{false, 8, "bdf2", 0.01, 3, true},
+                      ArticulationCase{false, 8, "bdf2", kH60, 4, false},
+                      ArticulationCase{false, 8, "bdf2", kH60, 7, true},
+                      ArticulationCase{false, 20, "bdf2", kH60, 9, false}),
     case_name);
 
 // What issue 18 still has to fix (measured at the commit that added them; run them with

@@ -469,3 +469,177 @@ TEST(Trapezoidal, DroppedBoxGainsNoEnergyOnImpact) {
 
 }  // namespace
 }  // namespace tumble
+
+namespace tumble {
+namespace {
+
+// BDF2 (sim/integrator.hpp): order 2 against the 30-digit reference over the first second, and
+// the error at h = 1e-3 through the first flip (6 s). Over the full 10 s the second flip comes
+// late: BDF2 is not symmetric, so |L| and T drift at O(h²) (4.9e-6 and 4.4e-6 at h = 1e-3, 1.3e-6
+// at h/2), and near the separatrix the time between flips is sensitive to them (the printed
+// figure; the trapezoidal rule, symmetric, keeps them within 1.1e-7).
+TEST(Bdf2, OrderOfAccuracyIsTwoThroughTheFirstFlip) {
+  EXPECT_NEAR(measured_order("bdf2", {0.005, 0.0025, 0.00125, 0.000625}, 1.0), 2.0, 0.15);
+  const TumblingRun first_flip = run_tumbling("bdf2", 1e-3, 6.0);
+  const TumblingRun full = run_tumbling("bdf2", 1e-3, 10.0);
+  std::printf(
+      "bdf2, h = 1e-3: |ω - ω_ref| <= %.3g rad/s over 6 s, %.3g over 10 s; T drift %.3g, |L| "
+      "drift %.3g\n",
+      first_flip.omega_error, full.omega_error, full.kinetic_drift, full.momentum_drift);
+  EXPECT_LT(first_flip.omega_error, 1e-3);  // measured 5.3e-4
+  EXPECT_LT(full.kinetic_drift, 1e-5);
+  EXPECT_LT(full.momentum_drift, 1e-5);
+}
+
+// Spin rate lost per step by an isotropic free body under BDF2, measured over 10^4 steps from the
+// 100th on, at h|ω| = φ.
+double bdf2_spin_loss(double phi, double* total_loss) {
+  const double h = 1e-3, rate = phi / h;
+  Scene scene = testing::scene_from_json(json::parse(R"({
+    "time_step": 0.001, "gravity": [0, 0, 0], "integrator": "bdf2",
+    "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.2}, "density": 500,
+                "orientation": {"axis": [1, 1, 0], "angle": 0.7},
+                "angular_velocity": [0, 0.6, 0.8]}]})"));
+  scene.world.bodies[0].angular_velocity *= rate;
+  Simulation sim(scene.world);
+  const double initial = sim.world().bodies[0].angular_velocity.norm();
+  double at_100 = 0.0;
+  for (int n = 1; n <= 10000; ++n) {
+    EXPECT_TRUE(sim.step().newton.converged) << n;
+    if (n == 100) at_100 = sim.world().bodies[0].angular_velocity.norm();
+  }
+  const double final_rate = sim.world().bodies[0].angular_velocity.norm();
+  *total_loss = 1.0 - final_rate / initial;
+  return (at_100 - final_rate) / at_100 / 9900.0;
+}
+
+// Implicit Euler loses φ² of the rate per step (θ = φ - φ³); BDF2 loses O(φ⁴): measured 0.50 φ⁴.
+TEST(Bdf2, IsotropicSpinDecaysAtFourthOrder) {
+  double loss = 0.0, loss_2 = 0.0;
+  const double rate = bdf2_spin_loss(0.01, &loss);
+  const double rate_2 = bdf2_spin_loss(0.02, &loss_2);
+  const double order = std::log2(rate_2 / rate);
+  std::printf(
+      "bdf2, isotropic spin: h|ω| = 0.01 loses %.3g over 1e4 steps (%.3g = %.2f φ⁴ per step); "
+      "h|ω| = 0.02: %.3g per step; order %.2f in h|ω|\n",
+      loss, rate, rate / 1e-8, rate_2, order);
+  EXPECT_LT(loss, 1e-3);
+  EXPECT_GT(rate, 0.0);  // dissipative, not growing
+  EXPECT_NEAR(order, 4.0, 0.3);
+}
+
+TEST(Bdf2, MujocoFreeBoxKeepsItsEnergy) {
+  const std::vector<double> kinetic = kinetic_history("bdf2", 500);
+  const double kept = kinetic.back() / kinetic.front();
+  std::printf("MuJoCo's free box, bdf2, 500 steps: keeps %.5f of its kinetic energy\n", kept);
+  EXPECT_GE(kept, 0.99);
+  EXPECT_LE(kept, 1.0 + 1e-9);
+}
+
+TEST(Bdf2, DampedSpringIsSecondOrderFromAMovingStart) {
+  const double coarse = damped_spring_error("bdf2", 0.0025);
+  const double fine = damped_spring_error("bdf2", 0.00125);
+  const double order = std::log2(coarse / fine);
+  std::printf("damped spring, bdf2: errors %.3g, %.3g; order %.3f\n", coarse, fine, order);
+  EXPECT_NEAR(order, 2.0, 0.15);
+}
+
+// Undamped pendulum (10^5 steps, h = 1e-3) and double pendulum (h = 1e-3, 100 s): the energy
+// never exceeds its initial value by more than 1e-6 of the energy scale, and loses at most 1 %.
+TEST(Bdf2, PendulumEnergyNeverRisesAndLosesLittle) {
+  for (const char* name : {"pendulum.json", "double_pendulum.json"}) {
+    SceneOverrides overrides;
+    overrides.time_step = 1e-3;
+    overrides.assignments = {"integrator=bdf2"};
+    Simulation sim(load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides).world);
+    const EnergyRun run = run_energy(sim, 100000);
+    double loss = 0.0;
+    const double final_energy = sim.energies().total();
+    loss = (run.initial - final_energy) / run.scale;
+    std::printf(
+        "%s, bdf2, h = 1e-3, 1e5 steps: largest gain %.3g, loss %.3g of the energy scale, joint "
+        "error %.2g\n",
+        name, run.largest_gain, loss, run.max_joint_error);
+    EXPECT_TRUE(run.converged()) << name;
+    EXPECT_LT(run.largest_gain, 1e-6) << name;
+    EXPECT_LT(loss, 0.01) << name;
+    EXPECT_LT(run.max_joint_error, 1e-8) << name;
+  }
+}
+
+// A sphere rolling from rest down an incline given as the ground plane, tan θ = slope, h, 1 s:
+// the distance travelled against (5/7) g sin θ t²/2 (rolling, μ = 0.9); a box of the same half
+// size against g (sin θ - μ cos θ) t²/2 (sliding, μ = slope/2), and sticking (μ = slope + 0.01).
+json incline_scene(const std::string& shape, double size, double slope, double mu, double h,
+                   double duration) {
+  const double theta = std::atan(slope);
+  const Eigen::Vector3d normal(-std::sin(theta), 0, std::cos(theta));
+  const double gap = 2e-5;
+  const json body_shape = shape == "sphere"
+                              ? json{{"type", "sphere"}, {"radius", size}}
+                              : json{{"type", "box"}, {"size", {2 * size, 2 * size, 2 * size}}};
+  const Eigen::Vector3d position = (size + gap) * normal;
+  json body = {{"name", "body"},
+               {"shape", body_shape},
+               {"density", 1000},
+               {"material", "m"},
+               {"position", {position.x(), position.y(), position.z()}}};
+  if (shape == "box") body["orientation"] = {{"axis", {0, 1, 0}}, {"angle", -theta}};
+  return {{"time_step", h},
+          {"duration", duration},
+          {"integrator", "bdf2"},
+          {"materials", {{"m", {{"friction", mu}}}}},
+          {"ground", {{"normal", {normal.x(), normal.y(), normal.z()}}, {"material", "m"}}},
+          {"bodies", {body}}};
+}
+
+double distance_down_slope(const json& scene_json, double slope) {
+  const Scene scene = testing::scene_from_json(scene_json);
+  Simulation sim(scene.world);
+  const Eigen::Vector3d start = sim.world().bodies[0].position;
+  for (long n = 1; n <= scene.steps; ++n) {
+    const StepReport report = sim.step();
+    EXPECT_TRUE(report.newton.converged) << "step " << n;
+    EXPECT_GT(sim.energies().min_gap, 0.0) << "step " << n;
+    if (::testing::Test::HasFailure()) break;
+  }
+  const double theta = std::atan(slope);
+  const Eigen::Vector3d down = -Eigen::Vector3d(std::cos(theta), 0, std::sin(theta));
+  return (sim.world().bodies[0].position - start).dot(down);
+}
+
+TEST(Bdf2, SphereRollsSlidesAndSticksOnAnIncline) {
+  double worst_rolling = 0.0, worst_sliding = 0.0, worst_stuck = 0.0;
+  for (double radius : {0.1, 0.25})
+    for (double slope : {0.3, 0.5})
+      for (double h : {0.001, 0.005}) {
+        const double g_sin = 9.81 * std::sin(std::atan(slope));
+        const double rolled =
+            distance_down_slope(incline_scene("sphere", radius, slope, 0.9, h, 1.0), slope);
+        const double rolling_error = rolled / (5.0 / 7.0 * g_sin * 0.5) - 1.0;
+        const double mu = 0.5 * slope;
+        const double slid =
+            distance_down_slope(incline_scene("box", radius, slope, mu, h, 1.0), slope);
+        const double sliding_expected =
+            0.5 * 9.81 * (std::sin(std::atan(slope)) - mu * std::cos(std::atan(slope)));
+        const double sliding_error = slid / sliding_expected - 1.0;
+        std::printf("bdf2 incline r = %g, tan θ = %g, h = %g: rolling %+.3f %%, sliding %+.3f %%\n",
+                    radius, slope, h, 100 * rolling_error, 100 * sliding_error);
+        worst_rolling = std::max(worst_rolling, std::abs(rolling_error));
+        worst_sliding = std::max(worst_sliding, std::abs(sliding_error));
+        EXPECT_LT(std::abs(rolling_error), 0.005) << radius << " " << slope << " " << h;
+        EXPECT_LT(std::abs(sliding_error), 0.01) << radius << " " << slope << " " << h;
+      }
+  for (double slope : {0.3, 0.5}) {
+    const double stuck =
+        distance_down_slope(incline_scene("box", 0.1, slope, slope + 0.01, 0.01, 2.0), slope);
+    worst_stuck = std::max(worst_stuck, std::abs(stuck));
+    EXPECT_LT(std::abs(stuck), 1e-4) << slope;
+  }
+  std::printf(
+      "bdf2 incline: worst rolling error %.3f %%, sliding %.3f %%, sticking box moved %.3g m\n",
+      100 * worst_rolling, 100 * worst_sliding, worst_stuck);
+}
+
+}  // namespace
+}  // namespace tumble

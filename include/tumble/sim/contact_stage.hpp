@@ -16,6 +16,7 @@
 
 #include "tumble/collision/collision_world.hpp"
 #include "tumble/energy/contact.hpp"
+#include "tumble/sim/integrator.hpp"
 #include "tumble/solver/newton.hpp"
 
 namespace tumble {
@@ -54,9 +55,8 @@ class ContactStage final : public ConfigurationTerms {
                std::vector<std::pair<int, int>> base_couplings);
 
   // Friction terms of the pairs at `poses` (the start of the implicit stage), slip measured
-  // from `stage_start`; written to `friction`.
-  void begin_step(const Poses& poses, const Poses& stage_start,
-                  std::vector<FrictionTerm>& friction);
+  // from the stage start (StageState::start_value) over its step τ; written to `friction`.
+  void begin_step(const Poses& poses, const StageState& stage, std::vector<FrictionTerm>& friction);
 
   void update(const Poses& poses, NewtonSystem& system) override;
   void add_derivatives(const Poses& poses, HessianKind kind, NewtonSystem& system) const override;

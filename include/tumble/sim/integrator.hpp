@@ -1,7 +1,8 @@
-// The two time integrators as stages around one implicit Euler solve (docs/integrators.md).
+// The three time integrators as stages around one implicit Euler solve (docs/integrators.md).
 //
 //   implicit Euler:  S_t ──IE(h)──> S_{t+1}
 //   trapezoidal:     S_t ──IE*(h/2)──> S_½ ──IE(h/2)──> S_{t+1}
+//   BDF2:            (S_{t-1}, S_t) ──extrapolate──> Ŝ ──IE(2h/3)──> S_{t+1}
 //
 // IE(τ) is the minimised incremental potential of length τ (energy/inertia.hpp) followed by the
 // velocity update v = (x - x_s)/τ, ω = log(R R_sᵀ)/τ. IE*(τ) = IE(-τ)⁻¹ is its adjoint: the state
@@ -12,6 +13,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <type_traits>
 #include <vector>
 
 #include "tumble/energy/body_kinematics.hpp"
@@ -29,10 +31,79 @@ struct StageState {
   Poses poses;
   std::vector<Eigen::Vector3d> velocity;          // m/s
   std::vector<Eigen::Vector3d> angular_velocity;  // rad/s, world frame
+  double tau = 0.0;                               // the stage step τ, s
+  // BDF2: the stage start is a combination Σ w_k S_k of the current and the previous state
+  // (weights 4/3 and -1/3). The dissipation potentials' references (a damper's length, a joint
+  // coordinate, a friction contact's separation) are then that combination of their values at
+  // each state, and the inertia term's prediction is given by rotation_prediction (Q̃ per body,
+  // identity for fixed ones) instead of being derived from angular_velocity. Empty: the stage
+  // start is `poses` itself.
+  struct Weighted {
+    double weight = 0.0;
+    Poses poses;
+  };
+  std::vector<Weighted> combination;
+  std::vector<Eigen::Matrix3d> rotation_start;       // BDF2: R̂ = Σ w_k R_k (not a rotation)
+  std::vector<Eigen::Matrix3d> rotation_prediction;  // BDF2: Q̃ = R̂ + τ Σ w_k Ṙ_k
   // False when the explicit half step of some body has no exact solution (see (T2)): the step
   // is then reported as not converged.
   bool exact = true;
+
+  // The stage-start value of a quantity f(poses): f at `poses`, or Σ w_k f(S_k).
+  template <typename F>
+  auto start_value(F&& f) const -> std::decay_t<decltype(f(poses))> {
+    if (combination.empty()) return f(poses);
+    std::decay_t<decltype(f(poses))> value = combination[0].weight * f(combination[0].poses);
+    for (size_t k = 1; k < combination.size(); ++k)
+      value += combination[k].weight * f(combination[k].poses);
+    return value;
+  }
 };
+
+// What BDF2 keeps between steps, by body (fixed bodies: their pose, zero rates). The rotation is
+// integrated as a point R of R⁹ with the constant mass matrix J (the kinetic energy
+// ½ tr(Ṙ J Ṙᵀ)), so its velocity is the 3×3 matrix Ṙ = (R_{t+1} - R̂)/τ, not a tangent vector:
+// its normal part carries the centripetal term (docs/integrators.md, "BDF2").
+struct Bdf2History {
+  struct Body {
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();               // x_{t-1}, m
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();               // v_{t-1}, m/s
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();           // R_{t-1}
+    Eigen::Matrix3d rotation_rate = Eigen::Matrix3d::Zero();          // Ṙ_{t-1}, 1/s
+    Eigen::Matrix3d current_rotation_rate = Eigen::Matrix3d::Zero();  // Ṙ_t, 1/s
+  };
+  // False before the first step and after a state was set from outside or a step was undone:
+  // the next step starts the method again (bdf2_starting_history).
+  bool started = false;
+  std::vector<Body> bodies;
+};
+
+// The starter: a history one step back, to second order, from the current state and the
+// accelerations (a, α) of every body (world frame; empty: zero):
+//   x_{t-1} = x - h v + ½ h² a,  v_{t-1} = v - h a,  R_{t-1} = exp(-h ω + ½ h² α) R,
+//   Ṙ_{t-1} = [ω - h α]x R_{t-1},  Ṙ_t = [ω]x R.
+// BDF2's starting values need errors of O(h²) in positions and velocities alike, so the
+// accelerations are needed to O(h): Simulation takes them from a trial step on the history of
+// zero accelerations (bdf2_accelerations). Starting with one implicit Euler step instead (local
+// error O(h²), a documented option of the method) kept the order but dissipated 4e-5 of the
+// torque-free body's energy in that step, 100 times BDF2's own error at h = 1e-3 over 1 s.
+Bdf2History bdf2_starting_history(const World& world, const std::vector<Vector6d>& accelerations);
+
+// The accelerations of a BDF2 stage that ended at `end`: (v - v̂)/τ and (ω - ω̂)/τ.
+std::vector<Vector6d> bdf2_accelerations(const World& world, const StageState& stage,
+                                         const Poses& end);
+
+// The BDF2 stage from the current state and a started history, τ = 2h/3:
+//   x̂ = (4 x_t - x_{t-1})/3,  v̂ = (4 v_t - v_{t-1})/3,  x̃ = x̂ + τ v̂,
+//   R̂ = (4 R_t - R_{t-1})/3,  Q̃ = R̂ + τ (4 Ṙ_t - Ṙ_{t-1})/3,
+// `poses` holding x̂ and the geodesic extrapolation exp(log(R_t R_{t-1}ᵀ)/3) R_t (a rotation, the
+// reference of the hinge angles' unwrapping), angular_velocity ω̂ = (4 ω_t - ω_{t-1})/3.
+StageState bdf2_stage(const World& world, const Bdf2History& history);
+
+// The BDF2 velocity update v = (x - x̂)/τ, Ṙ = (R - R̂)/τ, ω = vee(skew(Ṙ Rᵀ)) (world frame), the
+// history moved on by one step. `end` holds the step's final poses; the bodies' velocities are
+// written to `world`, whose poses must still be the step's start.
+void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2History& history);
 
 StageState current_state(const World& world);
 

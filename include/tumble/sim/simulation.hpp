@@ -1,5 +1,5 @@
 // One time step as a readable sequence of stages (MuJoCo-style flat data flow):
-//   [explicit half step (trapezoidal only)] -> predict ->
+//   [explicit half step (trapezoidal) | extrapolation of two states (BDF2)] -> predict ->
 //   lagged friction -> Newton (primitive pairs at the iterate, assemble, factorise, solve,
 //   time of impact, line search on the true geometry, re-centre), per joint multiplier round ->
 //   update velocities
@@ -107,17 +107,19 @@ class Simulation {
   // One per body, in scene order.
   std::vector<BodyState> body_states() const;
   // Replaces the state of every body, as if the scene had started there (the trapezoidal rule's
-  // force cache is rebuilt; joint multipliers, the hinge angles' unwrapping and the step count
-  // carry on). A fixed body's state cannot change. Throws std::invalid_argument, naming the body,
-  // when a value is not finite, a rotation is not orthonormal with determinant 1 (within 1e-9),
-  // or the configuration is not intersection-free; the state is then unchanged.
+  // force cache is rebuilt, BDF2 takes its starter step again; joint multipliers, the hinge angles'
+  // unwrapping and the step count carry on). A fixed body's state cannot change. Throws
+  // std::invalid_argument, naming the body, when a value is not finite, a rotation is not
+  // orthonormal with determinant 1 (within 1e-9), or the configuration is not intersection-free;
+  // the state is then unchanged.
   void set_body_states(const std::vector<BodyState>& states);
   // Everything the next step depends on, as bytes (a checkpoint's payload, io/checkpoint.hpp):
   // the bodies' poses and velocities, time, step count, the constant torques' accumulated work,
   // the joints' and limits' multipliers, the unwrapping references of the joint coordinates, and
-  // the trapezoidal rule's forces at the current state. Doubles are stored bit for bit, so a
-  // simulation loaded from them steps exactly as the one saved. Everything else is rebuilt by
-  // each step (the lagged friction, the predictions, the Newton system) or is the scene's.
+  // the trapezoidal rule's forces at the current state, BDF2's history. Doubles are stored bit for
+  // bit, so a simulation loaded from them steps exactly as the one saved. Everything else is
+  // rebuilt by each step (the lagged friction, the predictions, the Newton system) or is the
+  // scene's.
   std::string save_state() const;
   // Restores a save_state() of a simulation of the same scene. Throws std::invalid_argument,
   // leaving the state unchanged, when the bytes are not such a state (another scene's counts, a
@@ -127,7 +129,9 @@ class Simulation {
  private:
   StageState stage_start() const;
   void predict(const StageState& stage);
-  void solve(Poses& poses, const Poses& stage_start, StepReport& report);
+  // Predict, lag friction, and the joints' multiplier rounds of Newton solves from `poses`.
+  void solve_stage(Poses& poses, StageState& stage, StepReport& report);
+  void solve(Poses& poses, const StageState& stage, StepReport& report);
   bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
   double joint_tolerance() const;  // of the integrator, in joint_error's units
@@ -154,6 +158,8 @@ class Simulation {
   CholmodSolver solver_;
   // Trapezoidal rule: the smooth generalized forces (f, T) on each body at the current state.
   std::vector<Vector6d> forces_;
+  // BDF2: the previous state and the matrix velocities (sim/integrator.hpp).
+  Bdf2History history_;
   // The joint and limit terms as the step's last converged solve had them (multipliers before
   // their update): what joint_forces() evaluates.
   std::vector<JointConstraintTerm> solved_joints_;

@@ -20,11 +20,13 @@ enum class FailurePolicy {
   continue_  // accept the last iterate, report it on stderr and in run.json, go on
 };
 
-// The time integrator (docs/integrators.md). Both are minimised incremental potentials solved by
+// The time integrator (docs/integrators.md). All are minimised incremental potentials solved by
 // the same Newton method; they differ in the stage they minimise and in the velocity update.
 enum class Integrator {
   implicit_euler,  // first order, L-stable: one implicit Euler stage of length h (dissipative)
-  trapezoidal      // second order, symmetric: an explicit half step, then implicit Euler over h/2
+  trapezoidal,     // second order, symmetric: an explicit half step, then implicit Euler over h/2
+  bdf2             // second order, A-stable, two-step: one implicit stage of length 2h/3 from the
+                   // extrapolation of the last two states (every term implicit over the step)
 };
 
 struct IntegrationSettings {
@@ -33,9 +35,24 @@ struct IntegrationSettings {
   NewtonSettings newton;
   FailurePolicy on_failure = FailurePolicy::stop;
 
-  // Length of the implicit Euler stage that Newton solves: h, or h/2 for the trapezoidal rule.
+  // Length of the implicit stage that Newton solves: h, h/2 for the trapezoidal rule, 2h/3 for
+  // BDF2 (whose one-step starter has h).
   double stage_step() const {
-    return integrator == Integrator::trapezoidal ? 0.5 * time_step : time_step;
+    switch (integrator) {
+      case Integrator::trapezoidal:
+        return 0.5 * time_step;
+      case Integrator::bdf2:
+        return 2.0 * time_step / 3.0;
+      case Integrator::implicit_euler:
+        break;
+    }
+    return time_step;
+  }
+  // The share of the step's impulse that the terms acting in the implicit stage only (contact,
+  // joint limits, motors) deliver through it: 1/2 for the trapezoidal rule, whose implicit half
+  // alone sees them, so their mean force over the step is half the stage's; 1 otherwise.
+  double implicit_impulse_share() const {
+    return integrator == Integrator::trapezoidal ? 0.5 : 1.0;
   }
 };
 

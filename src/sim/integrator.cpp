@@ -19,6 +19,12 @@ StageState current_state(const World& world) {
   return state;
 }
 
+StageState implicit_euler_stage(const World& world) {
+  StageState stage = current_state(world);
+  stage.tau = world.settings.time_step;
+  return stage;
+}
+
 StageState state_one_stage_back(const World& world, double tau) {
   StageState back = current_state(world);
   back.tau = tau;
@@ -98,6 +104,20 @@ HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rota
 }
 
 namespace {
+
+// BDF2's impulse test (bdf2_impulses): a body takes an impulse when the force of the one-sided
+// terms on it (contact, friction, joint limits) changes within a step by more than this share of
+// its largest speed, as the velocity change h ΔF/m that the change would make (its farthest
+// point's, linear and angular). A contact or limit that engages or lets go, or a friction contact
+// that sticks, gives about 1; a resting or rolling contact, whose force changes smoothly, O(h).
+// (Tried first: the second difference of the velocity over three states. It restarted a spring at
+// every zero of its acceleration when compared with the velocity's changes, and, compared with
+// the speed, every body starting to move after a restart, whose history of constant velocities
+// makes its acceleration a second difference: 0.6 % of a rolling sphere's distance at h = 0.005.)
+constexpr double kBdf2ImpulseRatio = 0.2;
+// ... and this share of the velocity that gravity (at least 1 m/s²) adds in a step, so that the
+// rounding-level jitter of the forces on a body at rest never restarts it.
+constexpr double kBdf2ImpulseFloor = 0.01;
 
 // ṘRᵀ = [ω]x plus a symmetric part (the normal component of a chord velocity): ω is its skew part.
 Eigen::Vector3d rate_angular_velocity(const Eigen::Matrix3d& rate, const Eigen::Matrix3d& R) {
@@ -181,6 +201,31 @@ StageState bdf2_stage(const World& world, const Bdf2History& history) {
   return stage;
 }
 
+std::vector<bool> bdf2_impulses(const World& world, const Poses& start, const Poses& end,
+                                const std::vector<Vector6d>& stop_forces,
+                                const Bdf2History& history) {
+  const double h = world.settings.time_step;
+  const double velocity_floor = kBdf2ImpulseFloor * std::max(world.gravity.norm(), 1.0) * h;
+  std::vector<bool> impulses(world.bodies.size(), false);
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    const RigidBody& body = world.bodies[i];
+    if (body.fixed) continue;
+    const Eigen::Matrix3d R = end[i].rotation();
+    const Eigen::Vector3d v = (end[i].x - start[i].x) / h;  // the step's mean velocities
+    const Eigen::Vector3d omega = rate_angular_velocity((R - start[i].rotation()) / h, R);
+    const double radius = bounding_radius(body);
+    const double moment = std::max(body.inertia.trace() / 3.0, 1e-300);
+    const double speed =
+        std::max(std::hypot(v.norm(), radius * omega.norm()),
+                 std::hypot(body.velocity.norm(), radius * body.angular_velocity.norm()));
+    const Vector6d change = stop_forces[i] - history.bodies[i].stop_force;
+    const double jump = h * std::hypot(change.head<3>().norm() / body.mass,
+                                       radius * change.tail<3>().norm() / moment);
+    impulses[i] = jump > velocity_floor && jump > kBdf2ImpulseRatio * speed;
+  }
+  return impulses;
+}
+
 void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2History& history) {
   history.bodies.resize(world.bodies.size());
   for (size_t i = 0; i < world.bodies.size(); ++i) {
@@ -188,19 +233,38 @@ void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2Hi
     Bdf2History::Body& past = history.bodies[i];
     const Eigen::Matrix3d R_t =
         body.omega.isZero(0.0) ? body.R0 : Eigen::Matrix3d(so3::exp(body.omega) * body.R0);
-    const Eigen::Matrix3d rate_t = history.started
-                                       ? past.current_rotation_rate
-                                       : Eigen::Matrix3d(so3::cross(body.angular_velocity) * R_t);
     if (body.fixed) {
-      past = {body.position, Eigen::Vector3d::Zero(), R_t, Eigen::Matrix3d::Zero(),
-              Eigen::Matrix3d::Zero()};
+      past = {body.position,           Eigen::Vector3d::Zero(), R_t,
+              Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Vector6d::Zero()};
       continue;
     }
     const Eigen::Matrix3d R = end[i].rotation();
     const Eigen::Matrix3d rate = (R - stage.rotation_start[i]) / stage.tau;
-    past = {body.position, body.velocity, R_t, rate_t, rate};
+    past = {body.position, body.velocity, R_t, past.current_rotation_rate, rate, past.stop_force};
     body.velocity = (end[i].x - stage.poses[i].x) / stage.tau;
     body.angular_velocity = rate_angular_velocity(rate, R);
+  }
+  history.started = true;
+}
+
+void bdf2_history_after_implicit_euler(const World& world, const StageState& start,
+                                       Bdf2History& history) {
+  history.bodies.resize(world.bodies.size());
+  for (size_t i = 0; i < world.bodies.size(); ++i) {
+    const RigidBody& body = world.bodies[i];
+    Bdf2History::Body& past = history.bodies[i];
+    const Eigen::Matrix3d R_t = start.poses[i].rotation();
+    if (body.fixed) {
+      past = {body.position,           Eigen::Vector3d::Zero(), R_t,
+              Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Vector6d::Zero()};
+      continue;
+    }
+    past = {start.poses[i].x,
+            start.velocity[i],
+            R_t,
+            so3::cross(start.angular_velocity[i]) * R_t,
+            so3::cross(body.angular_velocity) * body.R0,  // the step's end (re-centred)
+            past.stop_force};
   }
   history.started = true;
 }

@@ -72,6 +72,7 @@ StepReport Simulation::step() {
   if (bdf2 && !history_.started) {
     // BDF2's starter (sim/integrator.hpp, bdf2_starting_history): a trial step on the history
     // of constant velocities gives the accelerations that the history's velocities need.
+    const std::vector<Vector6d> start_forces = stop_forces(start);
     history_ = bdf2_starting_history(world_, {});
     stage = stage_start();
     solve_stage(poses, stage, report);
@@ -80,10 +81,28 @@ StepReport Simulation::step() {
       poses = start;
       report.failure = StepFailure::none;
     }
+    for (size_t i = 0; i < start_forces.size(); ++i)
+      history_.bodies[i].stop_force = start_forces[i];
   }
-  if (!bdf2 || report.newton.converged || report.solves == 0) {
+  // BDF2 after an impulse (sim/integrator.hpp, bdf2_impulses): implicit Euler, whose velocity
+  // (x_{t+1} - x_t)/h never reverses at a stop, until the history holds two states after it.
+  const bool euler_step = bdf2 && history_.euler_next;
+  if (euler_step) {
+    stage = implicit_euler_stage(world_);
+    solve_stage(poses, stage, report);
+  } else if (!bdf2 || report.newton.converged || report.solves == 0) {
     stage = stage_start();
     solve_stage(poses, stage, report);
+  }
+  if (bdf2 && report.newton.converged) {
+    const std::vector<bool> impulses =
+        bdf2_impulses(world_, start, poses, stop_forces(poses), history_);
+    report.bdf2_restarts = static_cast<int>(std::count(impulses.begin(), impulses.end(), true));
+    if (report.bdf2_restarts > 0 && !euler_step) {  // solved again by implicit Euler
+      stage = implicit_euler_stage(world_);
+      poses = start;
+      solve_stage(poses, stage, report);
+    }
   }
   if (!stage.exact) {  // trapezoidal: see explicit_half_step
     report.newton.converged = false;
@@ -96,10 +115,14 @@ StepReport Simulation::step() {
     poses = start;
     report.newton.converged = false;
     report.failure = StepFailure::invalid_state;
-    // BDF2: the starter's stage, so that the velocities become zero like implicit Euler's, and
-    // the history starts again from here.
   }
   update_velocities(stage, poses);
+  if (bdf2) {
+    if (stage.rotation_start.empty()) bdf2_history_after_implicit_euler(world_, stage, history_);
+    history_.euler_next = report.bdf2_restarts > 0;
+    const std::vector<Vector6d> forces = stop_forces(current_poses(world_));
+    for (size_t i = 0; i < forces.size(); ++i) history_.bodies[i].stop_force = forces[i];
+  }
   if (bdf2 && report.failure == StepFailure::invalid_state) {
     // Like implicit Euler's, the velocities of an undone step are zero; BDF2 starts again.
     for (RigidBody& body : world_.bodies) {
@@ -357,6 +380,7 @@ std::string Simulation::save_state() const {
   w.count(forces_.size());
   for (const Vector6d& f : forces_) w.numbers(f);
   w.count(history_.started ? history_.bodies.size() : 0);
+  if (history_.started) w.number(history_.euler_next ? 1.0 : 0.0);
   if (history_.started)
     for (const Bdf2History::Body& past : history_.bodies) {
       w.numbers(past.position);
@@ -364,6 +388,7 @@ std::string Simulation::save_state() const {
       w.numbers(past.rotation);
       w.numbers(past.rotation_rate);
       w.numbers(past.current_rotation_rate);
+      w.numbers(past.stop_force);
     }
   return std::move(w.bytes);
 }
@@ -413,6 +438,7 @@ void Simulation::load_state(const std::string& bytes) {
                                        ? std::to_string(bodies.size())
                                        : std::string("does not use BDF2")));
     history.started = true;
+    history.euler_next = r.number() != 0.0;
     history.bodies.resize(bodies.size());
     for (Bdf2History::Body& past : history.bodies) {
       r.numbers(past.position);
@@ -420,6 +446,7 @@ void Simulation::load_state(const std::string& bytes) {
       r.numbers(past.rotation);
       r.numbers(past.rotation_rate);
       r.numbers(past.current_rotation_rate);
+      r.numbers(past.stop_force);
     }
   }
   if (!r.done()) throw std::invalid_argument("the state has trailing bytes");
@@ -580,9 +607,7 @@ StageState Simulation::stage_start() const {
     case Integrator::implicit_euler:
       break;
   }
-  StageState current = current_state(world_);
-  current.tau = world_.settings.time_step;
-  return current;
+  return implicit_euler_stage(world_);
 }
 
 // x̃ = x_s + τ v_s and Q̃ = R_s + (I - exp(-τ ω_s)) R_s for the inertia terms, τ the stage step and s
@@ -645,7 +670,7 @@ void Simulation::predict(const StageState& stage) {
 // smooth forces at the new state, which its next explicit half step applies.
 void Simulation::update_velocities(const StageState& stage, const Poses& end) {
   const double h = stage.tau;
-  const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
+  const bool bdf2 = !stage.rotation_start.empty();  // a BDF2 stage (not a restart's)
   if (bdf2) bdf2_update(world_, stage, end, history_);
   Poses recentred = end;
   for (size_t i = 0; i < world_.bodies.size(); ++i) {
@@ -699,6 +724,28 @@ EnergyReport Simulation::energies() const {
   e.min_gap = collision_.min_distance(poses, std::max(10.0 * world_.contact.activation_distance,
                                                       world_.settings.newton.length_scale));
   return e;
+}
+
+std::vector<Vector6d> Simulation::stop_forces(const Poses& poses) const {
+  std::vector<Vector6d> forces(world_.bodies.size(), Vector6d::Zero());
+  auto add = [&](int body, const Eigen::Vector3d& point, const Eigen::Vector3d& force) {
+    if (body == kWorld) return;
+    Vector6d& f = forces[static_cast<size_t>(body)];
+    f.head<3>() += force;
+    f.tail<3>() += (point - poses[static_cast<size_t>(body)].x).cross(force);
+  };
+  for (const ContactForce& contact : contacts_->forces(poses, world_.terms.friction)) {
+    add(contact.body_a, contact.point, contact.force);
+    add(contact.body_b, contact.point, -contact.force);
+  }
+  for (const JointLimitTerm& limit : world_.terms.joint_limits) {
+    const TermDerivatives d = limit.derivatives(poses, HessianKind::exact);
+    for (int side = 0; side < 2; ++side) {
+      const int body = d.bodies[static_cast<size_t>(side)];
+      if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
+    }
+  }
+  return forces;
 }
 
 std::vector<ContactForce> Simulation::contact_forces() const {

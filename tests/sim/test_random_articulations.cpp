@@ -85,9 +85,12 @@ TEST_P(RandomArticulation, EveryStepConvergesWithinTheJointTolerance) {
   if (std::string(c.integrator) == "implicit_euler" && !c.motors) {
     EXPECT_LE(worst_rise, 1e-12);
   }
-  // BDF2 dissipates too, though not at every step: never above the initial energy.
+  // BDF2 is G-stable, not energy-decreasing: what never grows is a norm of two consecutive
+  // states, so the energy itself may exceed E0 by the method's O(h²) error (measured up to
+  // 1.1e-4 of the scale at h = 1/60, 6e-5 at h = 0.01; never above E0 for the pendulums at
+  // h = 1e-3, test_trapezoidal.cpp).
   if (std::string(c.integrator) == "bdf2" && !c.motors) {
-    EXPECT_LE(worst_gain, 1e-9);
+    EXPECT_LE(worst_gain, 1e-3);
   }
 }
 

@@ -71,10 +71,15 @@ struct Bdf2History {
     Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();           // R_{t-1}
     Eigen::Matrix3d rotation_rate = Eigen::Matrix3d::Zero();          // Ṙ_{t-1}, 1/s
     Eigen::Matrix3d current_rotation_rate = Eigen::Matrix3d::Zero();  // Ṙ_t, 1/s
+    // The force (f, T) of the one-sided terms (contact, friction, joint limits) on the body at
+    // the end of the last step, N and N m (bdf2_impulses); Simulation keeps it up to date.
+    Vector6d stop_force = Vector6d::Zero();
   };
   // False before the first step and after a state was set from outside or a step was undone:
   // the next step starts the method again (bdf2_starting_history).
   bool started = false;
+  // The last step had an impulse: the next is solved by implicit Euler too (bdf2_impulses).
+  bool euler_next = false;
   std::vector<Body> bodies;
 };
 
@@ -104,6 +109,32 @@ StageState bdf2_stage(const World& world, const Bdf2History& history);
 // history moved on by one step. `end` holds the step's final poses; the bodies' velocities are
 // written to `world`, whose poses must still be the step's start.
 void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2History& history);
+
+// Impulses: a multistep method must not extrapolate across a velocity jump, and BDF2's velocity
+// (x_{t+1} - x̂)/τ points backwards whenever a stop (contact, limit) holds the body short of
+// x̂ = x_t + (x_t - x_{t-1})/3: a door reaching its hinge limit at 2 rad/s left it at -0.97 rad/s
+// (up to -ω/2: a restitution of 1/2 that nothing in the scene has); a 50 m/s sphere stopped by a
+// wall, extrapolated across the impact with no force, flew back at up to
+// (3 v_t - v_{t-1})/2 = -21 m/s. So Simulation tests every BDF2 step: a body on which the force
+// of the one-sided terms (`stop_forces` at `end`, against history's stop_force) changed by a
+// velocity's worth comparable with its speed took an impulse (a contact or limit that engages or
+// lets go, a friction contact that sticks). That step is solved again by implicit Euler (whose
+// velocity (x_{t+1} - x_t)/h never reverses at a stop) from the same start, and so is the next
+// (Bdf2History::euler_next), so that BDF2 resumes from two states after the impulse: a history
+// of constant velocities through the first (v_{t-1} = v_t, wrong by h a) left an O(h) velocity
+// error on the principal root, -0.64 % of a rolling sphere's distance at h = 0.005 after it
+// landed. True for the bodies so flagged; `start` is the step's start.
+std::vector<bool> bdf2_impulses(const World& world, const Poses& start, const Poses& end,
+                                const std::vector<Vector6d>& stop_forces,
+                                const Bdf2History& history);
+
+// The history after a step solved by implicit Euler from `start` (the state at the step's start,
+// with its velocities; `world` already at the step's end): S_{t-1} = start, S_t = the new state.
+void bdf2_history_after_implicit_euler(const World& world, const StageState& start,
+                                       Bdf2History& history);
+
+// The implicit Euler stage: the current state, τ = h.
+StageState implicit_euler_stage(const World& world);
 
 StageState current_state(const World& world);
 

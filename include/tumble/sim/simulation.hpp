@@ -41,6 +41,9 @@ struct StepReport {
   // Newton solves whose friction lag was still changing after contact.max_solves solves (the
   // step goes on with the last lag; docs/contact.md, "Friction").
   int friction_lag_capped = 0;
+  // BDF2: bodies whose velocity jumped in the step (an impact, a limit that engaged): the step was
+  // solved again by implicit Euler and their history restarts (sim/integrator.hpp).
+  int bdf2_restarts = 0;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
@@ -149,6 +152,9 @@ class Simulation {
     bool newton_step = false;  // the last update was the Newton step
   };
   void update_velocities(const StageState& stage, const Poses& end);
+  // The force (f, T) of the one-sided terms on every body at `poses`: contact (barrier and the
+  // lagged friction) and joint limits (BDF2's impulse test, sim/integrator.hpp).
+  std::vector<Vector6d> stop_forces(const Poses& poses) const;
 
   World world_;
   CollisionWorld collision_;

@@ -641,5 +641,44 @@ TEST(Bdf2, SphereRollsSlidesAndSticksOnAnIncline) {
       100 * worst_rolling, 100 * worst_sliding, worst_stuck);
 }
 
+// Stops are inelastic under BDF2 too: its velocity (x_{t+1} - x̂)/τ would point backwards after
+// a stop (sim/integrator.hpp, bdf2_impulses): the door at its hinge limit left at -0.97 rad/s,
+// the 50 m/s sphere at the thin wall at -21 m/s, before the step with an impulse was solved again
+// by implicit Euler.
+TEST(Bdf2, StopsDoNotBounce) {
+  SceneOverrides overrides;
+  overrides.assignments = {"integrator=bdf2"};
+  {
+    Simulation door(
+        load_scene(std::string(TUMBLE_SCENES_DIR) + "/door_limit.json", overrides).world);
+    double slowest = 0.0;
+    int restarts = 0;
+    for (int n = 0; n < 100; ++n) {
+      const StepReport report = door.step();
+      EXPECT_TRUE(report.newton.converged) << "step " << n;
+      restarts += report.bdf2_restarts;
+      slowest = std::min(slowest, door.world().bodies[0].angular_velocity.z());
+    }
+    std::printf("bdf2 door: %d steps solved again, slowest ω_z %.3g rad/s, final %.3g rad/s\n",
+                restarts, slowest, door.world().bodies[0].angular_velocity.z());
+    EXPECT_GT(restarts, 0);
+    EXPECT_GT(slowest, -1e-2);
+    EXPECT_LT(std::abs(door.world().bodies[0].angular_velocity.z()), 1e-2);
+  }
+  {
+    Simulation wall(
+        load_scene(std::string(TUMBLE_SCENES_DIR) + "/bullet_wall.json", overrides).world);
+    double slowest = 0.0;
+    for (int n = 0; n < 20; ++n) {
+      wall.step();
+      slowest = std::min(slowest, wall.world().bodies[1].velocity.x());
+    }
+    std::printf("bdf2 bullet: slowest v_x %.3g m/s, final x %.5f m\n", slowest,
+                wall.world().bodies[1].position.x());
+    EXPECT_GT(slowest, -0.5);  // 1 % of the impact speed
+    EXPECT_LT(wall.world().bodies[1].position.x(), 1.0 - 0.005 - 0.01);
+  }
+}
+
 }  // namespace
 }  // namespace tumble

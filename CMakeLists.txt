@@ -14,6 +14,14 @@ option(TUMBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUMBLE_BUILD_BENCHMARKS "Build the Google Benchmark tools" ON)
 option(TUMBLE_BUILD_PYTHON "Build the Python bindings (pybind11) into build/python/tumble" ON)
 option(TUMBLE_SANITIZE "Build everything with AddressSanitizer and UBSan (tools/test --sanitize)" OFF)
+option(TUMBLE_ASSERTIONS "TUMBLE_ASSERT invariant checks (include/tumble/assert.hpp); default: on with the tests" ${TUMBLE_BUILD_TESTS})
+option(TUMBLE_FUZZ "Build the scene-reader fuzz target with libFuzzer, ASan and UBSan (clang; tools/fuzz)" OFF)
+if(TUMBLE_FUZZ)
+  # Every target instrumented for coverage; only fuzz_scene links libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(TUMBLE_SANITIZE)
   # Every target, so that the library, the CLI and the tests agree; UBSan stops at the first
   # report, so that a finding fails the test that triggered it.
@@ -61,6 +69,9 @@ target_link_libraries(tumble
   PRIVATE tumble_warnings CHOLMOD::CHOLMOD tinyobjloader::tinyobjloader
           tumble_bullet)
 target_compile_definitions(tumble PUBLIC TUMBLE_VERSION="${PROJECT_VERSION}")
+if(TUMBLE_ASSERTIONS)
+  target_compile_definitions(tumble PUBLIC TUMBLE_ASSERTIONS)
+endif()
 
 file(GLOB TUMBLE_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(tumble_cli ${TUMBLE_CLI_SOURCES})
@@ -121,4 +132,11 @@ if(TUMBLE_BUILD_TESTS)
 endif()
 if(TUMBLE_BUILD_BENCHMARKS)
   add_subdirectory(tools/bench)
+endif()
+if(TUMBLE_FUZZ)
+  add_executable(fuzz_scene tests/fuzz/fuzz_scene.cpp)
+  target_link_libraries(fuzz_scene PRIVATE tumble tumble_warnings)
+  target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(fuzz_scene PRIVATE
+                             TUMBLE_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
 endif()

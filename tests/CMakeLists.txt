@@ -4,6 +4,7 @@ include(GoogleTest)
 # Every tests/<room>/*.cpp joins one test binary; gtest_discover_tests makes each TEST a CTest
 # test. Test data lives in tests/data/ (copied from ../shared where it comes from there).
 file(GLOB_RECURSE TUMBLE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+list(FILTER TUMBLE_TEST_SOURCES EXCLUDE REGEX "/tests/fuzz/")  # its own binary (tools/fuzz)
 add_executable(tumble_tests ${TUMBLE_TEST_SOURCES})
 target_link_libraries(tumble_tests PRIVATE tumble tumble_warnings GTest::gtest GTest::gtest_main
                                            CHOLMOD::CHOLMOD tumble_bullet nlohmann_json::nlohmann_json

@@ -28,6 +28,9 @@ using Mat3Grid = std::array<std::array<Mat3, 3>, 3>;
 // Cross-product matrix: cross(v) * u = v × u.
 Mat3 cross(const Vec3& v);
 
+// Whether R is a rotation to `tolerance`: finite, |RᵀR - I| (Frobenius) and |det R - 1| within it.
+bool is_rotation(const Mat3& R, double tolerance = 1e-9);
+
 // R(w) by Rodrigues' formula (Sec. 1/5): R = I cos t + w wᵀ B(t) + [w]x A(t).
 Mat3 exp(const Vec3& w);
 

@@ -202,4 +202,9 @@ Mat3Grid exp_hessian_at_identity() {
   return h;
 }
 
+bool is_rotation(const Mat3& R, double tolerance) {
+  return R.allFinite() && (R.transpose() * R - Mat3::Identity()).norm() <= tolerance &&
+         std::abs(R.determinant() - 1.0) <= tolerance;
+}
+
 }  // namespace tumble::so3

@@ -1,5 +1,7 @@
 #include "tumble/sim/simulation.hpp"
 
+#include "tumble/assert.hpp"
+
 #include <cstdio>
 
 #include <Eigen/Geometry>
@@ -61,6 +63,11 @@ Simulation::Simulation(World world)
 }
 
 StepReport Simulation::step() {
+  TUMBLE_ASSERT(!history_.started || history_.bodies.size() == world_.bodies.size(),
+                "BDF2 history has one entry per body");
+  TUMBLE_ASSERT(world_.settings.integrator != Integrator::trapezoidal ||
+                    forces_.size() == world_.bodies.size(),
+                "trapezoidal forces have one entry per body");
   using Clock = std::chrono::steady_clock;
   const auto start_time = Clock::now();
   const Poses start = current_poses(world_);
@@ -254,7 +261,6 @@ void Simulation::set_body_states(const std::vector<BodyState>& states) {
   if (states.size() != world_.bodies.size())
     throw std::invalid_argument("expected the states of " + std::to_string(world_.bodies.size()) +
                                 " bodies, got " + std::to_string(states.size()));
-  constexpr double kRotationTolerance = 1e-9;  // |RᵀR - I| and |det R - 1|
   std::vector<RigidBody> bodies = world_.bodies;
   const std::vector<BodyState> current = body_states();
   for (size_t i = 0; i < bodies.size(); ++i) {
@@ -264,9 +270,7 @@ void Simulation::set_body_states(const std::vector<BodyState>& states) {
     if (!s.position.allFinite() || !s.rotation.allFinite() || !s.velocity.allFinite() ||
         !s.angular_velocity.allFinite())
       throw std::invalid_argument(name + ": the state is not finite");
-    if ((s.rotation.transpose() * s.rotation - Eigen::Matrix3d::Identity()).norm() >
-            kRotationTolerance ||
-        std::abs(s.rotation.determinant() - 1.0) > kRotationTolerance)
+    if (!so3::is_rotation(s.rotation))  // within 1e-9
       throw std::invalid_argument(name + ": the orientation is not a rotation");
     if (body.fixed) {
       if (s.position != current[i].position || s.rotation != current[i].rotation ||
@@ -683,6 +687,7 @@ void Simulation::update_velocities(const StageState& stage, const Poses& end) {
       body.velocity = (end[i].x - stage.poses[i].x) / h;
       body.angular_velocity = so3::log(R * stage.poses[i].rotation().transpose()) / h;
     }
+    TUMBLE_ASSERT(so3::is_rotation(R), "a body's rotation after the step");
     body.position = end[i].x;
     body.R0 = R;
     body.omega.setZero();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "tumble/assert.hpp"
 #include "tumble/so3.hpp"
 #include "tumble/solver/friction_kinks.hpp"
 
@@ -34,6 +35,7 @@ void recenter(BodyPose& pose) {
   if (pose.at_identity()) return;
   pose.R0 = so3::exp(pose.omega) * pose.R0;
   pose.omega.setZero();
+  TUMBLE_ASSERT(so3::is_rotation(pose.R0, 1e-6), "re-centred reference rotation");
 }
 
 // Largest alpha in [0, 1] with |w + alpha d| <= bound (|w| <= bound holds on entry).
@@ -70,6 +72,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
                       NewtonSystem& system, CholmodSolver& solver,
                       ConfigurationTerms* configuration_terms) {
   NewtonResult result;
+  for (const BodyPose& pose : poses)  // a step never carries an invalid state into Newton
+    TUMBLE_ASSERT(pose.x.allFinite() && pose.omega.allFinite() && so3::is_rotation(pose.R0, 1e-6),
+                  "a finite configuration with rotation references enters Newton");
   if (system.blocks() == 0) {
     result.converged = true;
     result.stop = NewtonStop::converged;

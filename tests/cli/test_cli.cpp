@@ -482,6 +482,25 @@ TEST_F(Cli, TrajectoryDescribesTheShapeOriginAndWorldAngularVelocity) {
   EXPECT_GT(number_at(t, 5, "qz"), 0.01);  // it did rotate (about +z)
 }
 
+// The quaternion's sign is canonical (qw >= 0, docs/scenes.md) also past half a turn: a ball
+// spinning about +z at 20 rad/s turns by more than π within 30 steps of 0.01 s, where the
+// quaternion (cos θ/2, sin θ/2 ẑ) would have qw < 0; its canonical form has qz < 0 there.
+TEST_F(Cli, TrajectoryQuaternionKeepsQwNonNegativePastHalfATurn) {
+  const fs::path out = run_ok(scene("free_ball.json"), "out",
+                              {"--steps", "30", "--set", "bodies[0].angular_velocity=[0,0,20]"});
+  const Csv t = read_csv(out / "trajectory.csv");
+  ASSERT_EQ(t.rows.size(), 31u);
+  bool past_half_turn = false;
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const Eigen::Quaterniond q(number_at(t, r, "qw"), number_at(t, r, "qx"), number_at(t, r, "qy"),
+                               number_at(t, r, "qz"));
+    EXPECT_NEAR(q.norm(), 1.0, 1e-12) << "row " << r;
+    EXPECT_GE(q.w(), 0.0) << "row " << r;
+    past_half_turn = past_half_turn || q.z() < -0.1;
+  }
+  EXPECT_TRUE(past_half_turn);
+}
+
 TEST_F(Cli, TwoRunsGiveIdenticalOutputExceptStepSeconds) {
   const fs::path a = run_ok(scene("three_bodies.json"), "a");
   const fs::path b = run_ok(scene("three_bodies.json"), "b");

@@ -8,6 +8,15 @@ foreach(source ${TUMBLE_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE tumble tumble_warnings tumble_scenegen benchmark::benchmark)
 endforeach()
 
+# soak: long runs watched for non-finite states, energy drift and memory growth (issue 16).
+add_executable(soak soak.cpp)
+target_link_libraries(soak PRIVATE tumble tumble_warnings)
+target_compile_definitions(soak PRIVATE TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
+if(TUMBLE_BUILD_TESTS)
+  add_test(NAME soak_quick COMMAND soak --quick)  # a few seconds; the full soak is by hand
+  set_tests_properties(soak_quick PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_NUM_THREADS=1)
+endif()
+
 # compare_engines: Tumble side by side with Bullet's own dynamics (btDiscreteDynamicsWorld,
 # double precision) and, when Debian's libmujoco-dev is installed, MuJoCo (docs/benchmarks.md).
 # BulletDynamics and MuJoCo are linked into this tool only, never into the product.

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/collision/collision_shape.hpp"
 #include "tumble/collision/collision_world.hpp"
 #include "tumble/so3.hpp"
 
@@ -259,6 +260,17 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
       reader.fail(child_path(path, key), "missing (required for a " + type + ")");
     return node[key];
   };
+  // Lengths each within range can still be too unequal for a solid polytope core (a box of
+  // 10 x 1e-6 x 1e-6 m: its hull's volume is below kDegenerateVolumeRatio L³), which the collision
+  // geometry would refuse with its own message; found by tools/fuzz.
+  auto solid = [&](ShapeMass shape, const std::string& lengths_path) {
+    try {
+      (void)make_convex_collision_shape(shape.shape);
+    } catch (const std::exception& e) {
+      reader.fail(lengths_path, std::string("expected lengths that span a solid: ") + e.what());
+    }
+    return shape;
+  };
   if (type == "sphere") {
     reader.check_keys(node, path, {"type", "radius"});
     const double r = reader.length(required("radius"), child_path(path, "radius"));
@@ -267,7 +279,7 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   if (type == "box") {
     reader.check_keys(node, path, {"type", "size"});
     const Eigen::Vector3d size = reader.lengths(required("size"), child_path(path, "size"));
-    return {BoxShape{size}, box_mass_properties(size, 1.0)};
+    return solid({BoxShape{size}, box_mass_properties(size, 1.0)}, child_path(path, "size"));
   }
   if (type == "capsule") {
     reader.check_keys(node, path, {"type", "radius", "length"});
@@ -279,7 +291,7 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
     reader.check_keys(node, path, {"type", "radius", "height"});
     const double r = reader.length(required("radius"), child_path(path, "radius"));
     const double h = reader.length(required("height"), child_path(path, "height"));
-    return {CylinderShape{r, h}, cylinder_mass_properties(r, h, 1.0)};
+    return solid({CylinderShape{r, h}, cylinder_mass_properties(r, h, 1.0)}, path);
   }
   if (type == "convex_hull") {
     reader.check_keys(node, path, {"type", "points"});

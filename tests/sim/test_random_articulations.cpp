@@ -88,7 +88,7 @@ TEST_P(RandomArticulation, EveryStepConvergesWithinTheJointTolerance) {
   // BDF2 is G-stable, not energy-decreasing: what never grows is a norm of two consecutive
   // states, so the energy itself may exceed E0 by the method's O(h²) error (measured up to
   // 1.1e-4 of the scale at h = 1/60, 6e-5 at h = 0.01; never above E0 for the pendulums at
-  // h = 1e-3, test_trapezoidal.cpp).
+  // h = 1e-3, test_integrator.cpp).
   if (std::string(c.integrator) == "bdf2" && !c.motors) {
     EXPECT_LE(worst_gain, 1e-3);
   }

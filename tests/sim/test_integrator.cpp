@@ -1,7 +1,7 @@
-// The trapezoidal integrator (sim/integrator.hpp, docs/integrators.md) and the energy behaviour
-// of both integrators: the torque-free body on its intermediate axis against 30-digit reference
-// data, order of accuracy, MuJoCo's free-body case, long undamped spring runs, and passive
-// contact and joint scenes.
+// The integrators (sim/integrator.hpp, docs/integrators.md): implicit Euler, the trapezoidal rule
+// and BDF2 on SO(3). The torque-free body on its intermediate axis against 30-digit reference
+// data, orders of accuracy, MuJoCo's free-body case, long undamped spring and pendulum runs,
+// passive contact and joint scenes, BDF2 on inclines, at stops and on the shipped stacks.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -677,6 +677,41 @@ TEST(Bdf2, StopsDoNotBounce) {
                 wall.world().bodies[1].position.x());
     EXPECT_GT(slowest, -0.5);  // 1 % of the impact speed
     EXPECT_LT(wall.world().bodies[1].position.x(), 1.0 - 0.005 - 0.01);
+  }
+}
+
+// The contact and chain scenes that hold under implicit Euler hold under BDF2 (issue 12): the
+// 1000:1 stack and the box on the ground keep every body within 1 mm of its start, the 50-link
+// chain converges at every step at h = 1/60 (no explicit half to lack a solution), every step
+// converged with every gap positive. (Tower and pyramid: measured through the CLI, not run here
+// for time: 600 and 300 steps, 0 not converged, min gaps 9.7e-7 and 1.3e-6 m.)
+TEST(Bdf2, ShippedStacksAndChainHold) {
+  for (const char* name :
+       {"mass_ratio_stack.json", "box_on_ground.json", "hanging_chain_50.json"}) {
+    SceneOverrides overrides;
+    overrides.assignments = {"integrator=bdf2"};
+    const bool chain = std::string(name) == "hanging_chain_50.json";
+    if (chain) overrides.time_step = 1.0 / 60.0;
+    Simulation sim(load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides).world);
+    std::vector<Eigen::Vector3d> start;
+    for (const RigidBody& body : sim.world().bodies) start.push_back(body.position);
+    int nonconverged = 0;
+    double min_gap = 1e300;
+    const long steps = chain ? 120 : 300;
+    for (long n = 0; n < steps; ++n) {
+      nonconverged += sim.step().newton.converged ? 0 : 1;
+      min_gap = std::min(min_gap, sim.energies().min_gap);
+    }
+    double moved = 0.0;
+    for (size_t i = 0; i < start.size(); ++i)
+      moved = std::max(moved, (sim.world().bodies[i].position - start[i]).norm());
+    std::printf("bdf2 %s: %d of %ld steps not converged, min gap %.3g m, largest move %.3g m\n",
+                name, nonconverged, steps, min_gap, moved);
+    EXPECT_EQ(nonconverged, 0) << name;
+    EXPECT_GT(min_gap, 0.0) << name;
+    if (!chain) {
+      EXPECT_LT(moved, 1e-3) << name;
+    }
   }
 }
 

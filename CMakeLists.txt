@@ -17,6 +17,9 @@ option(TUMBLE_SANITIZE "Build everything with AddressSanitizer and UBSan (tools/
 option(TUMBLE_ASSERTIONS "TUMBLE_ASSERT invariant checks (include/tumble/assert.hpp); default: on with the tests" ${TUMBLE_BUILD_TESTS})
 option(TUMBLE_FUZZ "Build the scene-reader fuzz target with libFuzzer, ASan and UBSan (clang; tools/fuzz)" OFF)
 if(TUMBLE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TUMBLE_FUZZ needs clang (libFuzzer): CXX=clang++-14 (tools/fuzz)")
+  endif()
   # Every target instrumented for coverage; only fuzz_scene links libFuzzer's main.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                       -fno-omit-frame-pointer)
@@ -70,7 +73,8 @@ target_link_libraries(tumble
           tumble_bullet)
 target_compile_definitions(tumble PUBLIC TUMBLE_VERSION="${PROJECT_VERSION}")
 if(TUMBLE_ASSERTIONS)
-  target_compile_definitions(tumble PUBLIC TUMBLE_ASSERTIONS)
+  # This build's code and tests only: an installed package's consumers decide for themselves.
+  target_compile_definitions(tumble PUBLIC $<BUILD_INTERFACE:TUMBLE_ASSERTIONS>)
 endif()
 
 file(GLOB TUMBLE_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)

@@ -1,5 +1,7 @@
 #include "tumble/collision/contact_feature.hpp"
 
+#include "tumble/assert.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -14,6 +16,7 @@ Feature polytope_feature(const ConvexPolytope& p, const Placement& placement,
     for (const Eigen::Vector3d& v : p.vertices) out.vertices.push_back({placement.to_world(v)});
     return out;
   }
+  TUMBLE_ASSERT(local.allFinite(), "a finite support direction");
   const int top = support_vertex(p, local);
   int best = -1;
   double best_dot = -2.0;

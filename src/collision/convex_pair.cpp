@@ -160,7 +160,13 @@ Separation convex_separation(const ConvexCollisionShape& a, const Placement& pa,
     s = separating_axis(a.polytope, pa, b.polytope, pb);
     if (s.distance > 0.0) {
       const FeatureClosest c = closest_polytopes(a.polytope, pa, b.polytope, pb, tol);
-      s = {c.distance, (c.pa - c.pb) / c.distance, c.pa, c.pb, c.b_active};
+      // Touching (the closest pair at distance 0, two boxes side by side): no direction from the
+      // pair, the separating axis's normal stands (dividing by 0 gave a NaN normal, and an
+      // index of -1 in the features; found by tools/fuzz).
+      if (c.distance > 0.0)
+        s = {c.distance, (c.pa - c.pb) / c.distance, c.pa, c.pb, c.b_active};
+      else
+        s.distance = c.distance;
     }
     s.distance -= radius;
     return s;

@@ -79,6 +79,9 @@ StepReport Simulation::step() {
   if (bdf2 && !history_.started) {
     // BDF2's starter (sim/integrator.hpp, bdf2_starting_history): a trial step on the history
     // of constant velocities gives the accelerations that the history's velocities need.
+    // The starting stop forces without a friction lag: what is left of one from before (a set
+    // state, an undone step) is not part of the saved state, and a loaded one must step alike.
+    world_.terms.friction.clear();
     const std::vector<Vector6d> start_forces = stop_forces(start);
     history_ = bdf2_starting_history(world_, {});
     stage = stage_start();
@@ -106,9 +109,22 @@ StepReport Simulation::step() {
         bdf2_impulses(world_, start, poses, stop_forces(poses), history_);
     report.bdf2_restarts = static_cast<int>(std::count(impulses.begin(), impulses.end(), true));
     if (report.bdf2_restarts > 0 && !euler_step) {  // solved again by implicit Euler
+      const Poses bdf2_poses = poses;
+      const StageState bdf2_stage = stage;
+      const EnergyTerms bdf2_terms = world_.terms;
       stage = implicit_euler_stage(world_);
       poses = start;
       solve_stage(poses, stage, report);
+      if (!report.newton.converged) {
+        // Keep the converged BDF2 step rather than fail the run (its stop may rebound once);
+        // the next step is implicit Euler's anyway.
+        poses = bdf2_poses;
+        stage = bdf2_stage;
+        world_.terms = bdf2_terms;
+        report.newton.converged = true;
+        report.newton.stop = NewtonStop::converged;
+        report.failure = StepFailure::none;
+      }
     }
   }
   if (!stage.exact) {  // trapezoidal: see explicit_half_step
@@ -126,7 +142,8 @@ StepReport Simulation::step() {
   update_velocities(stage, poses);
   if (bdf2) {
     if (stage.rotation_start.empty()) bdf2_history_after_implicit_euler(world_, stage, history_);
-    history_.euler_next = report.bdf2_restarts > 0;
+    // After an impulse, and after a step that did not converge (its impulse test did not run).
+    history_.euler_next = report.bdf2_restarts > 0 || !report.newton.converged;
     const std::vector<Vector6d> forces = stop_forces(current_poses(world_));
     for (size_t i = 0; i < forces.size(); ++i) history_.bodies[i].stop_force = forces[i];
   }
@@ -303,7 +320,7 @@ void Simulation::set_body_states(const std::vector<BodyState>& states) {
 namespace {
 
 // The state's bytes: a tag and format version, then counts and doubles in a fixed order.
-constexpr char kStateTag[8] = {'T', 'M', 'B', 'S', 'T', 'A', 'T', '1'};
+constexpr char kStateTag[8] = {'T', 'M', 'B', 'S', 'T', 'A', 'T', '2'};  // 2: BDF2 impulses
 
 class StateWriter {
  public:
@@ -384,8 +401,8 @@ std::string Simulation::save_state() const {
   w.count(forces_.size());
   for (const Vector6d& f : forces_) w.numbers(f);
   w.count(history_.started ? history_.bodies.size() : 0);
-  if (history_.started) w.number(history_.euler_next ? 1.0 : 0.0);
-  if (history_.started)
+  if (history_.started) {
+    w.number(history_.euler_next ? 1.0 : 0.0);
     for (const Bdf2History::Body& past : history_.bodies) {
       w.numbers(past.position);
       w.numbers(past.velocity);
@@ -394,6 +411,7 @@ std::string Simulation::save_state() const {
       w.numbers(past.current_rotation_rate);
       w.numbers(past.stop_force);
     }
+  }
   return std::move(w.bytes);
 }
 
@@ -417,6 +435,11 @@ void Simulation::load_state(const std::string& bytes) {
     r.numbers(body.omega);
     r.numbers(body.velocity);
     r.numbers(body.angular_velocity);
+    // Bad bytes are bad input, not a broken invariant: refused here, before Newton asserts.
+    if (!body.position.allFinite() || !body.omega.allFinite() || !body.velocity.allFinite() ||
+        !body.angular_velocity.allFinite() || !so3::is_rotation(body.R0, 1e-6))
+      throw std::invalid_argument("the state of body \"" + body.name +
+                                  "\" is not finite or its rotation is not a rotation");
   }
   r.expect_count(t.joints.size(), "joints");
   for (JointConstraintTerm& joint : t.joints) r.numbers(joint.multipliers);

@@ -186,6 +186,23 @@ TEST(CapsuleContacts, ParallelCapsulesGiveTwoContacts) {
   expect_consistent(poses, contacts);
 }
 
+// Two boxes side by side at exactly zero gap (found by tools/fuzz in a mutated pyramid): the
+// closest pair has no direction, so the separating axis's normal must stand; it was (pa - pb)/0,
+// a NaN normal and a face index of -1 in the contact features (undefined behaviour).
+TEST(BoxContacts, BoxesTouchingAtZeroGapGiveAFiniteNormal) {
+  const Eigen::Vector3d size(0.2, 0.2, 0.2);
+  const CollisionWorld world({body_with(BoxShape{size}), body_with(BoxShape{size})}, std::nullopt);
+  const Poses poses{pose_at(Eigen::Vector3d(-0.725, 0, 0.50006)),
+                    pose_at(Eigen::Vector3d(-0.525, 0, 0.50006))};
+  const auto contacts = world.contacts(poses, kActivation);
+  ASSERT_FALSE(contacts.empty());
+  for (const Contact& c : contacts) {
+    EXPECT_TRUE(c.normal.allFinite());
+    EXPECT_NEAR(std::abs(c.normal.x()), 1.0, 1e-12);
+    EXPECT_NEAR(c.gap, 0.0, 1e-12);
+  }
+}
+
 TEST(CylinderContacts, CylinderStandingOnABox) {
   const double r = 0.05, h = 0.2;
   const CollisionWorld world(

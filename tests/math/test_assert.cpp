@@ -18,12 +18,16 @@ TEST(Assert, IsLiveInTestBuilds) {
 }
 
 TEST(AssertDeathTest, AFailedCheckAbortsWithConditionAndMessage) {
+  if (!kAssertionsEnabled) GTEST_SKIP() << "built with -DTUMBLE_ASSERTIONS=OFF";
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
   const int bodies = 3, entries = 2;
   EXPECT_DEATH(TUMBLE_ASSERT(bodies == entries, "one entry per body"),
                "TUMBLE_ASSERT\\(bodies == entries\\) failed: one entry per body");
 }
 
 TEST(AssertDeathTest, NewtonRefusesAReferenceThatIsNotARotation) {
+  if (!kAssertionsEnabled) GTEST_SKIP() << "built with -DTUMBLE_ASSERTIONS=OFF";
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
   EnergyTerms terms;
   Poses poses(1);
   poses[0].R0 = 1.01 * Eigen::Matrix3d::Identity();  // what no code path may produce

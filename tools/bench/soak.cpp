@@ -21,6 +21,12 @@
 
 namespace {
 
+// The trapezoidal rule's energy error is O(h²) without drift: 8e-8 of E0 at h = 1e-3 over 10⁴
+// steps; a drift would cross this well within 10⁶.
+constexpr double kEnergyErrorBound = 1e-5;
+// Allowed growth of the resident set after the first tenth (allocator noise measured at 0.3 MB).
+constexpr long kRssGrowthKb = 8 * 1024;
+
 // kB of the named /proc/self/status field (VmRSS, VmHWM), or -1.
 long status_kb(const char* field) {
   std::ifstream status("/proc/self/status");
@@ -49,7 +55,7 @@ int soak(const std::string& path, long steps, bool conservative) {
   const double l0 = sim.energies().angular_momentum.norm();
   const double scale = std::max(std::abs(e0), 1e-12);
   double worst_e = 0.0, worst_l = 0.0, lowest = e0, highest = e0, min_gap = 1e300;
-  long nonconverged = 0;
+  long nonconverged = 0, first_rss = 0;
   std::printf("%s: %ld steps\n", path.c_str(), steps);
   std::printf("%10s %14s %14s %10s %10s %10s\n", "step", conservative ? "max|dE|/E0" : "E min",
               conservative ? "max|d|L||/|L0|" : "E max", "not conv.", "VmRSS kB", "VmHWM kB");
@@ -66,13 +72,29 @@ int soak(const std::string& path, long steps, bool conservative) {
     lowest = std::min(lowest, e.total());
     highest = std::max(highest, e.total());
     min_gap = std::min(min_gap, e.min_gap);
-    if (n % (steps / 10) == 0)
+    if (n == std::max(steps / 10, 1L)) first_rss = status_kb("VmRSS");
+    if (n % std::max(steps / 10, 1L) == 0)
       std::printf("%10ld %14.3e %14.3e %10ld %10ld %10ld\n", n, conservative ? worst_e : lowest,
                   conservative ? worst_l : highest, nonconverged, status_kb("VmRSS"),
                   status_kb("VmHWM"));
   }
   if (!conservative) std::printf("smallest gap %.3g m\n", min_gap);
-  return 0;
+  // What must hold (exit 1 otherwise): the symmetric rule's energy error bounded, implicit
+  // Euler's energy never above its start, every step converged, every gap positive, and no
+  // memory growth beyond allocator noise between the first tenth and the end.
+  int failures = 0;
+  auto check = [&](bool ok, const char* what) {
+    if (!ok) {
+      std::printf("FAILED: %s\n", what);
+      ++failures;
+    }
+  };
+  if (conservative) check(worst_e < kEnergyErrorBound, "energy error within its bound");
+  if (!conservative) check(highest <= e0 + 1e-9 * scale, "energy never above its start");
+  check(nonconverged == 0, "every step converged");
+  check(conservative || min_gap > 0.0, "every gap positive");
+  check(status_kb("VmRSS") <= first_rss + kRssGrowthKb, "resident set flat");
+  return failures == 0 ? 0 : 1;
 }
 
 }  // namespace

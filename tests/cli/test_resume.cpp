@@ -158,15 +158,21 @@ TEST_F(Resume, InterruptedRunResumesWithoutItsExtraRow) {
   ASSERT_EQ(cli(args).exit_code, 0);
   args = {"run", scene.string(), "-o", dir.string(), "--checkpoint-every", "1000"};
   args.insert(args.end(), extra.begin(), extra.end());
-  Process process = spawn_cli(args, root_, capture_, "sigint");
-  wait_for_rows(process, dir, 2500);
-  kill(process.pid, SIGINT);
-  Result r = wait_cli(process);
-  ASSERT_EQ(r.exit_code, 130) << r.err;
-  // The run stopped off the output.every schedule (else this test shows nothing): its last
-  // trajectory row is not at a multiple of 9.
-  const Csv stopped = read_csv(dir / "trajectory.csv");
-  EXPECT_NE(std::stol(stopped.rows.back()[0]) % 9, 0) << "stopped on the schedule; rerun";
+  // The run must stop off the output.every schedule (else this test shows nothing): its last
+  // trajectory row not at a multiple of 9. A signal lands on the schedule once in 9 tries, so
+  // the interruption is tried again then (it failed CI runs at that rate when it was not).
+  Result r;
+  long stopped_at = 0;
+  for (int attempt = 0; attempt < 6 && stopped_at % 9 == 0; ++attempt) {
+    fs::remove_all(dir);
+    Process process = spawn_cli(args, root_, capture_, "sigint" + std::to_string(attempt));
+    wait_for_rows(process, dir, 2500);
+    kill(process.pid, SIGINT);
+    r = wait_cli(process);
+    ASSERT_EQ(r.exit_code, 130) << r.err;
+    stopped_at = std::stol(read_csv(dir / "trajectory.csv").rows.back()[0]);
+  }
+  ASSERT_NE(stopped_at % 9, 0) << "stopped on the schedule six times";
   r = cli({"resume", dir.string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same_run(whole, dir, "SIGINT");

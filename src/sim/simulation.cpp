@@ -76,7 +76,43 @@ StepReport Simulation::step() {
   StageState stage;
   Poses poses = start;  // Newton starts from the current, collision-free configuration
   const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
-  if (bdf2 && !history_.started) {
+  if (bdf2) {
+    solve_bdf2_step(start, poses, stage, report);
+  } else {
+    stage = stage_start();
+    solve_stage(poses, stage, report);
+  }
+  if (!stage.exact) {  // trapezoidal: see explicit_half_step
+    report.newton.converged = false;
+    if (report.failure == StepFailure::none) report.failure = StepFailure::explicit_half_step;
+  }
+  // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
+  // by construction (the line search rejects an infinite energy); should one still not be, the
+  // step ends where it began, as not converged.
+  if (!valid_state(poses)) {
+    poses = start;
+    report.newton.converged = false;
+    report.failure = StepFailure::invalid_state;
+  }
+  update_velocities(stage, poses);
+  if (bdf2) end_bdf2_step(stage, report);
+  report.collision_seconds = contacts_->collision_seconds();
+
+  for (const ForceTerm& force : world_.terms.forces)
+    world_.torque_work += force.torque_work(start, poses);
+  ++world_.step;
+  world_.time =
+      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
+  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+  return report;
+}
+
+// A BDF2 step (sim/integrator.hpp): the starter when the history is new, implicit Euler after an
+// impulse, else the BDF2 stage; a step in which a body took an impulse is solved again by
+// implicit Euler from `start`.
+void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage,
+                                 StepReport& report) {
+  if (!history_.started) {
     // BDF2's starter (sim/integrator.hpp, bdf2_starting_history): a trial step on the history
     // of constant velocities gives the accelerations that the history's velocities need.
     // The starting stop forces without a friction lag: what is left of one from before (a set
@@ -96,15 +132,15 @@ StepReport Simulation::step() {
   }
   // BDF2 after an impulse (sim/integrator.hpp, bdf2_impulses): implicit Euler, whose velocity
   // (x_{t+1} - x_t)/h never reverses at a stop, until the history holds two states after it.
-  const bool euler_step = bdf2 && history_.euler_next;
+  const bool euler_step = history_.euler_next;
   if (euler_step) {
     stage = implicit_euler_stage(world_);
     solve_stage(poses, stage, report);
-  } else if (!bdf2 || report.newton.converged || report.solves == 0) {
+  } else if (report.newton.converged || report.solves == 0) {
     stage = stage_start();
     solve_stage(poses, stage, report);
   }
-  if (bdf2 && report.newton.converged) {
+  if (report.newton.converged) {
     const std::vector<bool> impulses =
         bdf2_impulses(world_, start, poses, stop_forces(poses), history_);
     report.bdf2_restarts = static_cast<int>(std::count(impulses.begin(), impulses.end(), true));
@@ -127,43 +163,24 @@ StepReport Simulation::step() {
       }
     }
   }
-  if (!stage.exact) {  // trapezoidal: see explicit_half_step
-    report.newton.converged = false;
-    if (report.failure == StepFailure::none) report.failure = StepFailure::explicit_half_step;
-  }
-  // Never carry an invalid state: every accepted Newton iterate is finite and intersection-free
-  // by construction (the line search rejects an infinite energy); should one still not be, the
-  // step ends where it began, as not converged.
-  if (!valid_state(poses)) {
-    poses = start;
-    report.newton.converged = false;
-    report.failure = StepFailure::invalid_state;
-  }
-  update_velocities(stage, poses);
-  if (bdf2) {
-    if (stage.rotation_start.empty()) bdf2_history_after_implicit_euler(world_, stage, history_);
-    // After an impulse, and after a step that did not converge (its impulse test did not run).
-    history_.euler_next = report.bdf2_restarts > 0 || !report.newton.converged;
-    const std::vector<Vector6d> forces = stop_forces(current_poses(world_));
-    for (size_t i = 0; i < forces.size(); ++i) history_.bodies[i].stop_force = forces[i];
-  }
-  if (bdf2 && report.failure == StepFailure::invalid_state) {
-    // Like implicit Euler's, the velocities of an undone step are zero; BDF2 starts again.
+}
+
+// The history after a BDF2 step: implicit Euler's states when that solved it, whether the next
+// step must be implicit Euler's too, the stop forces at the new state; an undone step starts the
+// method again with zero velocities, as implicit Euler's.
+void Simulation::end_bdf2_step(const StageState& stage, const StepReport& report) {
+  if (stage.rotation_start.empty()) bdf2_history_after_implicit_euler(world_, stage, history_);
+  // After an impulse, and after a step that did not converge (its impulse test did not run).
+  history_.euler_next = report.bdf2_restarts > 0 || !report.newton.converged;
+  const std::vector<Vector6d> forces = stop_forces(current_poses(world_));
+  for (size_t i = 0; i < forces.size(); ++i) history_.bodies[i].stop_force = forces[i];
+  if (report.failure == StepFailure::invalid_state) {
     for (RigidBody& body : world_.bodies) {
       body.velocity.setZero();
       body.angular_velocity.setZero();
     }
     history_.started = false;
   }
-  report.collision_seconds = contacts_->collision_seconds();
-
-  for (const ForceTerm& force : world_.terms.forces)
-    world_.torque_work += force.torque_work(start, poses);
-  ++world_.step;
-  world_.time =
-      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
-  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
-  return report;
 }
 
 // The stage's solve: predict, lag friction, then the augmented-Lagrangian rounds of Newton solves.

@@ -152,6 +152,8 @@ class Simulation {
     bool newton_step = false;  // the last update was the Newton step
   };
   void update_velocities(const StageState& stage, const Poses& end);
+  void solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage, StepReport& report);
+  void end_bdf2_step(const StageState& stage, const StepReport& report);
   // The force (f, T) of the one-sided terms on every body at `poses`: contact (barrier and the
   // lagged friction) and joint limits (BDF2's impulse test, sim/integrator.hpp).
   std::vector<Vector6d> stop_forces(const Poses& poses) const;

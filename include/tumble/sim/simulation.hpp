@@ -41,8 +41,9 @@ struct StepReport {
   // Newton solves whose friction lag was still changing after contact.max_solves solves (the
   // step goes on with the last lag; docs/contact.md, "Friction").
   int friction_lag_capped = 0;
-  // BDF2: bodies whose velocity jumped in the step (an impact, a limit that engaged): the step was
-  // solved again by implicit Euler and their history restarts (sim/integrator.hpp).
+  // BDF2: bodies that took an impulse in the step (an impact, a limit that engaged): a BDF2 step
+  // is then solved again by implicit Euler, and the next step is implicit Euler's too
+  // (sim/integrator.hpp, bdf2_impulses). Solves and iterations above add up over every attempt.
   int bdf2_restarts = 0;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact

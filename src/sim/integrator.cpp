@@ -234,8 +234,7 @@ void bdf2_update(World& world, const StageState& stage, const Poses& end, Bdf2Hi
     const Eigen::Matrix3d R_t =
         body.omega.isZero(0.0) ? body.R0 : Eigen::Matrix3d(so3::exp(body.omega) * body.R0);
     if (body.fixed) {
-      past = {body.position,           Eigen::Vector3d::Zero(), R_t,
-              Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Vector6d::Zero()};
+      past = {body.position, Eigen::Vector3d::Zero(), R_t};  // at rest, no stop force
       continue;
     }
     const Eigen::Matrix3d R = end[i].rotation();
@@ -255,8 +254,7 @@ void bdf2_history_after_implicit_euler(const World& world, const StageState& sta
     Bdf2History::Body& past = history.bodies[i];
     const Eigen::Matrix3d R_t = start.poses[i].rotation();
     if (body.fixed) {
-      past = {body.position,           Eigen::Vector3d::Zero(), R_t,
-              Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Vector6d::Zero()};
+      past = {body.position, Eigen::Vector3d::Zero(), R_t};  // at rest, no stop force
       continue;
     }
     past = {start.poses[i].x,
@@ -269,20 +267,21 @@ void bdf2_history_after_implicit_euler(const World& world, const StageState& sta
   history.started = true;
 }
 
+void add_negative_gradient(const TermDerivatives& d, std::vector<Vector6d>& forces) {
+  for (int side = 0; side < 2; ++side) {
+    const int body = d.bodies[static_cast<size_t>(side)];
+    if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
+  }
+}
+
 std::vector<Vector6d> smooth_forces(const EnergyTerms& terms, const Poses& poses) {
   std::vector<Vector6d> forces(poses.size(), Vector6d::Zero());
-  auto add_negative_gradient = [&](const TermDerivatives& d) {
-    for (int side = 0; side < 2; ++side) {
-      const int body = d.bodies[static_cast<size_t>(side)];
-      if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
-    }
-  };
   for (const GravityTerm& term : terms.gravity)
-    add_negative_gradient(term.derivatives(poses, HessianKind::exact));
+    add_negative_gradient(term.derivatives(poses, HessianKind::exact), forces);
   for (const SpringTerm& term : terms.springs)
-    add_negative_gradient(term.derivatives(poses, HessianKind::exact));
+    add_negative_gradient(term.derivatives(poses, HessianKind::exact), forces);
   for (const JointSpringTerm& term : terms.joint_springs)
-    add_negative_gradient(term.derivatives(poses, HessianKind::exact));
+    add_negative_gradient(term.derivatives(poses, HessianKind::exact), forces);
   // A constant torque has no potential; its per-step work potential's gradient is the torque
   // only at the stage start, so the force is taken directly: F at p = x + R r, and T.
   for (const ForceTerm& term : terms.forces) {
@@ -300,11 +299,7 @@ std::vector<Vector6d> joint_constraint_forces(const EnergyTerms& terms, const Po
     // Without the penalty the term's energy is λ·c(q): its gradient is ∇c(q)ᵀ λ.
     term.linear_stiffness = 0.0;
     term.angular_stiffness = 0.0;
-    const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
-    for (int side = 0; side < 2; ++side) {
-      const int body = d.bodies[static_cast<size_t>(side)];
-      if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
-    }
+    add_negative_gradient(term.derivatives(poses, HessianKind::exact), forces);
   }
   return forces;
 }

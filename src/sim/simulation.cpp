@@ -784,11 +784,7 @@ std::vector<Vector6d> Simulation::stop_forces(const Poses& poses) const {
     add(contact.body_b, contact.point, -contact.force);
   }
   for (const JointLimitTerm& limit : world_.terms.joint_limits) {
-    const TermDerivatives d = limit.derivatives(poses, HessianKind::exact);
-    for (int side = 0; side < 2; ++side) {
-      const int body = d.bodies[static_cast<size_t>(side)];
-      if (body != kWorld) forces[static_cast<size_t>(body)] -= d.gradient.segment<6>(6 * side);
-    }
+    add_negative_gradient(limit.derivatives(poses, HessianKind::exact), forces);
   }
   return forces;
 }

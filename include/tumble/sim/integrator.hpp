@@ -166,6 +166,10 @@ HalfStepVelocity explicit_half_step_angular_velocity(const Eigen::Matrix3d& rota
                                                      const Eigen::Matrix3d& second_moment,
                                                      const Eigen::Vector3d& torque, double tau);
 
+// forces[b] -= the term's gradient block of each dynamic body b it acts on: the generalized force
+// (f, T) of a potential term.
+void add_negative_gradient(const TermDerivatives& d, std::vector<Vector6d>& forces);
+
 // The generalized force (f, T) on every body at `poses` from the smooth potentials: gravity,
 // constant forces and torques (T exactly the applied torque), springs with their dampers and
 // joint drives. These are the forces the trapezoidal rule averages over the step. Left out:

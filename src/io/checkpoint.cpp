@@ -63,6 +63,7 @@ void write_checkpoint(const fs::path& file, const Checkpoint& c) {
                  {"line_search_steps", c.totals.line_search_steps},
                  {"nonconverged_steps", c.totals.nonconverged_steps},
                  {"friction_lag_capped_steps", c.totals.friction_lag_capped_steps},
+                 {"split_steps", c.totals.split_steps},
                  {"wall_seconds", c.totals.wall_seconds},
                  {"failures", json::array()}};
   for (const FailedStep& f : c.totals.failures)
@@ -122,6 +123,7 @@ Checkpoint read_checkpoint(const fs::path& file) {
     c.totals.line_search_steps = totals.at("line_search_steps").get<long>();
     c.totals.nonconverged_steps = totals.at("nonconverged_steps").get<long>();
     c.totals.friction_lag_capped_steps = totals.at("friction_lag_capped_steps").get<long>();
+    c.totals.split_steps = totals.at("split_steps").get<long>();
     c.totals.wall_seconds = totals.at("wall_seconds").get<double>();
     for (const json& f : totals.at("failures"))
       c.totals.failures.push_back({f.at("step").get<long>(), f.at("time").get<double>(),

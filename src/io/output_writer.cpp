@@ -191,6 +191,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"line_search_steps", totals.line_search_steps},
                        {"nonconverged_steps", totals.nonconverged_steps},
                        {"friction_lag_capped_steps", totals.friction_lag_capped_steps},
+                       {"split_steps", totals.split_steps},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds}};
   nlohmann::json failures = nlohmann::json::array();

@@ -818,7 +818,7 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   json& solver = with_default(root, "solver", json::object());
   reader.check_keys(solver, "solver",
                     {"parametrization", "tolerance", "max_iterations", "length_scale",
-                     "rotation_bound", "on_failure"});
+                     "rotation_bound", "on_failure", "max_step_splits"});
   NewtonSettings& newton = settings.newton;
   newton.parametrization =
       reader.choice(with_default(solver, "parametrization", "recentered"), "solver.parametrization",
@@ -834,6 +834,9 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
                       "solver.rotation_bound", "rad");
   if (newton.rotation_bound >= std::numbers::pi)
     reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
+  settings.max_step_splits = static_cast<int>(
+      reader.integer(with_default(solver, "max_step_splits", IntegrationSettings{}.max_step_splits),
+                     "solver.max_step_splits", 0, kMaxStepSplits));
   settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"),
                                       "solver.on_failure", {"stop", "continue"}) == "stop"
                             ? FailurePolicy::stop

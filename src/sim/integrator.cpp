@@ -19,9 +19,9 @@ StageState current_state(const World& world) {
   return state;
 }
 
-StageState implicit_euler_stage(const World& world) {
+StageState implicit_euler_stage(const World& world, double tau) {
   StageState stage = current_state(world);
-  stage.tau = world.settings.time_step;
+  stage.tau = tau;
   return stage;
 }
 

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -36,6 +37,48 @@ constexpr int kMaxJointIterations = 20;
 constexpr double kMultiplierStepFloor = 1e-2;
 // ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
 constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
+
+// The work of a Newton solve added to a total (counts, convergence history, timings).
+void add_work(const NewtonResult& part, NewtonResult& total) {
+  total.invalid = total.invalid || part.invalid;
+  total.iterations += part.iterations;
+  total.projected_iterations += part.projected_iterations;
+  total.line_search_steps += part.line_search_steps;
+  total.recenterings += part.recenterings;
+  total.step_bound_cuts += part.step_bound_cuts;
+  total.prox_iterations += part.prox_iterations;
+  total.prox_fallbacks += part.prox_fallbacks;
+  total.step_sizes.insert(total.step_sizes.end(), part.step_sizes.begin(), part.step_sizes.end());
+  total.timings.assembly += part.timings.assembly;
+  total.timings.factorization += part.timings.factorization;
+  total.timings.solve += part.timings.solve;
+  total.timings.line_search += part.timings.line_search;
+}
+
+// How a solve ended, as the total's.
+void set_outcome(const NewtonResult& part, NewtonResult& total) {
+  total.converged = part.converged;
+  total.stop = part.stop;
+  total.gradient_norm = part.gradient_norm;
+}
+
+// The work of a step's attempt (or part of a split step) added to the step's report.
+void add_work(const StepReport& part, StepReport& total) {
+  add_work(part.newton, total.newton);
+  total.solves += part.solves;
+  total.joint_iterations += part.joint_iterations;
+  total.multiplier_iterations += part.multiplier_iterations;
+  total.multiplier_fallbacks += part.multiplier_fallbacks;
+  total.friction_lag_capped += part.friction_lag_capped;
+  total.bdf2_restarts += part.bdf2_restarts;
+  total.step_splits += part.step_splits;
+}
+
+void set_outcome(const StepReport& part, StepReport& total) {
+  set_outcome(part.newton, total.newton);
+  total.failure = part.failure;
+  total.joint_error = part.joint_error;
+}
 }  // namespace
 
 Simulation::Simulation(World world)
@@ -51,7 +94,7 @@ Simulation::Simulation(World world)
   couple_joints(couplings);
   system_.build(dof_block_, couplings);
   contacts_ = std::make_unique<ContactStage>(world_, collision_, dof_block_, couplings);
-  set_joint_stiffness();
+  set_joint_stiffness(world_.settings.stage_step());
   // The trapezoidal rule starts from the forces of the initial state. The dampers are referenced
   // to the state one stage back along the initial velocities, so that f_0 holds the damping force
   // -c l̇_0 of a body that starts moving (without it the rule is first order for damped systems).
@@ -73,13 +116,74 @@ StepReport Simulation::step() {
   const Poses start = current_poses(world_);
   StepReport report;
   contacts_->reset_collision_seconds();
+  if (world_.settings.integrator == Integrator::implicit_euler)
+    advance_implicit_euler(world_.settings.time_step, world_.settings.max_step_splits, report);
+  else
+    take_step(world_.settings.time_step, report);
+  report.collision_seconds = contacts_->collision_seconds();
+
+  const Poses end = current_poses(world_);
+  for (const ForceTerm& force : world_.terms.forces)
+    world_.torque_work += force.torque_work(start, end);
+  ++world_.step;
+  world_.time =
+      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
+  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+  return report;
+}
+
+// Implicit Euler over h; should it not converge, the state is taken back and h is split into two
+// steps of h/2, each split again while it does not converge, at most `splits` times (Drake's
+// implicit integrators shrink the step when Newton fails alike). Smaller steps converge more
+// easily: the inertia m/h² grows against the forces, so an impact asks smaller turns of Newton
+// (docs/contact.md, "Split steps"). The report adds up every attempt.
+void Simulation::advance_implicit_euler(double h, int splits, StepReport& report) {
+  struct Restore {  // what a step changes besides what its stages rebuild
+    std::vector<RigidBody> bodies;
+    EnergyTerms terms;
+    std::vector<JointConstraintTerm> solved_joints;
+    std::vector<JointLimitTerm> solved_limits;
+  };
+  std::optional<Restore> restore;
+  if (splits > 0) restore = Restore{world_.bodies, world_.terms, solved_joints_, solved_limits_};
+  StepReport attempt;
+  take_step(h, attempt);
+  add_work(attempt, report);
+  set_outcome(attempt, report);
+  if (attempt.newton.converged || splits == 0) return;
+  world_.bodies = std::move(restore->bodies);
+  world_.terms = std::move(restore->terms);
+  solved_joints_ = std::move(restore->solved_joints);
+  solved_limits_ = std::move(restore->solved_limits);
+  ++report.step_splits;
+  set_joint_stiffness(0.5 * h);
+  // The outcome is that of the first part that failed, else the last part's. Once a part failed
+  // at the deepest split, the rest of the step is not split again (under "stop" the run ends
+  // there; under "continue" the step goes on), which bounds a step to about 2 splits + 2 attempts.
+  bool failed = false;
+  for (int half = 0; half < 2; ++half) {
+    StepReport part;
+    advance_implicit_euler(0.5 * h, failed ? 0 : splits - 1, part);
+    if (failed) part.newton.step_sizes.clear();  // the history ends with the failed solve's
+    add_work(part, report);
+    if (!failed) set_outcome(part, report);
+    failed = failed || !part.newton.converged;
+  }
+  set_joint_stiffness(h);
+}
+
+// One step of length h from the current state: the integrator's stages, then the velocities.
+void Simulation::take_step(double h, StepReport& report) {
+  const Poses start = current_poses(world_);
   StageState stage;
   Poses poses = start;  // Newton starts from the current, collision-free configuration
   const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
   if (bdf2) {
     solve_bdf2_step(start, poses, stage, report);
   } else {
-    stage = stage_start();
+    stage = world_.settings.integrator == Integrator::implicit_euler
+                ? implicit_euler_stage(world_, h)
+                : stage_start();
     solve_stage(poses, stage, report);
   }
   if (!stage.exact) {  // trapezoidal: see explicit_half_step
@@ -96,15 +200,6 @@ StepReport Simulation::step() {
   }
   update_velocities(stage, poses);
   if (bdf2) end_bdf2_step(stage, report);
-  report.collision_seconds = contacts_->collision_seconds();
-
-  for (const ForceTerm& force : world_.terms.forces)
-    world_.torque_work += force.torque_work(start, poses);
-  ++world_.step;
-  world_.time =
-      static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
-  report.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
-  return report;
 }
 
 // A BDF2 step (sim/integrator.hpp): the starter when the history is new, implicit Euler after an
@@ -134,7 +229,7 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
   // (x_{t+1} - x_t)/h never reverses at a stop, until the history holds two states after it.
   const bool euler_step = history_.euler_next;
   if (euler_step) {
-    stage = implicit_euler_stage(world_);
+    stage = implicit_euler_stage(world_, world_.settings.time_step);
     solve_stage(poses, stage, report);
   } else if (report.newton.converged || report.solves == 0) {
     stage = stage_start();
@@ -148,7 +243,7 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
       const Poses bdf2_poses = poses;
       const StageState bdf2_stage = stage;
       const EnergyTerms bdf2_terms = world_.terms;
-      stage = implicit_euler_stage(world_);
+      stage = implicit_euler_stage(world_, world_.settings.time_step);
       poses = start;
       solve_stage(poses, stage, report);
       if (!report.newton.converged) {
@@ -246,21 +341,8 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
     ++report.solves;
     const NewtonResult solve =
         minimize(world_.terms, world_.settings.newton, poses, system_, solver_, contacts_.get());
-    total.converged = solve.converged;
-    total.stop = solve.stop;
-    total.invalid = total.invalid || solve.invalid;
-    total.iterations += solve.iterations;
-    total.projected_iterations += solve.projected_iterations;
-    total.line_search_steps += solve.line_search_steps;
-    total.recenterings += solve.recenterings;
-    total.step_bound_cuts += solve.step_bound_cuts;
-    total.gradient_norm = solve.gradient_norm;
-    total.step_sizes.insert(total.step_sizes.end(), solve.step_sizes.begin(),
-                            solve.step_sizes.end());
-    total.timings.assembly += solve.timings.assembly;
-    total.timings.factorization += solve.timings.factorization;
-    total.timings.solve += solve.timings.solve;
-    total.timings.line_search += solve.timings.line_search;
+    add_work(solve, total);
+    set_outcome(solve, total);
     if (!solve.converged) return;
     const bool had_friction = !world_.terms.friction.empty();
     if (solves > 1 && solve.iterations <= 1) return;
@@ -517,8 +599,7 @@ void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) cons
 
 // k = κ m/τ² and κ I/τ² (τ the stage step, I the mean principal moment, tr(inertia)/3) of the
 // lighter dynamic body of each joint; limits use the stiffness of their coordinate's kind.
-void Simulation::set_joint_stiffness() {
-  const double h = world_.settings.stage_step();
+void Simulation::set_joint_stiffness(double h) {
   struct Scale {
     double mass, moment;
   };
@@ -651,7 +732,7 @@ StageState Simulation::stage_start() const {
     case Integrator::implicit_euler:
       break;
   }
-  return implicit_euler_stage(world_);
+  return implicit_euler_stage(world_, world_.settings.time_step);
 }
 
 // x̃ = x_s + τ v_s and Q̃ = R_s + (I - exp(-τ ω_s)) R_s for the inertia terms, τ the stage step and s
@@ -837,6 +918,15 @@ std::vector<JointForce> Simulation::joint_forces() const {
 }
 
 std::string Simulation::failure_message(const StepReport& report) const {
+  std::string message = failure_reason(report);
+  if (!message.empty() && report.step_splits > 0)
+    message +=
+        " (the step was split " + std::to_string(report.step_splits) +
+        " times, solver.max_step_splits = " + std::to_string(world_.settings.max_step_splits) + ")";
+  return message;
+}
+
+std::string Simulation::failure_reason(const StepReport& report) const {
   const IntegrationSettings& settings = world_.settings;
   char text[512];
   const double last_step = report.newton.step_sizes.empty() ? 0.0 : report.newton.step_sizes.back();

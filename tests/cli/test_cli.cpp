@@ -419,6 +419,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_EQ(solver["max_iterations"], 50);
   EXPECT_EQ(solver["on_failure"], "stop");
   EXPECT_EQ(solver["rotation_bound"], 0.5 * std::numbers::pi);
+  EXPECT_EQ(solver["max_step_splits"], 4);
   ASSERT_TRUE(solver["length_scale"].is_number());
   EXPECT_GT(solver["length_scale"].get<double>(), 0.0);
 
@@ -446,6 +447,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_EQ(totals["nonconverged_steps"], 0);
   EXPECT_GE(totals["newton_iterations"].get<long>(), 10);
   EXPECT_EQ(totals["friction_lag_capped_steps"], 0);  // no friction in this scene
+  EXPECT_EQ(totals["split_steps"], 0);
   for (const char* key : {"line_search_steps", "symbolic_analyses", "wall_seconds"})
     EXPECT_TRUE(totals.contains(key)) << key;
 }
@@ -785,6 +787,20 @@ TEST_F(Cli, NonconvergentSceneConvergesWithEnoughIterations) {
   const json run = read_json(out / "run.json");
   EXPECT_EQ(run["status"], "completed");
   EXPECT_EQ(run["totals"]["nonconverged_steps"], 0);
+}
+
+// solver.max_step_splits: each step of this scene converges only as two steps of h/2; run.json
+// counts them, and without splits the run fails at step 1.
+TEST_F(Cli, SplitStepsAreCountedAndZeroSplitsFails) {
+  const fs::path out = run_ok(scene("split_steps.json"), "out");
+  const json run = read_json(out / "run.json");
+  EXPECT_EQ(run["totals"]["nonconverged_steps"], 0);
+  EXPECT_EQ(run["totals"]["split_steps"], 2);
+  EXPECT_EQ(read_csv(out / "energy.csv").rows.size(), 3u);  // one row per step of h (and step 0)
+  const fs::path unsplit = work_ / "unsplit";
+  const Result r = cli({"run", scene("split_steps.json"), "-o", unsplit.string(), "--set",
+                        "solver.max_step_splits=0"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
 }
 
 TEST_F(Cli, OnFailureStopExitsThreeAfterTheFailedStep) {

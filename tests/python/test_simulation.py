@@ -184,6 +184,17 @@ def test_step_stops_at_a_failed_step_under_stop(scenes):
     assert sim.step_index == 1
 
 
+def test_step_report_counts_split_steps(scenes):
+    # tests/data/cli/split_steps.json converges only as two steps of h/2 (solver.max_step_splits).
+    path = os.path.join(os.path.dirname(scenes), "tests", "data", "cli", "split_steps.json")
+    split = tumble.Simulation.from_file(path)
+    report = split.step()
+    assert report.converged and report.step_splits == 1 and split.time == 0.01
+    unsplit = tumble.Simulation.from_file(path, overrides={"solver.max_step_splits": 0})
+    report = unsplit.step()
+    assert not report.converged and report.step_splits == 0
+
+
 def test_ctrl_c_interrupts_step_and_run(scenes, tmp_path):
     path = os.path.join(scenes, "tumbling_box.json")
     previous = signal.signal(signal.SIGALRM, signal.default_int_handler)  # raises KeyboardInterrupt

@@ -106,19 +106,20 @@ INSTANTIATE_TEST_SUITE_P(
                       ArticulationCase{false, 8, "bdf2", 0.01, 3, true},
                       ArticulationCase{false, 8, "bdf2", kH60, 4, false},
                       ArticulationCase{false, 8, "bdf2", kH60, 7, true},
-                      ArticulationCase{false, 20, "bdf2", kH60, 9, false}),
+                      ArticulationCase{false, 20, "bdf2", kH60, 9, false},
+                      ArticulationCase{true, 20, "implicit_euler", kH60, 6, true}),
     case_name);
 
 // What issue 18 still has to fix (measured at the commit that added them; run them with
-// --gtest_also_run_disabled_tests): trees of 20 links under implicit Euler, whose links touch and
+// --gtest_also_run_disabled_tests): a tree of 20 links under implicit Euler, whose links touch and
 // whose failures are contact Newton solves (issue 11's friction; 5 of 300 steps not converged at
-// h = 0.01; at 1/60 the solve stops converging at step 29 and the run diverges), and the
+// h = 0.01, 1 with split steps, solver.max_step_splits; seed 6 at 1/60, which diverged at step 29
+// before steps were split, passes since and is in the cases above), and the
 // trapezoidal rule, whose multiplier rounds contract by only about 0.2 and hit the cap of 20
 // (3 to 282 of 300 steps not converged; docs/joints.md). Each takes 2 s to 3 min.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailing, RandomArticulation,
     ::testing::Values(ArticulationCase{true, 20, "implicit_euler", 0.01, 5, false},
-                      ArticulationCase{true, 20, "implicit_euler", kH60, 6, true},
                       ArticulationCase{false, 8, "trapezoidal", 0.01, 1, true},
                       ArticulationCase{false, 8, "trapezoidal", 0.01, 3, false},
                       ArticulationCase{false, 8, "trapezoidal", kH60, 7, true},

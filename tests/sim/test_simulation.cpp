@@ -81,13 +81,93 @@ TEST(FailureMessage, RealStepAtTheIterationLimit) {
                                     {{{"name", "box"},
                                       {"shape", {{"type", "box"}, {"size", {0.1, 0.2, 0.3}}}},
                                       {"mass", 1},
-                                      {"angular_velocity", {0.5, 20, 0.5}}}}}};
+                                      {"angular_velocity", {0.5, 5, 0.5}}}}}};
   Simulation sim(testing::scene_from_json(document).world);
   const StepReport report = sim.step();
   ASSERT_FALSE(report.newton.converged);
   EXPECT_EQ(report.failure, StepFailure::newton);
   EXPECT_EQ(report.newton.stop, NewtonStop::iteration_limit);
   EXPECT_TRUE(contains(sim.failure_message(report), "solver.max_iterations = 1"));
+}
+
+constexpr int kSplitSceneIterations = 4;
+
+// Split steps (IntegrationSettings::max_step_splits): a spinning box beside a pendulum on a ball
+// joint, with too few Newton iterations for a step of h but enough for h/2 (found by a scan of
+// iteration caps, tolerances and spins).
+nlohmann::json split_scene(double h, int steps, int max_step_splits) {
+  return {{"time_step", h},
+          {"steps", steps},
+          {"solver",
+           {{"max_iterations", kSplitSceneIterations},
+            {"tolerance", 1e-8},
+            {"max_step_splits", max_step_splits}}},
+          {"bodies",
+           {{{"name", "box"},
+             {"shape", {{"type", "box"}, {"size", {0.1, 0.2, 0.3}}}},
+             {"mass", 1},
+             {"angular_velocity", {0.5, 5, 0.5}}},
+            {{"name", "link"},
+             {"shape", {{"type", "capsule"}, {"radius", 0.02}, {"length", 0.3}}},
+             {"position", {2, 0, -0.2}},
+             {"velocity", {1, 0, 0}},
+             {"density", 1000}}}},
+          {"joints",
+           {{{"type", "ball"},
+             {"body_a", "link"},
+             {"body_b", "world"},
+             {"point_a", {0, 0, 0.2}},
+             {"point_b", {2, 0, 0}}}}}};
+}
+
+// A step that does not converge at h is taken back and made as two steps of h/2, which end
+// exactly (bit for bit) where a simulation at h/2 ends after two steps: the attempt at h leaves
+// nothing behind (poses, velocities, joint multipliers, joint stiffness).
+TEST(SplitSteps, AStepThatDoesNotConvergeIsMadeAsTwoExactHalves) {
+  const double h = 0.01;
+  Simulation unsplit(testing::scene_from_json(split_scene(h, 1, 0)).world);
+  EXPECT_FALSE(unsplit.step().newton.converged);  // the split is what makes it converge
+
+  Simulation split(testing::scene_from_json(split_scene(h, 2, 4)).world);
+  Simulation halves(testing::scene_from_json(split_scene(0.5 * h, 4, 0)).world);
+  for (int n = 1; n <= 2; ++n) {
+    const StepReport report = split.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n;
+    EXPECT_EQ(report.step_splits, 1) << "step " << n;
+    EXPECT_EQ(report.failure, StepFailure::none);
+    for (int k = 0; k < 2; ++k) ASSERT_TRUE(halves.step().newton.converged);
+    EXPECT_EQ(split.world().step, n);
+    EXPECT_DOUBLE_EQ(split.world().time, n * h);
+    const std::vector<BodyState> a = split.body_states(), b = halves.body_states();
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].position, b[i].position) << "step " << n << " body " << i;
+      EXPECT_EQ(a[i].rotation, b[i].rotation) << "step " << n << " body " << i;
+      EXPECT_EQ(a[i].velocity, b[i].velocity) << "step " << n << " body " << i;
+      EXPECT_EQ(a[i].angular_velocity, b[i].angular_velocity) << "step " << n << " body " << i;
+    }
+    EXPECT_EQ(split.world().terms.joints[0].multipliers,
+              halves.world().terms.joints[0].multipliers);
+  }
+}
+
+// A step that fails at the deepest split is reported as not converged, and the rest of it is
+// not split again: with one Newton iteration nothing converges, and max_step_splits 3 makes
+// the first attempt, the first part at each depth (h/2, h/4, h/8), and the remaining parts
+// (h/8, h/4, h/2) once each: 7 attempts, 7 iterations, 3 splits.
+TEST(SplitSteps, AFailureAtTheDeepestSplitEndsTheSplitting) {
+  nlohmann::json document = split_scene(0.01, 1, 3);
+  document["solver"]["max_iterations"] = 1;
+  document["solver"]["tolerance"] = 1e-14;
+  Simulation sim(testing::scene_from_json(document).world);
+  const StepReport report = sim.step();
+  EXPECT_FALSE(report.newton.converged);
+  EXPECT_EQ(report.failure, StepFailure::newton);
+  EXPECT_EQ(report.step_splits, 3);
+  EXPECT_EQ(report.newton.iterations, 7);
+  EXPECT_TRUE(contains(sim.failure_message(report), "solver.max_iterations = 1"));
+  EXPECT_TRUE(contains(sim.failure_message(report),
+                       "(the step was split 3 times, solver.max_step_splits = 3)"));
+  EXPECT_DOUBLE_EQ(sim.world().time, 0.01);
 }
 
 }  // namespace

@@ -133,8 +133,8 @@ std::vector<bool> bdf2_impulses(const World& world, const Poses& start, const Po
 void bdf2_history_after_implicit_euler(const World& world, const StageState& start,
                                        Bdf2History& history);
 
-// The implicit Euler stage: the current state, τ = h.
-StageState implicit_euler_stage(const World& world);
+// The implicit Euler stage: the current state, τ = h (a split step's part: its own length).
+StageState implicit_euler_stage(const World& world, double tau);
 
 StageState current_state(const World& world);
 

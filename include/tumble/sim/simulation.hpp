@@ -45,6 +45,10 @@ struct StepReport {
   // is then solved again by implicit Euler, and the next step is implicit Euler's too
   // (sim/integrator.hpp, bdf2_impulses). Solves and iterations above add up over every attempt.
   int bdf2_restarts = 0;
+  // Implicit Euler: times a step (or a part of it) that did not converge was taken back and split
+  // into two of half its length (IntegrationSettings::max_step_splits); 0 when the step converged
+  // as one. Solves and iterations above add up over every attempt.
+  int step_splits = 0;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
@@ -131,6 +135,7 @@ class Simulation {
   void load_state(const std::string& bytes);
 
  private:
+  std::string failure_reason(const StepReport& report) const;  // failure_message without splits
   StageState stage_start() const;
   void predict(const StageState& stage);
   // Predict, lag friction, and the joints' multiplier rounds of Newton solves from `poses`.
@@ -140,7 +145,7 @@ class Simulation {
   double joint_error(const Poses& poses) const;
   double joint_tolerance() const;  // of the integrator, in joint_error's units
   void couple_joints(std::vector<std::pair<int, int>>& couplings) const;
-  void set_joint_stiffness();
+  void set_joint_stiffness(double h);  // h: the stage step
   // The multipliers' Newton step (solver/constraint_space.hpp); false: its conjugate gradients
   // failed and the classic update was made instead.
   bool update_joint_multipliers(const Poses& poses, StepReport& report);
@@ -153,6 +158,10 @@ class Simulation {
     bool newton_step = false;  // the last update was the Newton step
   };
   void update_velocities(const StageState& stage, const Poses& end);
+  // One step of length h (implicit Euler's stage; the other integrators take their own), and
+  // implicit Euler split where it does not converge, at most `splits` times in depth.
+  void take_step(double h, StepReport& report);
+  void advance_implicit_euler(double h, int splits, StepReport& report);
   void solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage, StepReport& report);
   void end_bdf2_step(const StageState& stage, const StepReport& report);
   // The force (f, T) of the one-sided terms on every body at `poses`: contact (barrier and the

@@ -29,11 +29,17 @@ enum class Integrator {
                    // extrapolation of the last two states (every term implicit over the step)
 };
 
+// Largest IntegrationSettings::max_step_splits: parts of h/1024.
+inline constexpr int kMaxStepSplits = 10;
+
 struct IntegrationSettings {
   double time_step = 0.01;  // s
   Integrator integrator = Integrator::implicit_euler;
   NewtonSettings newton;
   FailurePolicy on_failure = FailurePolicy::stop;
+  // Implicit Euler: a step that does not converge is taken back and split in two of h/2, each
+  // split again while it does not converge, down to h / 2^max_step_splits; 0: never split.
+  int max_step_splits = 4;
 
   // Length of the implicit stage that Newton solves: h, h/2 for the trapezoidal rule, 2h/3 for
   // BDF2 (whose one-step starter has h).

@@ -72,6 +72,7 @@ void add_work(const StepReport& part, StepReport& total) {
   total.friction_lag_capped += part.friction_lag_capped;
   total.bdf2_restarts += part.bdf2_restarts;
   total.step_splits += part.step_splits;
+  total.bdf2_fallbacks += part.bdf2_fallbacks;
 }
 
 void set_outcome(const StepReport& part, StepReport& total) {
@@ -116,10 +117,18 @@ StepReport Simulation::step() {
   const Poses start = current_poses(world_);
   StepReport report;
   contacts_->reset_collision_seconds();
-  if (world_.settings.integrator == Integrator::implicit_euler)
-    advance_implicit_euler(world_.settings.time_step, world_.settings.max_step_splits, report);
-  else
-    take_step(world_.settings.time_step, report);
+  const double h = world_.settings.time_step;
+  switch (world_.settings.integrator) {
+    case Integrator::implicit_euler:
+      advance_implicit_euler(h, world_.settings.max_step_splits, report);
+      break;
+    case Integrator::bdf2:
+      advance_bdf2(report);
+      break;
+    case Integrator::trapezoidal:
+      take_step(h, Integrator::trapezoidal, report);
+      break;
+  }
   report.collision_seconds = contacts_->collision_seconds();
 
   const Poses end = current_poses(world_);
@@ -138,23 +147,14 @@ StepReport Simulation::step() {
 // easily: the inertia m/h² grows against the forces, so an impact asks smaller turns of Newton
 // (docs/contact.md, "Split steps"). The report adds up every attempt.
 void Simulation::advance_implicit_euler(double h, int splits, StepReport& report) {
-  struct Restore {  // what a step changes besides what its stages rebuild
-    std::vector<RigidBody> bodies;
-    EnergyTerms terms;
-    std::vector<JointConstraintTerm> solved_joints;
-    std::vector<JointLimitTerm> solved_limits;
-  };
-  std::optional<Restore> restore;
-  if (splits > 0) restore = Restore{world_.bodies, world_.terms, solved_joints_, solved_limits_};
+  std::optional<StepStart> restore;
+  if (splits > 0) restore = step_start();
   StepReport attempt;
-  take_step(h, attempt);
+  take_step(h, Integrator::implicit_euler, attempt);
   add_work(attempt, report);
   set_outcome(attempt, report);
   if (attempt.newton.converged || splits == 0) return;
-  world_.bodies = std::move(restore->bodies);
-  world_.terms = std::move(restore->terms);
-  solved_joints_ = std::move(restore->solved_joints);
-  solved_limits_ = std::move(restore->solved_limits);
+  restore_step_start(std::move(*restore));
   ++report.step_splits;
   set_joint_stiffness(0.5 * h);
   // The outcome is that of the first part that failed, else the last part's. Once a part failed
@@ -172,18 +172,52 @@ void Simulation::advance_implicit_euler(double h, int splits, StepReport& report
   set_joint_stiffness(h);
 }
 
-// One step of length h from the current state: the integrator's stages, then the velocities.
-void Simulation::take_step(double h, StepReport& report) {
+// A BDF2 step; should it not converge, the state is taken back and the step made by implicit
+// Euler, split as that needs (advance_implicit_euler), and the next step is implicit Euler's too,
+// as after an impulse (BDF2 resumes from two states of one step length).
+void Simulation::advance_bdf2(StepReport& report) {
+  const int splits = world_.settings.max_step_splits;
+  std::optional<StepStart> restore;
+  if (splits > 0) restore = step_start();
+  StepReport attempt;
+  take_step(world_.settings.time_step, Integrator::bdf2, attempt);
+  add_work(attempt, report);
+  set_outcome(attempt, report);
+  if (attempt.newton.converged || splits == 0) return;
+  restore_step_start(std::move(*restore));
+  ++report.bdf2_fallbacks;
+  const StageState start = implicit_euler_stage(world_, world_.settings.time_step);
+  StepReport euler;
+  advance_implicit_euler(world_.settings.time_step, splits, euler);
+  add_work(euler, report);
+  set_outcome(euler, report);
+  end_bdf2_step(start, report);
+  history_.euler_next = true;
+}
+
+Simulation::StepStart Simulation::step_start() const {
+  return {world_.bodies, world_.terms, solved_joints_, solved_limits_, history_};
+}
+
+void Simulation::restore_step_start(StepStart&& start) {
+  world_.bodies = std::move(start.bodies);
+  world_.terms = std::move(start.terms);
+  solved_joints_ = std::move(start.solved_joints);
+  solved_limits_ = std::move(start.solved_limits);
+  history_ = std::move(start.history);
+}
+
+// One step of length h from the current state by `method` (implicit Euler's stage has length h;
+// the other integrators take their own stages), then the velocities.
+void Simulation::take_step(double h, Integrator method, StepReport& report) {
   const Poses start = current_poses(world_);
   StageState stage;
   Poses poses = start;  // Newton starts from the current, collision-free configuration
-  const bool bdf2 = world_.settings.integrator == Integrator::bdf2;
+  const bool bdf2 = method == Integrator::bdf2;
   if (bdf2) {
     solve_bdf2_step(start, poses, stage, report);
   } else {
-    stage = world_.settings.integrator == Integrator::implicit_euler
-                ? implicit_euler_stage(world_, h)
-                : stage_start();
+    stage = method == Integrator::implicit_euler ? implicit_euler_stage(world_, h) : stage_start();
     solve_stage(poses, stage, report);
   }
   if (!stage.exact) {  // trapezoidal: see explicit_half_step

@@ -150,6 +150,25 @@ TEST(SplitSteps, AStepThatDoesNotConvergeIsMadeAsTwoExactHalves) {
   }
 }
 
+// BDF2: a step that does not converge is made again by implicit Euler, split as that needs. The
+// next step is implicit Euler's; its attempt at h fails here too, so it is made the same way.
+TEST(SplitSteps, Bdf2FallsBackToSplitImplicitEuler) {
+  nlohmann::json document = split_scene(0.01, 2, 4);
+  document["integrator"] = "bdf2";
+  Simulation sim(testing::scene_from_json(document).world);
+  for (int n = 1; n <= 2; ++n) {
+    const StepReport report = sim.step();
+    EXPECT_TRUE(report.newton.converged) << "step " << n;
+    EXPECT_GE(report.step_splits, 1) << "step " << n;
+    EXPECT_EQ(report.bdf2_fallbacks, 1) << "step " << n;
+  }
+  document["solver"]["max_step_splits"] = 0;
+  Simulation unsplit(testing::scene_from_json(document).world);
+  const StepReport report = unsplit.step();
+  EXPECT_FALSE(report.newton.converged);
+  EXPECT_EQ(report.bdf2_fallbacks, 0);
+}
+
 // A step that fails at the deepest split is reported as not converged, and the rest of it is
 // not split again: with one Newton iteration nothing converges, and max_step_splits 3 makes
 // the first attempt, the first part at each depth (h/2, h/4, h/8), and the remaining parts

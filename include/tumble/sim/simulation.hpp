@@ -49,6 +49,9 @@ struct StepReport {
   // into two of half its length (IntegrationSettings::max_step_splits); 0 when the step converged
   // as one. Solves and iterations above add up over every attempt.
   int step_splits = 0;
+  // BDF2: 1 when the step did not converge and was made again by implicit Euler (split as that
+  // needs, step_splits); the next step is then implicit Euler's too.
+  int bdf2_fallbacks = 0;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
@@ -158,10 +161,22 @@ class Simulation {
     bool newton_step = false;  // the last update was the Newton step
   };
   void update_velocities(const StageState& stage, const Poses& end);
-  // One step of length h (implicit Euler's stage; the other integrators take their own), and
-  // implicit Euler split where it does not converge, at most `splits` times in depth.
-  void take_step(double h, StepReport& report);
+  // One step of length h by `method` (implicit Euler's stage; the others take their own); implicit
+  // Euler split where it does not converge, at most `splits` times in depth; BDF2 with implicit
+  // Euler where it does not converge.
+  void take_step(double h, Integrator method, StepReport& report);
   void advance_implicit_euler(double h, int splits, StepReport& report);
+  void advance_bdf2(StepReport& report);
+  // What a step changes besides what its stages rebuild: taken back when it is made again.
+  struct StepStart {
+    std::vector<RigidBody> bodies;
+    EnergyTerms terms;
+    std::vector<JointConstraintTerm> solved_joints;
+    std::vector<JointLimitTerm> solved_limits;
+    Bdf2History history;
+  };
+  StepStart step_start() const;
+  void restore_step_start(StepStart&& start);
   void solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage, StepReport& report);
   void end_bdf2_step(const StageState& stage, const StepReport& report);
   // The force (f, T) of the one-sided terms on every body at `poses`: contact (barrier and the

@@ -72,6 +72,11 @@ target_link_libraries(tumble
   PRIVATE tumble_warnings CHOLMOD::CHOLMOD tinyobjloader::tinyobjloader
           tumble_bullet)
 target_compile_definitions(tumble PUBLIC TUMBLE_VERSION="${PROJECT_VERSION}")
+if(TUMBLE_SANITIZE OR TUMBLE_FUZZ)
+  # An instrumented library needs the sanitizer runtimes wherever it is linked, an installed
+  # package's consumers included (install_and_consume under tools/test --sanitize).
+  target_link_options(tumble INTERFACE -fsanitize=address,undefined)
+endif()
 if(TUMBLE_ASSERTIONS)
   # This build's code and tests only: an installed package's consumers decide for themselves.
   target_compile_definitions(tumble PUBLIC $<BUILD_INTERFACE:TUMBLE_ASSERTIONS>)

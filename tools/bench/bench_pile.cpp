@@ -54,7 +54,7 @@ tumble::World box_pile(int bodies) {
 // simulated step.
 template <class MakeWorld>
 void measure(benchmark::State& state, const MakeWorld& make, int steps) {
-  long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0;
+  long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0, split = 0;
   double collision = 0.0;
   tumble::NewtonTimings timings;
   for (auto _ : state) {
@@ -66,6 +66,7 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
       iterations += report.newton.iterations;
       solves += report.solves;
       nonconverged += report.newton.converged ? 0 : 1;
+      split += report.step_splits > 0 ? 1 : 0;
       collision += report.collision_seconds;
       timings.assembly += report.newton.timings.assembly;
       timings.factorization += report.newton.timings.factorization;
@@ -87,6 +88,7 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
   state.counters["solve_ms"] = timings.solve * per_step;
   state.counters["line_search_ms"] = timings.line_search * per_step;
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
+  state.counters["split_steps"] = static_cast<double>(split);
 }
 
 void BM_BoxPile(benchmark::State& state) {

@@ -73,8 +73,11 @@ target_link_libraries(tumble
           tumble_bullet)
 target_compile_definitions(tumble PUBLIC TUMBLE_VERSION="${PROJECT_VERSION}")
 if(TUMBLE_SANITIZE OR TUMBLE_FUZZ)
-  # An instrumented library needs the sanitizer runtimes wherever it is linked, an installed
-  # package's consumers included (install_and_consume under tools/test --sanitize).
+  # An instrumented library needs its consumers (an installed package's too) compiled and linked
+  # alike: the sanitizer runtimes, and Eigen's allocation, which differs under AddressSanitizer
+  # (an uninstrumented consumer freed the library's Eigen vectors with the wrong free:
+  # install_and_consume under tools/test --sanitize).
+  target_compile_options(tumble INTERFACE -fsanitize=address,undefined)
   target_link_options(tumble INTERFACE -fsanitize=address,undefined)
 endif()
 if(TUMBLE_ASSERTIONS)

@@ -876,7 +876,8 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   world.contact.slip_speed =
       reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
   world.contact.max_solves = static_cast<int>(
-      reader.integer(with_default(contact, "max_solves", ContactSettings{}.max_solves), "contact.max_solves", 1, 10000));
+      reader.integer(with_default(contact, "max_solves", ContactSettings{}.max_solves),
+                     "contact.max_solves", 1, 10000));
 
   json& bodies = with_default(root, "bodies", json::array());
   reader.array(bodies, "bodies");

@@ -971,7 +971,7 @@ std::string Simulation::failure_reason(const StepReport& report) const {
       std::snprintf(text, sizeof text,
                     "the joint error %.3g stayed above its tolerance %.3g after %d multiplier "
                     "rounds; try a smaller time_step",
-                    report.joint_error, joint_tolerance(), report.joint_iterations);
+                    report.joint_error, joint_tolerance(), kMaxJointIterations);
       return text;
     case StepFailure::explicit_half_step:
       return "the trapezoidal rule's explicit half step has no solution (a large torque impulse "

@@ -11,7 +11,8 @@
 // contact reports.
 //
 //   compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]
-//                   [--engines tumble,tumble_trapezoidal,bullet,bullet50,mujoco,mujoco_stiff]
+//                   [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,
+//                              mujoco,mujoco_stiff]
 //                   [--pile-boxes N]
 //                   [--timeout S] [--quick] [--trace] [--output docs/benchmarks.md]
 //
@@ -382,6 +383,8 @@ std::vector<EngineInfo> all_engines() {
        [](const SceneSpec& s, double h) {
          return make_tumble(s, h, tumble::Integrator::trapezoidal);
        }},
+      {"tumble_bdf2", "Tumble, BDF2",
+       [](const SceneSpec& s, double h) { return make_tumble(s, h, tumble::Integrator::bdf2); }},
       {"bullet", "Bullet SI, 10 it.",
        [](const SceneSpec& s, double h) { return make_bullet(s, h, 10); }},
       {"bullet50", "Bullet SI, 50 it.",
@@ -656,7 +659,8 @@ std::vector<std::string> split(const std::string& text) {
 int usage(const char* message) {
   std::cerr << "compare_engines: " << message
             << "\nusage: compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]"
-               " [--engines tumble,tumble_trapezoidal,bullet,bullet50,mujoco,mujoco_stiff] "
+               " [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,mujoco,"
+               "mujoco_stiff] "
                "[--pile-boxes N]"
                " [--timeout S]"
                " [--quick] [--output FILE]\n";

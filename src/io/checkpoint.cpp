@@ -123,7 +123,7 @@ Checkpoint read_checkpoint(const fs::path& file) {
     c.totals.line_search_steps = totals.at("line_search_steps").get<long>();
     c.totals.nonconverged_steps = totals.at("nonconverged_steps").get<long>();
     c.totals.friction_lag_capped_steps = totals.at("friction_lag_capped_steps").get<long>();
-    c.totals.split_steps = totals.at("split_steps").get<long>();
+    c.totals.split_steps = totals.value("split_steps", 0L);  // absent before 2026-12-21
     c.totals.wall_seconds = totals.at("wall_seconds").get<double>();
     for (const json& f : totals.at("failures"))
       c.totals.failures.push_back({f.at("step").get<long>(), f.at("time").get<double>(),

@@ -114,7 +114,6 @@ StepReport Simulation::step() {
                 "trapezoidal forces have one entry per body");
   using Clock = std::chrono::steady_clock;
   const auto start_time = Clock::now();
-  const Poses start = current_poses(world_);
   StepReport report;
   contacts_->reset_collision_seconds();
   const double h = world_.settings.time_step;
@@ -131,9 +130,6 @@ StepReport Simulation::step() {
   }
   report.collision_seconds = contacts_->collision_seconds();
 
-  const Poses end = current_poses(world_);
-  for (const ForceTerm& force : world_.terms.forces)
-    world_.torque_work += force.torque_work(start, end);
   ++world_.step;
   world_.time =
       static_cast<double>(world_.step) * world_.settings.time_step;  // no drift from summing h
@@ -156,12 +152,13 @@ void Simulation::advance_implicit_euler(double h, int splits, StepReport& report
   if (attempt.newton.converged || splits == 0) return;
   restore_step_start(std::move(*restore));
   ++report.step_splits;
-  set_joint_stiffness(0.5 * h);
   // The outcome is that of the first part that failed, else the last part's. Once a part failed
   // at the deepest split, the rest of the step is not split again (under "stop" the run ends
-  // there; under "continue" the step goes on), which bounds a step to about 2 splits + 2 attempts.
+  // there; under "continue" the step goes on), which bounds a step to 2 max_step_splits + 1
+  // attempts.
   bool failed = false;
   for (int half = 0; half < 2; ++half) {
+    set_joint_stiffness(0.5 * h);  // again for the second half: a split first half reset it
     StepReport part;
     advance_implicit_euler(0.5 * h, failed ? 0 : splits - 1, part);
     if (failed) part.newton.step_sizes.clear();  // the history ends with the failed solve's
@@ -169,7 +166,9 @@ void Simulation::advance_implicit_euler(double h, int splits, StepReport& report
     if (!failed) set_outcome(part, report);
     failed = failed || !part.newton.converged;
   }
-  set_joint_stiffness(h);
+  // The stiffness the caller steps with: the stage step of the integrator at the top (2h/3 when
+  // BDF2 fell back here), the caller's part length within a split.
+  set_joint_stiffness(h == world_.settings.time_step ? world_.settings.stage_step() : h);
 }
 
 // A BDF2 step; should it not converge, the state is taken back and the step made by implicit
@@ -196,7 +195,8 @@ void Simulation::advance_bdf2(StepReport& report) {
 }
 
 Simulation::StepStart Simulation::step_start() const {
-  return {world_.bodies, world_.terms, solved_joints_, solved_limits_, history_};
+  return {world_.bodies,  world_.terms, solved_joints_,
+          solved_limits_, history_,     world_.torque_work};
 }
 
 void Simulation::restore_step_start(StepStart&& start) {
@@ -205,6 +205,7 @@ void Simulation::restore_step_start(StepStart&& start) {
   solved_joints_ = std::move(start.solved_joints);
   solved_limits_ = std::move(start.solved_limits);
   history_ = std::move(start.history);
+  world_.torque_work = start.torque_work;
 }
 
 // One step of length h from the current state by `method` (implicit Euler's stage has length h;
@@ -234,6 +235,10 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
   }
   update_velocities(stage, poses);
   if (bdf2) end_bdf2_step(stage, report);
+  // Per part of a split step, as its work potential measures it (from the part's start).
+  const Poses end = current_poses(world_);
+  for (const ForceTerm& force : world_.terms.forces)
+    world_.torque_work += force.torque_work(start, end);
 }
 
 // A BDF2 step (sim/integrator.hpp): the starter when the history is new, implicit Euler after an

@@ -147,6 +147,9 @@ TEST(SplitSteps, AStepThatDoesNotConvergeIsMadeAsTwoExactHalves) {
     }
     EXPECT_EQ(split.world().terms.joints[0].multipliers,
               halves.world().terms.joints[0].multipliers);
+    // The next step's penalty is the one of h again (k = κ m/h²), not that of the halves.
+    EXPECT_EQ(split.world().terms.joints[0].linear_stiffness,
+              unsplit.world().terms.joints[0].linear_stiffness);
   }
 }
 
@@ -162,6 +165,10 @@ TEST(SplitSteps, Bdf2FallsBackToSplitImplicitEuler) {
     EXPECT_GE(report.step_splits, 1) << "step " << n;
     EXPECT_EQ(report.bdf2_fallbacks, 1) << "step " << n;
   }
+  // BDF2's penalty is that of its stage, 2h/3, again after the fallback's splits.
+  Simulation fresh(testing::scene_from_json(document).world);
+  EXPECT_EQ(sim.world().terms.joints[0].linear_stiffness,
+            fresh.world().terms.joints[0].linear_stiffness);
   document["solver"]["max_step_splits"] = 0;
   Simulation unsplit(testing::scene_from_json(document).world);
   const StepReport report = unsplit.step();

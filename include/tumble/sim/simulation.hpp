@@ -174,6 +174,7 @@ class Simulation {
     std::vector<JointConstraintTerm> solved_joints;
     std::vector<JointLimitTerm> solved_limits;
     Bdf2History history;
+    double torque_work = 0.0;
   };
   StepStart step_start() const;
   void restore_step_start(StepStart&& start);

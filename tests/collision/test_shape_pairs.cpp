@@ -16,6 +16,7 @@
 #include <random>
 #include <string>
 
+#include "brute_force_distance.hpp"
 #include "collision_test_helpers.hpp"
 #include "tumble/collision/collision_shape.hpp"
 
@@ -150,83 +151,6 @@ double dual_distance(const Placed& a, const Placed& b, std::mt19937& rng) {
   return best;
 }
 
-// The shape as a convex core (a point, a segment or a triangulated polytope) in the world plus a
-// rounding radius, for the brute-force distance below.
-struct Core {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<std::array<int, 3>> triangles;
-  std::vector<std::pair<int, int>> edges;
-  double radius = 0.0;
-};
-
-Core core_of(const Placed& s) {
-  Core core;
-  TriangleMesh mesh;
-  if (const auto* sphere = std::get_if<SphereShape>(&s.body.shape)) {
-    core.radius = sphere->radius;
-    mesh.vertices = {Eigen::Vector3d::Zero()};
-  } else if (const auto* capsule = std::get_if<CapsuleShape>(&s.body.shape)) {
-    core.radius = capsule->radius;
-    mesh.vertices = {Eigen::Vector3d(0, 0, -0.5 * capsule->length),
-                     Eigen::Vector3d(0, 0, 0.5 * capsule->length)};
-    core.edges = {{0, 1}};
-  } else if (const auto* box = std::get_if<BoxShape>(&s.body.shape)) {
-    mesh = collision_test::box_mesh(box->size);
-  } else if (const auto* cylinder = std::get_if<CylinderShape>(&s.body.shape)) {
-    std::vector<Eigen::Vector3d> points;
-    for (int k = 0; k < kCylinderSides; ++k) {
-      const double angle = 2.0 * std::numbers::pi * k / kCylinderSides;
-      for (double z : {-0.5 * cylinder->height, 0.5 * cylinder->height})
-        points.emplace_back(cylinder->radius * std::cos(angle), cylinder->radius * std::sin(angle),
-                            z);
-    }
-    mesh = convex_hull(points);
-  } else if (const auto* hull = std::get_if<ConvexHullShape>(&s.body.shape)) {
-    mesh = hull->hull;
-  } else {
-    mesh = std::get<MeshShape>(s.body.shape).mesh;
-  }
-  for (const Eigen::Vector3d& v : mesh.vertices)
-    core.vertices.push_back(s.pose.x + s.pose.rotation() * v);
-  core.triangles = mesh.triangles;
-  for (const auto& t : mesh.triangles)
-    for (int e = 0; e < 3; ++e) {
-      const int i = t[static_cast<size_t>(e)], j = t[static_cast<size_t>((e + 1) % 3)];
-      if (i < j) core.edges.emplace_back(i, j);  // each edge of a closed mesh once
-    }
-  return core;
-}
-
-// The distance of two disjoint convex cores: the closest pair lies on a vertex against a
-// vertex, edge or triangle of the other, or on two edges; all of them are tried.
-double brute_force_distance(const Core& a, const Core& b) {
-  using collision_test::point_segment_distance;
-  using collision_test::point_triangle_distance;
-  using collision_test::segment_segment_distance;
-  double best = INFINITY;
-  for (int side = 0; side < 2; ++side) {
-    const Core& p = side == 0 ? a : b;
-    const Core& q = side == 0 ? b : a;
-    for (const Eigen::Vector3d& v : p.vertices) {
-      for (const Eigen::Vector3d& w : q.vertices) best = std::min(best, (v - w).norm());
-      for (const auto& [i, j] : q.edges)
-        best = std::min(best, point_segment_distance(v, q.vertices[static_cast<size_t>(i)],
-                                                     q.vertices[static_cast<size_t>(j)]));
-      for (const auto& t : q.triangles)
-        best = std::min(best, point_triangle_distance(v, q.vertices[static_cast<size_t>(t[0])],
-                                                      q.vertices[static_cast<size_t>(t[1])],
-                                                      q.vertices[static_cast<size_t>(t[2])]));
-    }
-  }
-  for (const auto& [i, j] : a.edges)
-    for (const auto& [k, l] : b.edges)
-      best = std::min(best, segment_segment_distance(a.vertices[static_cast<size_t>(i)],
-                                                     a.vertices[static_cast<size_t>(j)],
-                                                     b.vertices[static_cast<size_t>(k)],
-                                                     b.vertices[static_cast<size_t>(l)]));
-  return best - a.radius - b.radius;
-}
-
 Eigen::Matrix3d random_rotation(std::mt19937& rng) {
   std::normal_distribution<double> normal(0.0, 1.0);
   return Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
@@ -240,7 +164,8 @@ Eigen::Matrix3d random_rotation(std::mt19937& rng) {
 // reference within the reference's accuracy.
 TEST(ShapePairs, DistanceOfEveryPairAtRandomPosesMatchesBruteForce) {
   constexpr int kPoses = 12;
-  constexpr double kTolerance = 1e-10;  // m
+  // Measured: 8.3e-17 m at most (rounding); the bound is 12 times that.
+  constexpr double kTolerance = 1e-15;  // m
   double worst = 0.0;
   for (size_t i = 0; i < std::size(kKinds); ++i)
     for (size_t j = i; j < std::size(kKinds); ++j) {
@@ -269,7 +194,8 @@ TEST(ShapePairs, DistanceOfEveryPairAtRandomPosesMatchesBruteForce) {
           (dual(a, b, direction) < target ? lo : hi) = mid;
         }
         b.pose.x = hi * direction;
-        const double reference = brute_force_distance(core_of(a), core_of(b));
+        const double reference = collision_test::brute_force_distance(
+            collision_test::core_of(a.body, a.pose), collision_test::core_of(b.body, b.pose));
         if (!(reference > 1e-4 && reference < 0.1)) continue;
         // The second oracle: every direction's support gap is a lower bound, the best one within
         // the search's accuracy of the distance.

@@ -1,11 +1,16 @@
 // Time of impact: never a penetrating (or closer than min_separation) configuration at the
-// returned t, close to the true first time, and 1 when nothing comes close.
+// returned t, close to the true first time, and 1 when nothing comes close. The truth is the
+// brute-force distance of brute_force_distance.hpp, not the library's.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
+#include <optional>
 #include <random>
+#include <utility>
 
+#include "brute_force_distance.hpp"
 #include "collision_test_helpers.hpp"
 #include "tumble/so3.hpp"
 
@@ -27,17 +32,42 @@ Poses interpolate(const Poses& from, const Poses& to, double s) {
   return out;
 }
 
-// First s at which min_distance drops below `level`, by dense sampling then bisection.
-double first_time_below(const CollisionWorld& world, const Poses& from, const Poses& to,
-                        double level) {
+// The smallest distance between the bodies (and the ground) at `poses` by the brute-force oracle
+// of brute_force_distance.hpp, which shares nothing with the library's distance code.
+double oracle_distance(const std::vector<RigidBody>& bodies,
+                       const std::optional<GroundPlane>& ground, const Poses& poses) {
+  std::vector<Core> cores;
+  for (size_t i = 0; i < bodies.size(); ++i) cores.push_back(core_of(bodies[i], poses[i]));
+  double best = INFINITY;
+  for (size_t i = 0; i < cores.size(); ++i) {
+    if (ground && !bodies[i].fixed) best = std::min(best, ground_distance(cores[i], *ground));
+    for (size_t j = i + 1; j < cores.size(); ++j)
+      if (!bodies[i].fixed || !bodies[j].fixed)
+        best = std::min(best, brute_force_distance(cores[i], cores[j]));
+  }
+  return best;
+}
+
+// A world with the bodies it was built from, for the oracle.
+struct Scene {
+  std::vector<RigidBody> bodies;
+  std::optional<GroundPlane> ground;
+  CollisionWorld world;
+  Scene(std::vector<RigidBody> b, std::optional<GroundPlane> g)
+      : bodies(std::move(b)), ground(g), world(bodies, ground) {}
+  double distance(const Poses& poses) const { return oracle_distance(bodies, ground, poses); }
+};
+
+// First s at which the oracle's distance drops below `level`, by dense sampling then bisection.
+double first_time_below(const Scene& scene, const Poses& from, const Poses& to, double level) {
   constexpr int kSamples = 4000;
   for (int k = 1; k <= kSamples; ++k) {
     const double s = static_cast<double>(k) / kSamples;
-    if (world.min_distance(interpolate(from, to, s), 1.0) < level) {
+    if (scene.distance(interpolate(from, to, s)) < level) {
       double lo = static_cast<double>(k - 1) / kSamples, hi = s;
       for (int it = 0; it < 60; ++it) {
         const double mid = 0.5 * (lo + hi);
-        (world.min_distance(interpolate(from, to, mid), 1.0) < level ? hi : lo) = mid;
+        (scene.distance(interpolate(from, to, mid)) < level ? hi : lo) = mid;
       }
       return lo;
     }
@@ -45,16 +75,14 @@ double first_time_below(const CollisionWorld& world, const Poses& from, const Po
   return 1.0;
 }
 
-void expect_safe_and_tight(const CollisionWorld& world, const Poses& from, const Poses& to,
-                           double min_sep) {
-  const double t = world.time_of_impact(from, to, min_sep);
-  const double truth = first_time_below(world, from, to, min_sep);
+void expect_safe_and_tight(const Scene& scene, const Poses& from, const Poses& to, double min_sep) {
+  const double t = scene.world.time_of_impact(from, to, min_sep);
+  const double truth = first_time_below(scene, from, to, min_sep);
   ASSERT_LT(truth, 1.0);
-  EXPECT_GE(world.min_distance(interpolate(from, to, t), 1.0), min_sep - 1e-12);
+  EXPECT_GE(scene.distance(interpolate(from, to, t)), min_sep - 1e-12);
   EXPECT_LE(t, truth + 1e-9);
   EXPECT_GT(t, truth - 0.01 * truth);  // within 1% of the first contact
-  ::testing::Test::RecordProperty("toi",
-                                  std::to_string(t) + " first contact " + std::to_string(truth));
+  std::printf("time of impact %.6f, first contact %.6f\n", t, truth);
 }
 
 TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
@@ -64,7 +92,8 @@ TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
     const Eigen::Vector3d wall_size(0.01, 1.0, 1.0);
     RigidBody wall = mesh_wall ? body_with(MeshShape{"wall", box_mesh(wall_size)}, true)
                                : body_with(BoxShape{wall_size}, true);
-    const CollisionWorld world({wall, body_with(SphereShape{r})}, std::nullopt);
+    const Scene scene({wall, body_with(SphereShape{r})}, std::nullopt);
+    const CollisionWorld& world = scene.world;
     const Poses from{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(-0.2, 0.1, 0.0))};
     const Poses to{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.3, 0.1, 0.0))};
     const double min_sep = 1e-4;
@@ -74,25 +103,25 @@ TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
     const double exact = (0.2 - 0.005 - r - min_sep) / 0.5;
     EXPECT_LE(t, exact + 1e-12) << mesh_wall;
     EXPECT_GT(t, exact * (1 - 1e-3)) << mesh_wall;
-    EXPECT_GE(world.min_distance(interpolate(from, to, t), 1.0), min_sep - 1e-12);
+    EXPECT_GE(scene.distance(interpolate(from, to, t)), min_sep - 1e-12) << mesh_wall;
   }
 }
 
 TEST(TimeOfImpact, RotatingLongBoxSweepsIntoTheGround) {
   const Eigen::Vector3d size(1.0, 0.1, 0.1);
-  const CollisionWorld world({body_with(BoxShape{size})}, GroundPlane{});
+  const Scene scene({body_with(BoxShape{size})}, GroundPlane{});
   // Centre 0.2 above the ground, the bar turns by 60 degrees about y: its end comes down.
   const Poses from{pose_at(Eigen::Vector3d(0, 0, 0.2))};
   const Poses to{
       pose_at(Eigen::Vector3d(0.05, 0, 0.2), rot(Eigen::Vector3d::UnitY(), std::numbers::pi / 3))};
-  expect_safe_and_tight(world, from, to, 1e-3);
+  expect_safe_and_tight(scene, from, to, 1e-3);
 }
 
 TEST(TimeOfImpact, TumblingBoxOntoABoxAndACylinder) {
-  const CollisionWorld world({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.2)}, true),
-                              body_with(BoxShape{Eigen::Vector3d(0.2, 0.1, 0.15)}),
-                              body_with(CylinderShape{0.1, 0.1}, true)},
-                             std::nullopt);
+  const Scene scene({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.2)}, true),
+                     body_with(BoxShape{Eigen::Vector3d(0.2, 0.1, 0.15)}),
+                     body_with(CylinderShape{0.1, 0.1}, true)},
+                    std::nullopt);
   const Poses from{pose_at(Eigen::Vector3d::Zero()),
                    pose_at(Eigen::Vector3d(0.05, 0, 0.4), rot_z(0.3)),
                    pose_at(Eigen::Vector3d(0.6, 0, 0))};
@@ -100,7 +129,7 @@ TEST(TimeOfImpact, TumblingBoxOntoABoxAndACylinder) {
       pose_at(Eigen::Vector3d::Zero()),
       pose_at(Eigen::Vector3d(0.1, 0.05, -0.1), rot(Eigen::Vector3d(1, 1, 0), 1.2) * rot_z(0.3)),
       pose_at(Eigen::Vector3d(0.6, 0, 0))};
-  expect_safe_and_tight(world, from, to, 5e-4);
+  expect_safe_and_tight(scene, from, to, 5e-4);
 }
 
 TEST(TimeOfImpact, ReturnsOneWhenNothingComesClose) {
@@ -131,8 +160,8 @@ TEST(TimeOfImpact, ZeroWhenAlreadyCloserThanTheSeparation) {
 TEST(TimeOfImpact, RollingSphereAndCapsuleAreNotCutByTheirSpin) {
   const double r = 0.03;
   const double gap = 2e-3;
-  const CollisionWorld world({body_with(SphereShape{r}), body_with(CapsuleShape{r, 0.1})},
-                             GroundPlane{});
+  const Scene scene({body_with(SphereShape{r}), body_with(CapsuleShape{r, 0.1})}, GroundPlane{});
+  const CollisionWorld& world = scene.world;
   const Eigen::Matrix3d lying = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2);  // axis y
   const Poses from{pose_at(Eigen::Vector3d(0, 0, r + gap)),
                    pose_at(Eigen::Vector3d(1, 0, r + gap), lying)};
@@ -145,13 +174,13 @@ TEST(TimeOfImpact, RollingSphereAndCapsuleAreNotCutByTheirSpin) {
   const Poses tumble_to{
       pose_at(Eigen::Vector3d(0.6 * r, 0, r + gap)),
       pose_at(Eigen::Vector3d(1, 0, r + gap), rot(Eigen::Vector3d::UnitX(), -1.2) * lying)};
-  expect_safe_and_tight(world, from, tumble_to, 1e-3);
+  expect_safe_and_tight(scene, from, tumble_to, 1e-3);
 }
 
 // Generated pairs: random shapes of every convex type with their centre of mass off the shape
 // origin, random orientations, random motions with turns up to 2.5 rad. The time of impact must
-// never pass the first time the pair comes within min_separation (by dense sampling), and must
-// be a safe configuration.
+// never pass the first time the pair comes within min_separation (the brute-force oracle by
+// dense sampling), must be a safe configuration, and must not stop far short of the contact.
 TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
   std::mt19937 rng(20261217);
   std::uniform_real_distribution<double> size(0.03, 0.2);
@@ -187,12 +216,13 @@ TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
     return body;
   };
   int checked = 0;
+  double loosest = 1.0;  // the smallest t / first contact over the pairs that touch
   for (int trial = 0; trial < 60; ++trial) {
     const bool ground = trial % 4 == 0;
     std::vector<RigidBody> bodies{random_body(trial % 5)};
     if (!ground) bodies.push_back(random_body((trial / 5) % 5));
-    const CollisionWorld world(bodies,
-                               ground ? std::optional<GroundPlane>(GroundPlane{}) : std::nullopt);
+    const Scene scene(bodies, ground ? std::optional<GroundPlane>(GroundPlane{}) : std::nullopt);
+    const CollisionWorld& world = scene.world;
     Poses from{pose_at(Eigen::Vector3d(0, 0, 0.35), random_rotation(3.0))};
     Poses to{pose_at(from[0].x + random_vector(0.15) - Eigen::Vector3d(0, 0, 0.2),
                      random_rotation(2.5) * from[0].rotation())};
@@ -201,14 +231,19 @@ TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
       to.push_back(pose_at(random_vector(0.1), random_rotation(2.5) * from[1].rotation()));
     }
     const double min_sep = 1e-3;
-    if (world.min_distance(from, 1.0) <= min_sep) continue;
+    if (scene.distance(from) <= min_sep) continue;
     const double t = world.time_of_impact(from, to, min_sep);
-    const double truth = first_time_below(world, from, to, min_sep);
+    const double truth = first_time_below(scene, from, to, min_sep);
     EXPECT_LE(t, truth + 1e-9) << "trial " << trial;
-    EXPECT_GE(world.min_distance(interpolate(from, to, t), 1.0), min_sep - 1e-12)
-        << "trial " << trial;
+    EXPECT_GE(scene.distance(interpolate(from, to, t)), min_sep - 1e-12) << "trial " << trial;
+    // Conservative advancement stops short of the first contact; measured at most 1.6 % short.
+    if (truth < 1.0) {
+      EXPECT_GT(t, 0.95 * truth) << "trial " << trial;
+      loosest = std::min(loosest, t / truth);
+    }
     ++checked;
   }
+  std::printf("%d pairs, smallest time of impact / first contact %.4f\n", checked, loosest);
   EXPECT_GE(checked, 40);
 }
 

@@ -423,6 +423,22 @@ TEST_P(PassiveContact, NeitherIntegratorGainsEnergy) {
       const double moved = (sim.world().bodies[i].position - scene.world.bodies[i].position).norm();
       EXPECT_LT(moved, 1e-3) << integrator << ": " << scene.world.bodies[i].name << " moved";
     }
+    // The box rests on its four bottom corners under both integrators.
+    if (GetParam() == "box_on_ground.json") {
+      EXPECT_EQ(sim.energies().contacts, 4) << integrator;
+    }
+    if (GetParam() == "bullet_wall.json") {
+      const RigidBody& bullet = sim.world().bodies[1];
+      std::printf("bullet, %s: x = %.5f m, v = (%.3g, %.3g, %.3g) m/s, %d contacts\n",
+                  integrator.c_str(), bullet.position.x(), bullet.velocity.x(), bullet.velocity.y(),
+                  bullet.velocity.z(), sim.energies().contacts);
+      // On the near side of the wall (face at x = 0.995, radius 5 mm) under both. Implicit Euler
+      // stops it there (measured |v| 4.2e-3 m/s of 50); the trapezoidal rule, whose barrier acts
+      // in its implicit half only, sends it back with 6.8 % of its kinetic energy (13 m/s).
+      EXPECT_LT(bullet.position.x(), 1.0 - 0.005 - 0.005) << integrator;
+      const double kept = bullet.velocity.squaredNorm() / (50.0 * 50.0);
+      EXPECT_LT(kept, integrator == "trapezoidal" ? 0.2 : 2e-8) << integrator;
+    }
   }
 }
 

@@ -8,7 +8,11 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
+#include "scene_fixture.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
 #include "tumble/so3.hpp"
@@ -252,6 +256,109 @@ TEST(Contact, FrictionBetweenMovingBodiesDragsTheBlockAlong) {
   // While slipping the block gains μ g per second (measured: 9e-7 relative).
   EXPECT_NEAR(block_speed_at_half, mu * g * half_time, 1e-5 * mu * g * half_time);
 }
+
+// The cart of the test above under blocks of every flat-based shape (box, standing cylinder,
+// triangular-prism hull, box mesh) with mixed materials: block μ 0.16 on a cart of μ 1 slides at
+// the geometric mean √(0.16 · 1) = 0.4, as above; a frictionless block (μ 0) on the same cart makes
+// the contact frictionless, so the block stays at rest and the cart keeps its speed. (The cart is
+// 3 m long so that it never leaves the frictionless block: with the 2 m cart above, the block
+// reaches the cart's rear edge at 0.95 s and the energy rose by 1.3e-2 J in the step it tipped
+// over the edge.)
+struct CartCase {
+  const char* shape;
+  double block_friction;
+};
+
+class FrictionOnACart : public ::testing::TestWithParam<CartCase> {};
+
+TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
+  using nlohmann::json;
+  const CartCase& c = GetParam();
+  const double v0 = 1.0, g = 9.81, h = 0.005, m_cart = 8.0, m_block = 1.0;
+  const std::string shape_name = c.shape;
+  json shape;
+  if (shape_name == "box") shape = {{"type", "box"}, {"size", {0.1, 0.1, 0.1}}};
+  if (shape_name == "cylinder") shape = {{"type", "cylinder"}, {"radius", 0.06}, {"height", 0.1}};
+  if (shape_name == "hull")
+    shape = {{"type", "convex_hull"},
+             {"points",
+              {{-0.06, -0.05, -0.05},
+               {0.06, -0.05, -0.05},
+               {0.0, 0.07, -0.05},
+               {-0.06, -0.05, 0.05},
+               {0.06, -0.05, 0.05},
+               {0.0, 0.07, 0.05}}}};
+  if (shape_name == "mesh") {
+    const std::string mesh_path = ::testing::TempDir() + "/tumble_block.obj";
+    std::ofstream out(mesh_path);
+    for (int i = 0; i < 8; ++i)
+      out << "v " << (i & 1 ? 0.05 : -0.05) << " " << (i & 2 ? 0.05 : -0.05) << " "
+          << (i & 4 ? 0.05 : -0.05) << "\n";
+    // Outward counter-clockwise faces of the cube (vertex i - 1 has bits x, y, z).
+    out << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+    shape = {{"type", "mesh"}, {"file", mesh_path}};
+  }
+  const json scene = {{"time_step", h},
+                      {"steps", 200},
+                      {"materials",
+                       {{"ice", {{"friction", 0.0}}},
+                        {"rubber", {{"friction", 1.0}}},
+                        {"block", {{"friction", c.block_friction}}}}},
+                      {"ground", {{"height", 0}, {"material", "ice"}}},
+                      {"bodies",
+                       {{{"name", "cart"},
+                         {"shape", {{"type", "box"}, {"size", {3.0, 0.5, 0.1}}}},
+                         {"mass", m_cart},
+                         {"material", "rubber"},
+                         {"position", {0, 0, 0.0502}},
+                         {"velocity", {v0, 0, 0}}},
+                        {{"name", "block"},
+                         {"shape", shape},
+                         {"mass", m_block},
+                         {"material", "block"},
+                         {"position", {0, 0, 0.1504}}}}}};
+  const double mu = std::sqrt(c.block_friction * 1.0);
+  const double t_star = mu > 0.0 ? v0 / (mu * g * (1.0 + m_block / m_cart)) : 1.0;
+  double block_speed_at_half = 0.0, half_time = 0.0, momentum_error = 0.0;
+  RunChecks checks;
+  checks.each_step = [&](const Simulation& sim, long n) {
+    const double px =
+        m_cart * sim.world().bodies[0].velocity.x() + m_block * sim.world().bodies[1].velocity.x();
+    momentum_error = std::max(momentum_error, std::abs(px - m_cart * v0));
+    if (std::abs(static_cast<double>(n) * h - 0.5 * t_star) < 0.5 * h) {
+      block_speed_at_half = sim.world().bodies[1].velocity.x();
+      half_time = sim.world().time;
+    }
+  };
+  const auto sim = run(testing::scene_from_json(scene), checks);
+  const double cart = sim->world().bodies[0].velocity.x();
+  const double block = sim->world().bodies[1].velocity.x();
+  std::printf(
+      "%s, block μ %.2f: cart %.7f, block %.7f m/s at 1 s; block at %.3f s %.7f (μ g t %.7f); "
+      "momentum error %.2e\n",
+      c.shape, c.block_friction, cart, block, half_time, block_speed_at_half, mu * g * half_time,
+      momentum_error);
+  EXPECT_LT(momentum_error, 1e-6 * m_cart * v0);
+  if (c.block_friction > 0.0) {
+    const double common = v0 * m_cart / (m_cart + m_block);
+    EXPECT_NEAR(cart, common, 1e-4 * common);
+    EXPECT_NEAR(block, common, 1e-4 * common);
+    EXPECT_NEAR(block_speed_at_half, mu * g * half_time, 1e-5 * mu * g * half_time);
+  } else {
+    // Not exactly at rest: as the cart slides on, the block's weight moves to its rear half, whose
+    // ground contacts close by more (the barrier's resting gap grows with the load), so the cart
+    // tilts by about 1e-6 rad and the block slides down that slope: measured 2.4e-6 m/s after 1 s
+    // for every shape (the cart is then turning at 5e-7 rad/s; a cart at rest does not tilt).
+    EXPECT_LT(std::abs(block), 1e-5);
+    EXPECT_NEAR(cart, v0, 1e-5);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, FrictionOnACart,
+                         ::testing::Values(CartCase{"box", 0.16}, CartCase{"box", 0.0},
+                                           CartCase{"cylinder", 0.16}, CartCase{"cylinder", 0.0},
+                                           CartCase{"hull", 0.16}, CartCase{"hull", 0.0},
+                                           CartCase{"mesh", 0.16}, CartCase{"mesh", 0.0}));
 
 TEST(Contact, SphereRollsWithoutSlipping) {
   const double expected = 5.0 / 7.0 * 9.81 * std::sin(kTheta);

@@ -225,5 +225,51 @@ TEST(ShapePairs, DistanceOfEveryPairAtRandomPosesMatchesBruteForce) {
   std::printf("every pair: largest error %.2e m (bound %.0e m)\n", worst, kTolerance);
 }
 
+// Every moving kind against a ground plane of random normal and height, at random poses with
+// reference gaps between 1e-4 and 0.1 m: the reference is the lowest vertex of the convex core
+// along the normal less the rounding radius (brute_force_distance.hpp). The library evaluates the
+// same closed form (measured: equal to the last bit).
+TEST(ShapePairs, DistanceOfEveryShapeToATiltedGroundMatchesTheLowestCorePoint) {
+  constexpr int kPoses = 12;
+  constexpr double kTolerance = 1e-15;  // m
+  double worst = 0.0;
+  for (size_t i = 0; i < std::size(kKinds); ++i) {
+    const Kind kind = kKinds[i];
+    if (kind == Kind::static_mesh) continue;  // fixed bodies do not meet the ground
+    std::mt19937 rng(static_cast<unsigned>(7000 + i));
+    std::uniform_real_distribution<double> unit(-1.0, 1.0), gap(1e-4, 0.1);
+    double kind_worst = 0.0;
+    for (int pose = 0; pose < kPoses; ++pose) {
+      GroundPlane ground;
+      ground.normal = Eigen::Vector3d(0.5 * unit(rng), 0.5 * unit(rng), 1.0).normalized();
+      ground.height = 0.3 * unit(rng);
+      Placed body{random_body(kind, rng), {}};
+      body.pose = collision_test::pose_at(Eigen::Vector3d::Zero(), random_rotation(rng));
+      // Lift the body along the normal to the target reference gap.
+      const collision_test::Core at_origin = collision_test::core_of(body.body, body.pose);
+      const double lift = gap(rng) - collision_test::ground_distance(at_origin, ground);
+      const Eigen::Vector3d slide(unit(rng), unit(rng), unit(rng));  // along the plane
+      body.pose.x = lift * ground.normal + slide - slide.dot(ground.normal) * ground.normal;
+      const double reference =
+          collision_test::ground_distance(collision_test::core_of(body.body, body.pose), ground);
+      const CollisionWorld world({body.body}, ground);
+      const Poses poses = {body.pose};
+      const double distance = world.min_distance(poses, 1.0);
+      double primitive = INFINITY;
+      for (const Contact& c : world.barrier_pairs(poses, 0.2))
+        primitive = std::min(primitive, c.gap);
+      kind_worst = std::max(
+          kind_worst, std::max(std::abs(distance - reference), std::abs(primitive - reference)));
+      EXPECT_NEAR(distance, reference, kTolerance) << name(kind) << " pose " << pose;
+      EXPECT_NEAR(primitive, reference, kTolerance)
+          << name(kind) << " pose " << pose << " (primitive pairs)";
+    }
+    std::printf("%-11s - ground      %d poses, largest |distance - reference| %.2e m\n", name(kind),
+                kPoses, kind_worst);
+    worst = std::max(worst, kind_worst);
+  }
+  std::printf("every shape - ground: largest error %.2e m (bound %.0e m)\n", worst, kTolerance);
+}
+
 }  // namespace
 }  // namespace tumble

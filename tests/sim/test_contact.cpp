@@ -209,6 +209,65 @@ TEST(Contact, MaterialsCombineAsTheGeometricMean) {
   }
 }
 
+// The same incline as a static triangle mesh (a 3 m × 1 m × 0.2 m slab of 12 triangles, fixed,
+// turned by θ about y, top face through the origin) instead of the ground plane: the block sticks
+// and slides by the same rules (sticks at √(0.3 · 0.9) > tan θ, slides at the Coulomb rate of
+// √(0.25 · 0.9) and of a frictionless block).
+TEST(Contact, BlockOnAStaticMeshInclineSticksAndSlidesAsOnThePlane) {
+  using nlohmann::json;
+  const std::string mesh_path = ::testing::TempDir() + "/tumble_slab.obj";
+  {
+    std::ofstream out(mesh_path);
+    for (int i = 0; i < 8; ++i)
+      out << "v " << (i & 1 ? 1.5 : -1.5) << " " << (i & 2 ? 0.5 : -0.5) << " "
+          << (i & 4 ? 0.1 : -0.1) << "\n";
+    out << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+  }
+  const Eigen::Vector3d normal(-std::sin(kTheta), 0.0, std::cos(kTheta));
+  const Eigen::Vector3d slab = -0.1 * normal, block_start = (0.1 + 2e-4) * normal;
+  auto run_on_slab = [&](double block, double slope, long steps) {
+    const json scene = {
+        {"time_step", 0.01},
+        {"steps", steps},
+        {"gravity", {0, 0, -9.81}},
+        {"materials", {{"block", {{"friction", block}}}, {"slope", {{"friction", slope}}}}},
+        {"bodies",
+         {{{"name", "slab"},
+           {"shape", {{"type", "mesh"}, {"file", mesh_path}}},
+           {"fixed", true},
+           {"material", "slope"},
+           {"position", {slab.x(), slab.y(), slab.z()}},
+           {"orientation", {{"axis", {0, 1, 0}}, {"angle", -kTheta}}}},
+          {{"name", "block"},
+           {"shape", {{"type", "box"}, {"size", {0.2, 0.2, 0.2}}}},
+           {"density", 1000},
+           {"material", "block"},
+           {"position", {block_start.x(), block_start.y(), block_start.z()}},
+           {"orientation", {{"axis", {0, 1, 0}}, {"angle", -kTheta}}}}}}};
+    return run(testing::scene_from_json(scene));
+  };
+  // Sticking: the block lands (it starts 2e-4 m above the slab and drops vertically, which moves
+  // it down the slope by 7.4e-5 m within 0.1 s, measured), then creeps at most at the static
+  // friction's creep speed contact.slip_speed = 1e-5 m/s (measured 1.5e-5 m in the 1.9 s after).
+  auto slid = [&](long steps) {
+    return (run_on_slab(0.3, 0.9, steps)->world().bodies[1].position - block_start).dot(kDownSlope);
+  };
+  const double landed = slid(10), stuck = slid(200);
+  std::printf("mesh incline, mu 0.3 on 0.9: slid %.3e m in 0.1 s, %.3e m in 2 s\n", landed, stuck);
+  EXPECT_LT(std::abs(landed), 2e-4);
+  EXPECT_LT(std::abs(stuck - landed), 2.0 * 1e-5 * 1.9);
+  const double g = 9.81;
+  for (const auto& [block, slope] : {std::pair{0.25, 0.9}, std::pair{0.0, 0.9}}) {
+    const double mu = std::sqrt(block * slope);
+    const auto sim = run_on_slab(block, slope, 100);
+    const double expected = g * (std::sin(kTheta) - mu * std::cos(kTheta));
+    const double acceleration = sim->world().bodies[1].velocity.dot(kDownSlope) / sim->world().time;
+    std::printf("mesh incline, mu %.2f on %.2f: acceleration %.5f, Coulomb %.5f (%.3f %%)\n", block,
+                slope, acceleration, expected, 100.0 * (acceleration / expected - 1.0));
+    EXPECT_NEAR(acceleration, expected, 0.01 * expected) << block << " on " << slope;
+  }
+}
+
 // Friction between two moving bodies: a block dropped onto a cart that slides at 1 m/s on a
 // frictionless ground. Only the block–cart friction acts horizontally, so the horizontal momentum
 // is conserved, the block accelerates at μ g and the cart decelerates at μ g m_block/m_cart until

@@ -308,7 +308,7 @@ TEST(Contact, FrictionBetweenMovingBodiesDragsTheBlockAlong) {
       "%.9f); largest horizontal momentum error %.2e\n",
       sim->world().bodies[0].velocity.x(), sim->world().bodies[1].velocity.x(), common, half_time,
       block_speed_at_half, mu * g * half_time, momentum_error);
-  EXPECT_LT(momentum_error, 1e-6 * m_cart * v0);
+  EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
   // Stuck within the creep speed of static friction (contact.slip_speed 1e-5 m/s).
   EXPECT_NEAR(sim->world().bodies[0].velocity.x(), common, 1e-4 * common);
   EXPECT_NEAR(sim->world().bodies[1].velocity.x(), common, 1e-4 * common);
@@ -397,7 +397,7 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
       "momentum error %.2e\n",
       c.shape, c.block_friction, cart, block, half_time, block_speed_at_half, mu * g * half_time,
       momentum_error);
-  EXPECT_LT(momentum_error, 1e-6 * m_cart * v0);
+  EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
   if (c.block_friction > 0.0) {
     const double common = v0 * m_cart / (m_cart + m_block);
     EXPECT_NEAR(cart, common, 1e-4 * common);

@@ -116,10 +116,11 @@ TEST(Joints, PendulumSmallOscillationPeriod) {
   // with the small-angle formula (which it matches to 0.02%).
   const double exact =
       4.0 * std::sqrt(effective_length() / 9.81) * elliptic_k(std::pow(std::sin(0.025), 2));
-  std::printf("small swing: T = %.6f s, exact %.6f s, 2π√(L/g) %.6f s\n", T, exact, theory_small);
+  std::printf("small swing: T = %.9f s, exact %.9f s (%.2e), 2π√(L/g) %.9f s\n", T, exact,
+              T / exact - 1.0, theory_small);
   print("pendulum 0.05 rad, h = 5e-4", stats);
   EXPECT_NEAR(T, theory_small, 5e-3 * theory_small);
-  EXPECT_NEAR(T, exact, 1e-3 * exact);
+  EXPECT_NEAR(T, exact, 3e-6 * exact);  // measured -3.3e-7
   EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
@@ -324,8 +325,9 @@ TEST(Joints, DriveOscillatesAboutItsTarget) {
   ASSERT_TRUE(stats.converged);
   ASSERT_EQ(crossings.size(), 3u);
   const double theory = 2.0 * std::numbers::pi * std::sqrt(inertia / kp);
-  std::printf("drive: T = %.6f s, theory %.6f s\n", crossings[2] - crossings[0], theory);
-  EXPECT_NEAR(crossings[2] - crossings[0], theory, 5e-3 * theory);
+  std::printf("drive: T = %.9f s, theory %.9f s (%.2e)\n", crossings[2] - crossings[0], theory,
+              (crossings[2] - crossings[0]) / theory - 1.0);
+  EXPECT_NEAR(crossings[2] - crossings[0], theory, 2e-5 * theory);  // measured 3.3e-6
 }
 
 // A box on a vertical slider falls under gravity to the slider's lower limit, without turning or
@@ -436,9 +438,10 @@ TEST(Joints, FourBarRockerSweepsItsRange) {
     high = std::max(high, angle);
   });
   print("four-bar 3.5 s", stats);
-  std::printf("four-bar: rocker sweep %.6f rad, theory %.6f rad\n", high - low, sweep_theory);
+  std::printf("four-bar: rocker sweep %.9f rad, theory %.9f rad (%.2e rad)\n", high - low,
+              sweep_theory, high - low - sweep_theory);
   EXPECT_TRUE(stats.converged);
-  EXPECT_NEAR(high - low, sweep_theory, 2e-3);
+  EXPECT_NEAR(high - low, sweep_theory, 2e-5);  // rad, measured -2.6e-6
   EXPECT_LE(stats.max_joint_error, kJointTolerance);
 }
 
@@ -471,15 +474,20 @@ TEST(Joints, SliderDriveAndMotor) {
   });
   ASSERT_EQ(crossings.size(), 3u);
   const double theory = 2.0 * std::numbers::pi * std::sqrt(1.0 / 50.0);
-  EXPECT_NEAR(crossings[2] - crossings[0], theory, 5e-3 * theory);
+  std::printf("slider drive: T = %.9f s, theory %.9f s (%.2e)\n", crossings[2] - crossings[0],
+              theory, (crossings[2] - crossings[0]) / theory - 1.0);
+  EXPECT_NEAR(crossings[2] - crossings[0], theory, 1e-4 * theory);        // measured 1.7e-5
   EXPECT_LT(std::abs(drive.world().bodies[0].position.z()), 1e-6 * 0.1);  // held against gravity
   // A motor with F = 2 N accelerates the 1 kg box at 2 m/s² towards 1 m/s.
   Simulation motor(slider({{"motor", {{"speed", 1.0}, {"max_force", 2.0}}}}).world);
   const RunStats stats = run(motor, 250);
   EXPECT_TRUE(stats.converged);
-  EXPECT_NEAR(motor.world().bodies[0].velocity.x(), 0.5, 1e-3);
+  const double at_half = motor.world().bodies[0].velocity.x();
+  EXPECT_NEAR(at_half, 0.5, 1e-8);  // implicit Euler is exact under a constant force
   run(motor, 500);
-  EXPECT_NEAR(motor.world().bodies[0].velocity.x(), 1.0, 2e-3);
+  std::printf("slider motor: %.9f m/s at 0.25 s (0.5), %.9f m/s at 0.75 s (1)\n", at_half,
+              motor.world().bodies[0].velocity.x());
+  EXPECT_NEAR(motor.world().bodies[0].velocity.x(), 1.0, 1e-6);  // measured below 5e-10
 }
 
 // Scene errors name the joint key.
@@ -573,7 +581,8 @@ void check_joint_between_moving_bodies(const char* integrator, const MovingPairC
       largest_gain, e0);
   EXPECT_TRUE(stats.converged) << integrator << " " << k.type << " " << k.option;
   EXPECT_LE(stats.max_joint_error, tolerance) << integrator << " " << k.type << " " << k.option;
-  EXPECT_LT(momentum_error, 1e-9 * scale) << integrator << " " << k.type << " " << k.option;
+  // Measured at most 4e-12 (rounding and the Newton tolerance).
+  EXPECT_LT(momentum_error, 5e-11 * scale) << integrator << " " << k.type << " " << k.option;
   const bool passive = option != "motor" && option != "drive";
   if (std::string(integrator) == "implicit_euler" && passive) {
     EXPECT_LE(stats.max_energy_rise, 1e-9) << integrator << " " << k.type << " " << k.option;

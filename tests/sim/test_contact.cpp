@@ -272,60 +272,16 @@ TEST(Contact, BlockOnAStaticMeshInclineSticksAndSlidesAsOnThePlane) {
 // frictionless ground. Only the block–cart friction acts horizontally, so the horizontal momentum
 // is conserved, the block accelerates at μ g and the cart decelerates at μ g m_block/m_cart until
 // they move together at v0 m_cart/(m_cart + m_block) (at t* = v0/(μ g (1 + m_block/m_cart))).
-TEST(Contact, FrictionBetweenMovingBodiesDragsTheBlockAlong) {
-  const double mu = 0.4, v0 = 1.0, g = 9.81, h = 0.005;
-  const double m_cart = 8.0, m_block = 1.0;
-  const std::string text = R"({
-    "time_step": 0.005, "steps": 200,
-    "materials": {"ice": {"friction": 0.0}, "rubber": {"friction": 0.4}},
-    "ground": {"height": 0, "material": "ice"},
-    "bodies": [
-      {"name": "cart", "shape": {"type": "box", "size": [2.0, 0.5, 0.1]}, "mass": 8,
-       "material": "rubber", "position": [0, 0, 0.0502], "velocity": [1, 0, 0]},
-      {"name": "block", "shape": {"type": "box", "size": [0.1, 0.1, 0.1]}, "mass": 1,
-       "material": "rubber", "position": [0, 0, 0.1504]}]})";
-  const std::string path = ::testing::TempDir() + "/tumble_cart.json";
-  {
-    std::ofstream out(path);
-    out << text;
-  }
-  const double t_star = v0 / (mu * g * (1.0 + m_block / m_cart));
-  double momentum_error = 0.0, block_speed_at_half = 0.0, half_time = 0.0;
-  RunChecks checks;
-  checks.each_step = [&](const Simulation& sim, long n) {
-    const double px =
-        m_cart * sim.world().bodies[0].velocity.x() + m_block * sim.world().bodies[1].velocity.x();
-    momentum_error = std::max(momentum_error, std::abs(px - m_cart * v0));
-    if (std::abs(static_cast<double>(n) * h - 0.5 * t_star) < 0.5 * h) {
-      block_speed_at_half = sim.world().bodies[1].velocity.x();
-      half_time = sim.world().time;
-    }
-  };
-  const auto sim = run(load_scene(path), checks);
-  const double common = v0 * m_cart / (m_cart + m_block);
-  std::printf(
-      "cart and block: %.6f and %.6f m/s at 1 s, common %.6f; block at %.3f s %.9f (μ g t "
-      "%.9f); largest horizontal momentum error %.2e\n",
-      sim->world().bodies[0].velocity.x(), sim->world().bodies[1].velocity.x(), common, half_time,
-      block_speed_at_half, mu * g * half_time, momentum_error);
-  EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
-  // Stuck within the creep speed of static friction (contact.slip_speed 1e-5 m/s).
-  EXPECT_NEAR(sim->world().bodies[0].velocity.x(), common, 1e-4 * common);
-  EXPECT_NEAR(sim->world().bodies[1].velocity.x(), common, 1e-4 * common);
-  // While slipping the block gains μ g per second (measured: 9e-7 relative).
-  EXPECT_NEAR(block_speed_at_half, mu * g * half_time, 1e-5 * mu * g * half_time);
-}
-
-// The cart of the test above under blocks of every flat-based shape (box, standing cylinder,
-// triangular-prism hull, box mesh) with mixed materials: block μ 0.16 on a cart of μ 1 slides at
-// the geometric mean √(0.16 · 1) = 0.4, as above; a frictionless block (μ 0) on the same cart makes
-// the contact frictionless, so the block stays at rest and the cart keeps its speed. (The cart is
-// 3 m long so that it never leaves the frictionless block: with the 2 m cart above, the block
-// reaches the cart's rear edge at 0.95 s and the energy rose by 1.3e-2 J in the step it tipped
-// over the edge.)
+// Blocks of every flat-based shape (box, standing cylinder, triangular-prism hull, box mesh), with
+// one material on both (μ 0.4) and mixed materials: block μ 0.16 on a cart of μ 1 slides at the
+// geometric mean √(0.16 · 1) = 0.4 as well; a frictionless block (μ 0) on the same cart makes the
+// contact frictionless, so the block stays at rest and the cart keeps its speed. (The cart is 3 m
+// long so that it never leaves the frictionless block: with a 2 m cart the block reaches the
+// cart's rear edge at 0.95 s, and the energy rose by 1.3e-2 J in the step it tipped over it.)
 struct CartCase {
   const char* shape;
   double block_friction;
+  double cart_friction;
 };
 
 class FrictionOnACart : public ::testing::TestWithParam<CartCase> {};
@@ -361,7 +317,7 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
                       {"steps", 200},
                       {"materials",
                        {{"ice", {{"friction", 0.0}}},
-                        {"rubber", {{"friction", 1.0}}},
+                        {"rubber", {{"friction", c.cart_friction}}},
                         {"block", {{"friction", c.block_friction}}}}},
                       {"ground", {{"height", 0}, {"material", "ice"}}},
                       {"bodies",
@@ -376,7 +332,7 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
                          {"mass", m_block},
                          {"material", "block"},
                          {"position", {0, 0, 0.1504}}}}}};
-  const double mu = std::sqrt(c.block_friction * 1.0);
+  const double mu = std::sqrt(c.block_friction * c.cart_friction);
   const double t_star = mu > 0.0 ? v0 / (mu * g * (1.0 + m_block / m_cart)) : 1.0;
   double block_speed_at_half = 0.0, half_time = 0.0, momentum_error = 0.0;
   RunChecks checks;
@@ -393,10 +349,10 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
   const double cart = sim->world().bodies[0].velocity.x();
   const double block = sim->world().bodies[1].velocity.x();
   std::printf(
-      "%s, block μ %.2f: cart %.7f, block %.7f m/s at 1 s; block at %.3f s %.7f (μ g t %.7f); "
-      "momentum error %.2e\n",
-      c.shape, c.block_friction, cart, block, half_time, block_speed_at_half, mu * g * half_time,
-      momentum_error);
+      "%s, block μ %.2f on %.2f: cart %.7f, block %.7f m/s at 1 s; block at %.3f s %.7f (μ g t "
+      "%.7f); momentum error %.2e\n",
+      c.shape, c.block_friction, c.cart_friction, cart, block, half_time, block_speed_at_half,
+      mu * g * half_time, momentum_error);
   EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
   if (c.block_friction > 0.0) {
     const double common = v0 * m_cart / (m_cart + m_block);
@@ -414,10 +370,13 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, FrictionOnACart,
-                         ::testing::Values(CartCase{"box", 0.16}, CartCase{"box", 0.0},
-                                           CartCase{"cylinder", 0.16}, CartCase{"cylinder", 0.0},
-                                           CartCase{"hull", 0.16}, CartCase{"hull", 0.0},
-                                           CartCase{"mesh", 0.16}, CartCase{"mesh", 0.0}));
+                         ::testing::Values(CartCase{"box", 0.4, 0.4}, CartCase{"box", 0.16, 1.0},
+                                           CartCase{"box", 0.0, 1.0},
+                                           CartCase{"cylinder", 0.16, 1.0},
+                                           CartCase{"cylinder", 0.0, 1.0},
+                                           CartCase{"hull", 0.16, 1.0}, CartCase{"hull", 0.0, 1.0},
+                                           CartCase{"mesh", 0.16, 1.0},
+                                           CartCase{"mesh", 0.0, 1.0}));
 
 TEST(Contact, SphereRollsWithoutSlipping) {
   const double expected = 5.0 / 7.0 * 9.81 * std::sin(kTheta);

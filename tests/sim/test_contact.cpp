@@ -268,6 +268,33 @@ TEST(Contact, BlockOnAStaticMeshInclineSticksAndSlidesAsOnThePlane) {
   }
 }
 
+// docs/scenes.md: a material without "friction" has μ 0.5, as the "default" material that a
+// body or the ground without "material" uses.
+TEST(Contact, MaterialsWithoutFrictionHaveTheDocumentedDefault) {
+  using nlohmann::json;
+  const json scene = {{"time_step", 0.01},
+                      {"steps", 1},
+                      {"materials", {{"plain", json::object()}, {"rubber", {{"friction", 0.9}}}}},
+                      {"ground", json::object()},
+                      {"bodies",
+                       {{{"name", "a"},
+                         {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                         {"material", "plain"},
+                         {"position", {0, 0, 0.5}}},
+                        {{"name", "b"},
+                         {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                         {"position", {1, 0, 0.5}}},
+                        {{"name", "c"},
+                         {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                         {"material", "rubber"},
+                         {"position", {2, 0, 0.5}}}}}};
+  const Scene loaded = testing::scene_from_json(scene);
+  EXPECT_EQ(loaded.world.bodies[0].friction, 0.5);
+  EXPECT_EQ(loaded.world.bodies[1].friction, 0.5);
+  EXPECT_EQ(loaded.world.bodies[2].friction, 0.9);
+  EXPECT_EQ(loaded.world.ground_friction, 0.5);
+}
+
 // Friction between two moving bodies: a block dropped onto a cart that slides at 1 m/s on a
 // frictionless ground. Only the block–cart friction acts horizontally, so the horizontal momentum
 // is conserved, the block accelerates at μ g and the cart decelerates at μ g m_block/m_cart until

@@ -52,9 +52,12 @@ ls "$work/slurm/slurm/"*_0.out > /dev/null || fail "no Slurm log for task 0"
 # --no-wait, then --collect once the array has left the queue.
 job=$("$tumble" sweep "$work/spec.json" -o "$work/nowait" --executor slurm --no-wait)
 [[ "$job" =~ ^[0-9]+$ ]] || fail "--no-wait printed '$job', not a job id"
-for _ in $(seq 600); do
-  [ -z "$(squeue -h -j "$job" 2>/dev/null)" ] && break
-  sleep 0.1
+# Wait for the job to leave the queue (seconds on an idle machine; a loaded one, or another sweep
+# on the same cluster, can take minutes: waiting 60 s once collected a job still running).
+deadline=$((SECONDS + 200))
+while [ -n "$(squeue -h -j "$job" 2>/dev/null)" ]; do
+  [ "$SECONDS" -lt "$deadline" ] || fail "job $job was still queued or running after 200 s"
+  sleep 0.2
 done
 "$tumble" sweep --collect "$work/nowait"
 diff <(strip_wall "$work/local/summary.csv") <(strip_wall "$work/nowait/summary.csv") ||

@@ -49,17 +49,18 @@ double oracle_distance(const std::vector<RigidBody>& bodies,
 }
 
 // A world with the bodies it was built from, for the oracle.
-struct Scene {
+struct OracleWorld {
   std::vector<RigidBody> bodies;
   std::optional<GroundPlane> ground;
   CollisionWorld world;
-  Scene(std::vector<RigidBody> b, std::optional<GroundPlane> g)
+  OracleWorld(std::vector<RigidBody> b, std::optional<GroundPlane> g)
       : bodies(std::move(b)), ground(g), world(bodies, ground) {}
   double distance(const Poses& poses) const { return oracle_distance(bodies, ground, poses); }
 };
 
 // First s at which the oracle's distance drops below `level`, by dense sampling then bisection.
-double first_time_below(const Scene& scene, const Poses& from, const Poses& to, double level) {
+double first_time_below(const OracleWorld& scene, const Poses& from, const Poses& to,
+                        double level) {
   constexpr int kSamples = 4000;
   for (int k = 1; k <= kSamples; ++k) {
     const double s = static_cast<double>(k) / kSamples;
@@ -75,7 +76,8 @@ double first_time_below(const Scene& scene, const Poses& from, const Poses& to, 
   return 1.0;
 }
 
-void expect_safe_and_tight(const Scene& scene, const Poses& from, const Poses& to, double min_sep) {
+void expect_safe_and_tight(const OracleWorld& scene, const Poses& from, const Poses& to,
+                           double min_sep) {
   const double t = scene.world.time_of_impact(from, to, min_sep);
   const double truth = first_time_below(scene, from, to, min_sep);
   ASSERT_LT(truth, 1.0);
@@ -92,7 +94,7 @@ TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
     const Eigen::Vector3d wall_size(0.01, 1.0, 1.0);
     RigidBody wall = mesh_wall ? body_with(MeshShape{"wall", box_mesh(wall_size)}, true)
                                : body_with(BoxShape{wall_size}, true);
-    const Scene scene({wall, body_with(SphereShape{r})}, std::nullopt);
+    const OracleWorld scene({wall, body_with(SphereShape{r})}, std::nullopt);
     const CollisionWorld& world = scene.world;
     const Poses from{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(-0.2, 0.1, 0.0))};
     const Poses to{pose_at(Eigen::Vector3d::Zero()), pose_at(Eigen::Vector3d(0.3, 0.1, 0.0))};
@@ -109,7 +111,7 @@ TEST(TimeOfImpact, FastSphereDoesNotTunnelThroughAThinWall) {
 
 TEST(TimeOfImpact, RotatingLongBoxSweepsIntoTheGround) {
   const Eigen::Vector3d size(1.0, 0.1, 0.1);
-  const Scene scene({body_with(BoxShape{size})}, GroundPlane{});
+  const OracleWorld scene({body_with(BoxShape{size})}, GroundPlane{});
   // Centre 0.2 above the ground, the bar turns by 60 degrees about y: its end comes down.
   const Poses from{pose_at(Eigen::Vector3d(0, 0, 0.2))};
   const Poses to{
@@ -118,10 +120,10 @@ TEST(TimeOfImpact, RotatingLongBoxSweepsIntoTheGround) {
 }
 
 TEST(TimeOfImpact, TumblingBoxOntoABoxAndACylinder) {
-  const Scene scene({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.2)}, true),
-                     body_with(BoxShape{Eigen::Vector3d(0.2, 0.1, 0.15)}),
-                     body_with(CylinderShape{0.1, 0.1}, true)},
-                    std::nullopt);
+  const OracleWorld scene({body_with(BoxShape{Eigen::Vector3d(0.4, 0.4, 0.2)}, true),
+                           body_with(BoxShape{Eigen::Vector3d(0.2, 0.1, 0.15)}),
+                           body_with(CylinderShape{0.1, 0.1}, true)},
+                          std::nullopt);
   const Poses from{pose_at(Eigen::Vector3d::Zero()),
                    pose_at(Eigen::Vector3d(0.05, 0, 0.4), rot_z(0.3)),
                    pose_at(Eigen::Vector3d(0.6, 0, 0))};
@@ -160,7 +162,8 @@ TEST(TimeOfImpact, ZeroWhenAlreadyCloserThanTheSeparation) {
 TEST(TimeOfImpact, RollingSphereAndCapsuleAreNotCutByTheirSpin) {
   const double r = 0.03;
   const double gap = 2e-3;
-  const Scene scene({body_with(SphereShape{r}), body_with(CapsuleShape{r, 0.1})}, GroundPlane{});
+  const OracleWorld scene({body_with(SphereShape{r}), body_with(CapsuleShape{r, 0.1})},
+                          GroundPlane{});
   const CollisionWorld& world = scene.world;
   const Eigen::Matrix3d lying = rot(Eigen::Vector3d::UnitX(), std::numbers::pi / 2);  // axis y
   const Poses from{pose_at(Eigen::Vector3d(0, 0, r + gap)),
@@ -221,7 +224,8 @@ TEST(TimeOfImpact, RandomShapesAndMotionsNeverPassTheFirstContact) {
     const bool ground = trial % 4 == 0;
     std::vector<RigidBody> bodies{random_body(trial % 5)};
     if (!ground) bodies.push_back(random_body((trial / 5) % 5));
-    const Scene scene(bodies, ground ? std::optional<GroundPlane>(GroundPlane{}) : std::nullopt);
+    const OracleWorld scene(bodies,
+                            ground ? std::optional<GroundPlane>(GroundPlane{}) : std::nullopt);
     const CollisionWorld& world = scene.world;
     Poses from{pose_at(Eigen::Vector3d(0, 0, 0.35), random_rotation(3.0))};
     Poses to{pose_at(from[0].x + random_vector(0.15) - Eigen::Vector3d(0, 0, 0.2),

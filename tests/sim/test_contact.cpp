@@ -209,20 +209,25 @@ TEST(Contact, MaterialsCombineAsTheGeometricMean) {
   }
 }
 
+// A centred box of full edge lengths `size` as a Wavefront OBJ file in the test's temporary
+// directory (vertex i - 1 has bits x, y, z; faces outward, counter-clockwise); returns its path.
+std::string write_box_obj(const std::string& name, const Eigen::Vector3d& size) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream out(path);
+  for (int i = 0; i < 8; ++i)
+    out << "v " << (i & 1 ? 0.5 : -0.5) * size.x() << " " << (i & 2 ? 0.5 : -0.5) * size.y() << " "
+        << (i & 4 ? 0.5 : -0.5) * size.z() << "\n";
+  out << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+  return path;
+}
+
 // The same incline as a static triangle mesh (a 3 m × 1 m × 0.2 m slab of 12 triangles, fixed,
 // turned by θ about y, top face through the origin) instead of the ground plane: the block sticks
 // and slides by the same rules (sticks at √(0.3 · 0.9) > tan θ, slides at the Coulomb rate of
 // √(0.25 · 0.9) and of a frictionless block).
 TEST(Contact, BlockOnAStaticMeshInclineSticksAndSlidesAsOnThePlane) {
   using nlohmann::json;
-  const std::string mesh_path = ::testing::TempDir() + "/tumble_slab.obj";
-  {
-    std::ofstream out(mesh_path);
-    for (int i = 0; i < 8; ++i)
-      out << "v " << (i & 1 ? 1.5 : -1.5) << " " << (i & 2 ? 0.5 : -0.5) << " "
-          << (i & 4 ? 0.1 : -0.1) << "\n";
-    out << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
-  }
+  const std::string mesh_path = write_box_obj("tumble_slab.obj", Eigen::Vector3d(3.0, 1.0, 0.2));
   const Eigen::Vector3d normal(-std::sin(kTheta), 0.0, std::cos(kTheta));
   const Eigen::Vector3d slab = -0.1 * normal, block_start = (0.1 + 2e-4) * normal;
   auto run_on_slab = [&](double block, double slope, long steps) {
@@ -331,14 +336,8 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
                {0.06, -0.05, 0.05},
                {0.0, 0.07, 0.05}}}};
   if (shape_name == "mesh") {
-    const std::string mesh_path = ::testing::TempDir() + "/tumble_block.obj";
-    std::ofstream out(mesh_path);
-    for (int i = 0; i < 8; ++i)
-      out << "v " << (i & 1 ? 0.05 : -0.05) << " " << (i & 2 ? 0.05 : -0.05) << " "
-          << (i & 4 ? 0.05 : -0.05) << "\n";
-    // Outward counter-clockwise faces of the cube (vertex i - 1 has bits x, y, z).
-    out << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
-    shape = {{"type", "mesh"}, {"file", mesh_path}};
+    shape = {{"type", "mesh"},
+             {"file", write_box_obj("tumble_block.obj", Eigen::Vector3d(0.1, 0.1, 0.1))}};
   }
   const json scene = {{"time_step", h},
                       {"steps", 200},

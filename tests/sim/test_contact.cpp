@@ -3,7 +3,9 @@
 // where the scene is passive, the total energy never rises.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -435,6 +437,65 @@ TEST(Contact, SphereRollsWithoutSlipping) {
   std::printf("rolling: error %.4g %% at h, %.4g %% at h/2 (ratio %.2f)\n",
               100 * (acceleration / expected - 1), 100 * (half_acceleration / expected - 1), ratio);
   EXPECT_NEAR(ratio, 2.0, 0.3) << "first order";
+}
+
+// Implicit Euler's energy estimate, T1 + V1 <= T0 + V0, needs a potential convex along the
+// step, and the barrier is not in the rotations: a core vertex's distance d to the ground is
+// convex in the body's turn θ about its centre (d'' = ρ cos, ρ its distance from the axis) and
+// b'(d) < 0, so b(d(θ)) has curvature down to -|b'| ρ. A step can then gain up to
+// 1/2 Σ |F| ρ Δθ² (F the contact forces, Δθ = ωh the turn per step), which falls as h². A sphere's
+// centre does not move as it turns, so it never gains. Measured on a lying cylinder (its core is
+// a 32-sided prism, every vertex at ρ = r) spinning at ω = 5 rad/s without friction: largest
+// rises 2.5e-2, 6.1e-3, 1.1e-3, 3.6e-4 J at h = 1/60 ... 1/480 (fitted order 2.0), each within
+// the bound with F the weight; docs/contact.md ("Energy under implicit Euler").
+TEST(Contact, ImplicitEulerGainsOnlyTheBarriersRotationalCurvature) {
+  auto largest_rise = [](const std::string& shape, double h, double* bound) {
+    nlohmann::json body = {{"name", "roller"},
+                           {"density", 1000},
+                           {"material", "ice"},
+                           {"position", {0, 0, 0.1001}},
+                           {"velocity", {0.5, 0, 0}},
+                           {"angular_velocity", {0, 5, 0}},
+                           {"orientation", {{"axis", {1, 0, 0}}, {"angle", M_PI / 2}}}};
+    body["shape"] = shape == "sphere"
+                        ? nlohmann::json{{"type", "sphere"}, {"radius", 0.1}}
+                        : nlohmann::json{{"type", "cylinder"}, {"radius", 0.1}, {"height", 0.3}};
+    const nlohmann::json document = {{"time_step", h},
+                                     {"duration", 3.0},
+                                     {"integrator", "implicit_euler"},
+                                     {"materials", {{"ice", {{"friction", 0.0}}}}},
+                                     {"ground", {{"material", "ice"}}},
+                                     {"bodies", {body}}};
+    Scene scene = testing::scene_from_json(document);
+    const double weight = scene.world.bodies[0].mass * 9.81;
+    *bound = 0.5 * weight * 0.1 * std::pow(5.0 * h, 2);  // ρ = r = 0.1 m, ω = 5 rad/s at most
+    RunChecks checks;
+    checks.passive = false;
+    double previous = 0.0, rise = -1e300;
+    checks.each_step = [&](const Simulation& sim, long n) {
+      const double total = sim.energies().total();
+      if (n > 1) rise = std::max(rise, total - previous);
+      previous = total;
+    };
+    run(std::move(scene), checks);
+    return rise;
+  };
+  std::vector<double> rises;
+  for (const double h : {1.0 / 60, 1.0 / 120, 1.0 / 240, 1.0 / 480}) {
+    double bound = 0.0;
+    rises.push_back(largest_rise("cylinder", h, &bound));
+    std::printf("spinning cylinder, h = 1/%.0f: largest step rise %.3g J, bound %.3g J\n", 1 / h,
+                rises.back(), bound);
+    EXPECT_GT(rises.back(), 0.0) << "the estimate's premise: a prism does gain";
+    EXPECT_LE(rises.back(), bound);
+  }
+  const double order = std::log(rises.front() / rises.back()) / std::log(8.0);
+  std::printf("fitted order of the largest rise: %.2f\n", order);
+  EXPECT_GT(order, 1.8);
+  double unused = 0.0;
+  const double sphere = largest_rise("sphere", 1.0 / 60, &unused);
+  std::printf("spinning sphere, h = 1/60: largest step rise %.3g J\n", sphere);
+  EXPECT_LE(sphere, 1e-12);
 }
 
 TEST(Contact, TowerOfTenBoxesStands) {

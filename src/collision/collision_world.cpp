@@ -229,6 +229,10 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
   return out;
 }
 
+double CollisionWorld::bounding_radius(int body) const {
+  return impl_->bodies.at(static_cast<size_t>(body)).bounding_radius;
+}
+
 double CollisionWorld::min_distance(const Poses& poses, double max_distance) const {
   const Impl& w = *impl_;
   w.check(poses);

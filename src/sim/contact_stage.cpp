@@ -7,6 +7,7 @@
 #include <tuple>
 
 #include "tumble/sim/world.hpp"
+#include "tumble/so3.hpp"
 
 namespace tumble {
 namespace {
@@ -237,6 +238,36 @@ bool ContactStage::admissible(const Poses& trial) const {
   const bool ok = collision_.min_distance(trial, world_.contact.activation_distance) > floor_;
   collision_seconds_ += seconds_since(start);
   return ok;
+}
+
+void ContactStage::gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) {
+  const auto start = Clock::now();
+  double reach = 0.0, largest_radius = 0.0;
+  for (size_t i = 0; i < from.size(); ++i) {
+    if (dof_block_[i] < 0) continue;
+    const double radius = collision_.bounding_radius(static_cast<int>(i));
+    const Eigen::Matrix3d turn = to[i].rotation() * from[i].rotation().transpose();
+    reach = std::max(reach, (to[i].x - from[i].x).norm() + so3::log(turn).norm() * radius);
+    largest_radius = std::max(largest_radius, radius);
+  }
+  rows.clear();
+  row_terms_.clear();
+  for (const Contact& c : collision_.barrier_pairs(
+           from, world_.contact.activation_distance + std::min(reach, largest_radius))) {
+    row_terms_.push_back(barrier_term(c));
+    const BarrierTerm& term = row_terms_.back();
+    GapRow row;
+    row.bodies = term.bodies;
+    row.gap = term.gap(from);
+    row.gradient = term.distance.derivatives(from, term.bodies).gradient;
+    rows.push_back(row);
+  }
+  collision_seconds_ += seconds_since(start);
+}
+
+void ContactStage::row_gaps(const Poses& poses, std::vector<double>& gaps) const {
+  gaps.clear();
+  for (const BarrierTerm& term : row_terms_) gaps.push_back(term.gap(poses));
 }
 
 }  // namespace tumble

@@ -46,6 +46,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.line_search_steps += part.line_search_steps;
   total.recenterings += part.recenterings;
   total.step_bound_cuts += part.step_bound_cuts;
+  total.gap_limited_iterations += part.gap_limited_iterations;
   total.prox_iterations += part.prox_iterations;
   total.prox_fallbacks += part.prox_fallbacks;
   total.step_sizes.insert(total.step_sizes.end(), part.step_sizes.begin(), part.step_sizes.end());

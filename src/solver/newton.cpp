@@ -68,6 +68,112 @@ bool finite_system(const NewtonSystem& system) {
 
 }  // namespace
 
+bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
+                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d) {
+  // Rounds of the correction: each measures the pairs' gaps at the full step of the last
+  // direction and limits again. Measured on mixed piles of seeds 2 and 4 (60 steps at 1/60):
+  // 82 % and 76 % of the directions need no limit; of the others, half settle within 5 rounds
+  // and half stop at this cap, their last direction unchecked (the time-of-impact bound and the
+  // exact check of the line search still guard it).
+  constexpr int kCorrectionRounds = 6;
+  // Projected Gauss-Seidel on the rows' Delassus matrix, to a relative change of 1e-12.
+  constexpr int kGaussSeidelSweeps = 200;
+  constexpr double kGaussSeidelTolerance = 1e-12;
+  Poses trial = poses;
+  step_poses(poses, system, d, 1.0, trial);
+  std::vector<ConfigurationTerms::GapRow> rows;
+  configuration_terms.gap_rows(poses, trial, rows);
+  if (rows.empty()) return false;
+  // A row's gradient over the system's DOFs: two blocks of six (-1: the world or a fixed body).
+  struct SparseRow {
+    std::array<int, 2> blocks{-1, -1};
+    Eigen::Matrix<double, 12, 1> values;
+    double dot(const Eigen::VectorXd& v) const {
+      double sum = 0.0;
+      for (int side = 0; side < 2; ++side)
+        if (blocks[side] >= 0)
+          sum += values.segment<6>(6 * side).dot(v.segment<6>(6 * blocks[side]));
+      return sum;
+    }
+  };
+  auto sparse_row = [&](const ConfigurationTerms::GapRow& row) {
+    SparseRow r;
+    r.values = row.gradient;
+    for (int side = 0; side < 2; ++side)
+      if (row.bodies[side] != kWorld) r.blocks[side] = system.dof_block(row.bodies[side]);
+    return r;
+  };
+  auto dense = [&](const SparseRow& r) {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(d.size());
+    for (int side = 0; side < 2; ++side)
+      if (r.blocks[side] >= 0) v.segment<6>(6 * r.blocks[side]) += r.values.segment<6>(6 * side);
+    return v;
+  };
+  const size_t n = rows.size();
+  std::vector<bool> is_active(n, false);
+  std::vector<size_t> slot(n, 0);          // is_active: the row's index in active
+  std::vector<double> correction(n, 0.0);  // linear minus true gap at the last direction
+  std::vector<size_t> active;              // rows with a constraint
+  std::vector<SparseRow> a;                // their gradients a_i
+  std::vector<Eigen::VectorXd> y;          // and H⁻¹ a_i
+  std::vector<double> lambda, gaps;
+  Eigen::VectorXd limited = d;
+  bool changed = false;
+  for (int round = 0; round < kCorrectionRounds; ++round) {
+    if (round > 0) step_poses(poses, system, limited, 1.0, trial);
+    configuration_terms.row_gaps(trial, gaps);
+    // Go on while a gap falls below τ of its value, or a constrained one stays above twice that
+    // (its correction, from a longer direction, was too large).
+    bool violated = false;
+    for (size_t i = 0; i < n; ++i) {
+      const bool keeps = gaps[i] >= kKeptGapFraction * rows[i].gap;
+      const bool loose =
+          is_active[i] && lambda[slot[i]] > 0.0 && gaps[i] > 2.0 * kKeptGapFraction * rows[i].gap;
+      violated = violated || !keeps || loose;
+      if (keeps && !is_active[i]) continue;
+      const SparseRow r = sparse_row(rows[i]);
+      // The gap's nonlinearity at this direction (the linear gap minus the true one).
+      correction[i] = std::max(0.0, rows[i].gap + r.dot(limited) - gaps[i]);
+      if (is_active[i]) continue;
+      is_active[i] = true;
+      slot[i] = active.size();
+      active.push_back(i);
+      y.push_back(solver.solve(dense(r)));
+      a.push_back(r);
+      lambda.push_back(0.0);
+    }
+    if (!violated) break;
+    changed = true;
+    // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j.
+    const size_t m = active.size();
+    Eigen::MatrixXd delassus(m, m);
+    Eigen::VectorXd residual(m);
+    for (size_t i = 0; i < m; ++i) {
+      for (size_t j = 0; j < m; ++j) delassus(i, j) = a[i].dot(y[j]);
+      const size_t row = active[i];
+      residual(i) = a[i].dot(d) + (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
+    }
+    const double scale = 1.0 + residual.cwiseAbs().maxCoeff();
+    for (int sweep = 0; sweep < kGaussSeidelSweeps; ++sweep) {
+      double largest = 0.0;
+      for (size_t i = 0; i < m; ++i) {
+        if (!(delassus(i, i) > 0.0)) continue;  // a row the system does not move
+        const double w =
+            residual(i) + delassus.row(static_cast<Eigen::Index>(i))
+                              .dot(Eigen::Map<const Eigen::VectorXd>(lambda.data(), m));
+        const double next = std::max(0.0, lambda[i] - w / delassus(i, i));
+        largest = std::max(largest, std::abs(next - lambda[i]) * delassus(i, i));
+        lambda[i] = next;
+      }
+      if (largest <= kGaussSeidelTolerance * scale) break;
+    }
+    limited = d;
+    for (size_t i = 0; i < m; ++i) limited += lambda[i] * y[i];
+  }
+  if (changed) d = limited;
+  return changed;
+}
+
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
                       ConfigurationTerms* configuration_terms) {
@@ -175,6 +281,16 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         d = newton_direction();
         gradient = system.gradient();
         ++result.prox_fallbacks;
+      }
+    }
+    // Pairs the direction would close: its length is limited by their gaps before the time of
+    // impact and the line search cut it, so that they are not left to creep.
+    if (configuration_terms != nullptr) {
+      Eigen::VectorXd limited = d;
+      if (gap_limited_direction(*configuration_terms, poses, system, solver, limited) &&
+          gradient.dot(limited) < 0.0) {
+        d = std::move(limited);
+        ++result.gap_limited_iterations;
       }
     }
     result.gradient_norm = gradient.norm();

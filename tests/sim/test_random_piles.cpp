@@ -61,7 +61,8 @@ struct PileCase {
 class RandomPile : public ::testing::TestWithParam<PileCase> {};
 
 // Every state is valid: the barrier on the true geometry and the time-of-impact bound keep every
-// gap positive, and the energy finite. The other figures are printed for the closing notes.
+// gap positive, and the energy finite; and every step converges. The other figures are printed
+// for the closing notes.
 TEST_P(RandomPile, EveryStateIsValid) {
   PileSettings settings;
   settings.shapes = GetParam().shapes;
@@ -76,6 +77,9 @@ TEST_P(RandomPile, EveryStateIsValid) {
       median(run.iterations), run.min_gap, run.worst_rise);
   EXPECT_GT(run.min_gap, 0.0);
   EXPECT_TRUE(run.finite);
+  // Since the gap-limited Newton direction (docs/contact.md), every step converges on these
+  // seeds (before it: 13 of the 540 steps of the nine scenes there did not).
+  EXPECT_EQ(run.nonconverged, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(

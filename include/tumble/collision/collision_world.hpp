@@ -86,6 +86,9 @@ class CollisionWorld {
   // the contact barrier acts on. Stateless and deterministic, like contacts().
   std::vector<Contact> barrier_pairs(const Poses& poses, double activation_distance) const;
 
+  // Largest distance of a point of body i's shape from its centre of mass, m.
+  double bounding_radius(int body) const;
+
   // Smallest exact signed distance over the candidate pairs (at least one moving body, the
   // ground included) whose boxes come within max_distance; +infinity if there are none.
   double min_distance(const Poses& poses, double max_distance) const;

@@ -66,6 +66,11 @@ class ContactStage final : public ConfigurationTerms {
   void step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) override;
   // The trial keeps every exact distance (min_distance) above the floor of the last bound.
   bool admissible(const Poses& trial) const override;
+  // The pairs within d̂ plus the farthest any point moves from -> to (|Δx| + |θ| × bounding
+  // radius, at most the largest bounding radius of a moving body: farther pairs are left to the
+  // time-of-impact bound).
+  void gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) override;
+  void row_gaps(const Poses& poses, std::vector<double>& gaps) const override;
 
   // Barrier terms at `poses` (each pair's gap, normal and stiffness).
   std::vector<BarrierTerm> barrier_terms(const Poses& poses) const;
@@ -87,6 +92,7 @@ class ContactStage final : public ConfigurationTerms {
   const World& world_;
   const CollisionWorld& collision_;
   std::vector<int> dof_block_;
+  std::vector<BarrierTerm> row_terms_;               // the pairs of the last gap_rows
   std::vector<std::pair<int, int>> base_couplings_;  // persistent terms and the lagged friction
   size_t persistent_couplings_ = 0;
   std::vector<BarrierTerm> terms_;              // at the last update

@@ -16,6 +16,7 @@
 // tolerance². A step that does not converge within `max_iterations` is reported in the result.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include "tumble/energy/energy_terms.hpp"
@@ -62,6 +63,7 @@ struct NewtonResult {
   int line_search_steps = 0;       // backtracking halvings over all iterations
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
+  int gap_limited_iterations = 0;  // iterations whose direction the pairs' gaps limited
   int prox_iterations = 0;         // iterations with friction contacts at their kink
                                    // (solver/friction_kinks.hpp)
   int prox_fallbacks = 0;          // of those, iterations whose prox step was not a descent
@@ -94,6 +96,17 @@ class ConfigurationTerms {
   virtual void step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) = 0;
   // Whether the line search may accept a trial configuration of the last bounded step.
   virtual bool admissible(const Poses& trial) const = 0;
+  // The pairs that a step from -> to may close (every primitive pair within the activation
+  // distance plus the largest distance a body's point moves along the step), each with its gap at
+  // `from` and the gap's gradient over the two bodies' DOFs; kept for row_gaps.
+  struct GapRow {
+    std::array<int, 2> bodies{kWorld, kWorld};
+    double gap = 0.0;
+    Eigen::Matrix<double, 12, 1> gradient = Eigen::Matrix<double, 12, 1>::Zero();
+  };
+  virtual void gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) = 0;
+  // The gaps of the pairs of the last gap_rows at another configuration, in the same order.
+  virtual void row_gaps(const Poses& poses, std::vector<double>& gaps) const = 0;
 };
 
 // Minimises terms.value (+ configuration_terms->value) over the DOFs of the bodies with
@@ -102,6 +115,20 @@ class ConfigurationTerms {
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
                       ConfigurationTerms* configuration_terms = nullptr);
+
+// The Newton direction d (H d = -g, H the factorised matrix in `solver`) limited by the gaps of the
+// primitive pairs it would close: the minimiser of the quadratic model subject to
+//     gap_i(q + d) >= kKeptGapFraction gap_i(q)
+// for every pair of configuration_terms.gap_rows, each gap linearised (gap_i + a_i·d, a_i its
+// gradient) and corrected by its measured nonlinearity along the last direction (a second-order
+// correction, as in SQP: the turn of a body moves its points on circles, which the linear model
+// misses by about ρ θ²/2). Solved through the multipliers: d' = d + H⁻¹ Aᵀ λ, λ >= 0
+// complementary to the active constraints (projected Gauss-Seidel on A H⁻¹ Aᵀ). d = 0 is
+// feasible, so d' is a descent direction where λ is exact (the caller checks gᵀd' < 0). Returns
+// whether it limited d. Derivation and measurements: docs/contact.md, "Gap-limited directions".
+inline constexpr double kKeptGapFraction = 0.25;
+bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
+                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d);
 
 // Assembles the gradient and Hessian of `terms` at `poses` into `system` (without the friction
 // terms whose skip_friction entry is set, if given).

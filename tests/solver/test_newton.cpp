@@ -1,0 +1,159 @@
+// The Newton direction limited by the gaps of the pairs it would close (gap_limited_direction,
+// solver/newton.hpp), against the closed form of its quadratic program and against the true gaps
+// of a turning body.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "tumble/so3.hpp"
+#include "tumble/solver/cholmod_solver.hpp"
+#include "tumble/solver/newton.hpp"
+#include "tumble/solver/newton_system.hpp"
+
+namespace tumble {
+namespace {
+
+// One body (block 0) whose points `offsets` (shape frame, from the centre of mass) keep gaps to
+// the plane z = 0: gap_i = z of x + R r_i.
+class PointsAbovePlane final : public ConfigurationTerms {
+ public:
+  explicit PointsAbovePlane(std::vector<Eigen::Vector3d> offsets) : offsets_(std::move(offsets)) {}
+
+  double gap(const Poses& poses, size_t i) const {
+    return (poses[0].x + poses[0].rotation() * offsets_[i]).z();
+  }
+  void update(const Poses&, NewtonSystem&) override {}
+  void add_derivatives(const Poses&, HessianKind, NewtonSystem&) const override {}
+  double value(const Poses&) const override { return 0.0; }
+  void step_bounds(const Poses&, const Poses&, std::vector<double>&) override {}
+  bool admissible(const Poses&) const override { return true; }
+  void gap_rows(const Poses& from, const Poses&, std::vector<GapRow>& rows) override {
+    rows.clear();
+    for (size_t i = 0; i < offsets_.size(); ++i) {
+      GapRow row;
+      row.bodies = {0, kWorld};
+      row.gap = gap(from, i);
+      // d/dw of e_zᵀ exp(w) R0 r at w = 0 is (R r) × e_z.
+      const Eigen::Vector3d p = from[0].rotation() * offsets_[i];
+      row.gradient.segment<3>(0) = Eigen::Vector3d::UnitZ();
+      row.gradient.segment<3>(3) = p.cross(Eigen::Vector3d::UnitZ());
+      rows.push_back(row);
+    }
+  }
+  void row_gaps(const Poses& poses, std::vector<double>& gaps) const override {
+    gaps.clear();
+    for (size_t i = 0; i < offsets_.size(); ++i) gaps.push_back(gap(poses, i));
+  }
+
+ private:
+  std::vector<Eigen::Vector3d> offsets_;
+};
+
+// The system H d = -g for one body, factorised.
+struct OneBody {
+  NewtonSystem system;
+  CholmodSolver solver;
+  Eigen::Matrix<double, 6, 6> H;
+  Eigen::Matrix<double, 6, 1> g;
+
+  OneBody(const Eigen::Matrix<double, 6, 6>& hessian, const Eigen::Matrix<double, 6, 1>& gradient)
+      : H(hessian), g(gradient) {
+    system.build({0}, {});
+    TermDerivatives term;
+    term.bodies = {0, kWorld};
+    term.hessian.topLeftCorner<6, 6>() = H;
+    term.gradient.head<6>() = g;
+    system.add(term);
+    solver.set_pattern(system.pattern());
+    EXPECT_TRUE(solver.factorize(system.hessian_values()));
+  }
+  Eigen::VectorXd newton_direction() { return solver.solve(-system.gradient()); }
+};
+
+Poses at_height(double z) {
+  Poses poses(1);
+  poses[0].x = Eigen::Vector3d(0, 0, z);
+  return poses;
+}
+
+// A translation towards the plane: one active row, so d' is the closed form of the equality-
+// constrained program, d' = d + λ H⁻¹a with a·d' = -(1 - τ) gap, on a random SPD H.
+TEST(GapLimitedDirection, OneRowIsTheClosedFormOfItsQuadraticProgram) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  Eigen::Matrix<double, 6, 6> M;
+  for (int i = 0; i < 36; ++i) M.data()[i] = normal(rng);
+  const Eigen::Matrix<double, 6, 6> H = M * M.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  Eigen::Matrix<double, 6, 1> g;
+  g << 0.1, -0.2, 5.0, 0.0, 0.0, 0.0;
+  OneBody body(H, g);
+  PointsAbovePlane terms({Eigen::Vector3d::Zero()});
+  const double gap = 0.01;
+  const Poses poses = at_height(gap);
+  const Eigen::VectorXd d = body.newton_direction();
+  ASSERT_LT(gap + d(2), kKeptGapFraction * gap) << "the plain direction must close the gap";
+  Eigen::VectorXd limited = d;
+  ASSERT_TRUE(gap_limited_direction(terms, poses, body.system, body.solver, limited));
+  Eigen::Matrix<double, 6, 1> a = Eigen::Matrix<double, 6, 1>::Zero();
+  a(2) = 1.0;
+  const Eigen::Matrix<double, 6, 1> Hinv_a = H.ldlt().solve(a);
+  const double lambda = (-(1.0 - kKeptGapFraction) * gap - a.dot(d)) / a.dot(Hinv_a);
+  const Eigen::VectorXd expected = d + lambda * Hinv_a;
+  std::printf("one row: λ = %.6g, |d' - closed form| = %.3g\n", lambda,
+              (limited - expected).norm());
+  EXPECT_GT(lambda, 0.0);
+  EXPECT_LT((limited - expected).norm(), 1e-12 * expected.norm());
+  EXPECT_NEAR(gap + limited(2), kKeptGapFraction * gap, 1e-14);
+  EXPECT_LT(body.system.gradient().dot(limited), 0.0) << "a descent direction";
+}
+
+// A body asked to turn by 0.5 rad about y, its point r = (0.1, 0, 0.1) m from the centre 0.1 mm
+// above the plane: the point's height is z + 0.1 (cos θ - sin θ), which the linear gap
+// 0.1 mm + 0.1 (δz/0.1 - θ) overestimates by about 0.1 θ²/2, more than the gap itself. Only
+// with the correction does the true gap at the end of the step keep τ of its value.
+TEST(GapLimitedDirection, ATurnKeepsTheTrueGapOfItsPoint) {
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Identity();
+  H.bottomRightCorner<3, 3>() *= 1e-2;  // light in rotation
+  Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+  g(4) = -0.5e-2;  // d = +0.5 rad about y: lowers the point at +x
+  OneBody body(H, g);
+  const double gap = 1e-4;
+  const Eigen::Vector3d r(0.1, 0, 0.1);
+  PointsAbovePlane terms({r});
+  const Poses poses = at_height(gap - r.z());
+  Eigen::VectorXd d = body.newton_direction();
+  Poses trial = poses;
+  trial[0].omega = d.segment<3>(3);
+  std::printf("plain direction: turn %.3f rad, end gap %.3e m\n", d(4), terms.gap(trial, 0));
+  ASSERT_LT(terms.gap(trial, 0), 0.0);
+  ASSERT_TRUE(gap_limited_direction(terms, poses, body.system, body.solver, d));
+  trial[0].x = poses[0].x + d.segment<3>(0);
+  trial[0].omega = d.segment<3>(3);
+  const double end_gap = terms.gap(trial, 0);
+  const double linear = gap + d(2) + r.cross(Eigen::Vector3d::UnitZ()).dot(d.segment<3>(3));
+  std::printf("limited direction: turn %.3e rad, lift %.3e m, end gap %.4e m (linear %.4e m)\n",
+              d(4), d(2), end_gap, linear);
+  EXPECT_GT(linear - end_gap, 10.0 * gap) << "the turn's curvature matters here";
+  EXPECT_GE(end_gap, 0.99 * kKeptGapFraction * gap);
+  EXPECT_GT(d(4), 0.0) << "still turns the way the model asks";
+  EXPECT_LT(body.system.gradient().dot(d), 0.0) << "a descent direction";
+}
+
+// A direction that keeps every gap above τ of its value is left alone.
+TEST(GapLimitedDirection, AClearDirectionIsUnchanged) {
+  Eigen::Matrix<double, 6, 1> g;
+  g << 1.0, 0.5, -0.3, 0.01, 0.02, 0.0;  // moves up and sideways
+  OneBody body(Eigen::Matrix<double, 6, 6>::Identity(), g);
+  PointsAbovePlane terms({Eigen::Vector3d(0.05, 0.05, -0.05)});
+  const Poses poses = at_height(0.06);
+  const Eigen::VectorXd d = body.newton_direction();
+  Eigen::VectorXd limited = d;
+  EXPECT_FALSE(gap_limited_direction(terms, poses, body.system, body.solver, limited));
+  EXPECT_EQ(limited, d);
+}
+
+}  // namespace
+}  // namespace tumble

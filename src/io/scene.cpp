@@ -827,8 +827,9 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
           : Parametrization::fixed_reference;
   newton.tolerance =
       reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
-  newton.max_iterations = static_cast<int>(reader.integer(
-      with_default(solver, "max_iterations", 50), "solver.max_iterations", 1, 100000));
+  newton.max_iterations = static_cast<int>(
+      reader.integer(with_default(solver, "max_iterations", NewtonSettings{}.max_iterations),
+                     "solver.max_iterations", 1, 100000));
   newton.rotation_bound =
       reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi),
                       "solver.rotation_bound", "rad");

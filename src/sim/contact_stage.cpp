@@ -241,6 +241,10 @@ bool ContactStage::admissible(const Poses& trial) const {
 }
 
 void ContactStage::gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) {
+  // Pairs farther than this many activation distances are left to the time-of-impact bound: the
+  // pairs traced creeping had gaps of 1e-4 to 1.4e-3 m (d̂ = 1e-3 m), and a longer reach makes
+  // a step of h = 4/15 s query every pair of a pile.
+  constexpr double kReachInActivationDistances = 10.0;
   const auto start = Clock::now();
   double reach = 0.0, largest_radius = 0.0;
   for (size_t i = 0; i < from.size(); ++i) {
@@ -252,8 +256,9 @@ void ContactStage::gap_rows(const Poses& from, const Poses& to, std::vector<GapR
   }
   rows.clear();
   row_terms_.clear();
-  for (const Contact& c : collision_.barrier_pairs(
-           from, world_.contact.activation_distance + std::min(reach, largest_radius))) {
+  const double activation = world_.contact.activation_distance;
+  reach = std::min({reach, largest_radius, kReachInActivationDistances * activation});
+  for (const Contact& c : collision_.barrier_pairs(from, activation + reach)) {
     row_terms_.push_back(barrier_term(c));
     const BarrierTerm& term = row_terms_.back();
     GapRow row;

@@ -71,10 +71,10 @@ bool finite_system(const NewtonSystem& system) {
 bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
                            const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d) {
   // Rounds of the correction: each measures the pairs' gaps at the full step of the last
-  // direction and limits again. Measured on mixed piles of seeds 2 and 4 (60 steps at 1/60):
-  // 82 % and 76 % of the directions need no limit; of the others, half settle within 5 rounds
-  // and half stop at this cap, their last direction unchecked (the time-of-impact bound and the
-  // exact check of the line search still guard it).
+  // direction and limits again. Measured on mixed piles of seeds 2 and 4 (60 steps at 1/60,
+  // every direction offered): 82 % and 76 % of them need no limit; of the others, half settle
+  // within 5 rounds and half stop at this cap, their last direction unchecked (the
+  // time-of-impact bound and the exact check of the line search still guard it).
   constexpr int kCorrectionRounds = 6;
   // Projected Gauss-Seidel on the rows' Delassus matrix, to a relative change of 1e-12.
   constexpr int kGaussSeidelSweeps = 200;
@@ -283,16 +283,6 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         ++result.prox_fallbacks;
       }
     }
-    // Pairs the direction would close: its length is limited by their gaps before the time of
-    // impact and the line search cut it, so that they are not left to creep.
-    if (configuration_terms != nullptr) {
-      Eigen::VectorXd limited = d;
-      if (gap_limited_direction(*configuration_terms, poses, system, solver, limited) &&
-          gradient.dot(limited) < 0.0) {
-        d = std::move(limited);
-        ++result.gap_limited_iterations;
-      }
-    }
     result.gradient_norm = gradient.norm();
 
     double step_size = 0.0;
@@ -305,17 +295,21 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     // level of rounding in E itself, so increases within a few ulps of |E| are accepted.
     auto start = Clock::now();
     double alpha = 1.0;
-    if (fixed_reference) {
-      for (size_t b = 0; b < poses.size(); ++b) {
-        const int block = system.dof_block(static_cast<int>(b));
-        if (block < 0) continue;
-        alpha = std::min(alpha, rotation_bound_step(poses[b].omega, d.segment<3>(6 * block + 3),
-                                                    settings.rotation_bound));
-      }
-    }
-    // The time-of-impact bound scales each block of the direction on its own.
     Eigen::VectorXd direction = d;
-    if (configuration_terms != nullptr) {
+    // The step's length (the rotation bound of the fixed reference) and the time-of-impact bound,
+    // which scales each block of the direction on its own; false if no progress is possible.
+    auto bound_direction = [&]() {
+      alpha = 1.0;
+      if (fixed_reference) {
+        for (size_t b = 0; b < poses.size(); ++b) {
+          const int block = system.dof_block(static_cast<int>(b));
+          if (block < 0) continue;
+          alpha = std::min(alpha, rotation_bound_step(poses[b].omega, d.segment<3>(6 * block + 3),
+                                                      settings.rotation_bound));
+        }
+      }
+      direction = d;
+      if (configuration_terms == nullptr) return true;
       step_poses(poses, system, d, alpha, trial);
       // The bound is collision detection and the caller times it as such; moving the line
       // search's start past it keeps it out of line_search, so that the parts of a step add up.
@@ -323,26 +317,61 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       factors.assign(static_cast<size_t>(system.blocks()), 1.0);
       configuration_terms->step_bounds(poses, trial, factors);
       start += Clock::now() - bound_start;
-      if (*std::max_element(factors.begin(), factors.end()) <= 0.0) {
-        result.stop = NewtonStop::at_separation_floor;  // no progress possible
-        return result;
-      }
-      if (*std::min_element(factors.begin(), factors.end()) < 1.0) ++result.step_bound_cuts;
+      if (*std::max_element(factors.begin(), factors.end()) <= 0.0) return false;
       for (int b = 0; b < system.blocks(); ++b)
         direction.segment<6>(6 * b) *= factors[static_cast<size_t>(b)];
+      return true;
+    };
+    // Where the bound would cut the step or its first trial is rejected (the exact check or the
+    // energy), the direction is limited by the gaps of the pairs it would close first
+    // (gap_limited_direction), so that they are not left to creep; once per iteration.
+    bool limited = false;
+    auto limit_direction = [&]() {
+      limited = true;
+      Eigen::VectorXd candidate = d;
+      const auto limit_start = Clock::now();
+      const bool changed =
+          gap_limited_direction(*configuration_terms, poses, system, solver, candidate);
+      start += Clock::now() - limit_start;  // collision and solves, not the line search
+      if (!changed || gradient.dot(candidate) >= 0.0) return false;
+      d = std::move(candidate);
+      ++result.gap_limited_iterations;
+      return true;
+    };
+    if (!bound_direction()) {
+      result.stop = NewtonStop::at_separation_floor;
+      return result;
     }
+    if (configuration_terms != nullptr && *std::min_element(factors.begin(), factors.end()) < 1.0 &&
+        limit_direction() && !bound_direction()) {
+      result.stop = NewtonStop::at_separation_floor;
+      return result;
+    }
+    if (configuration_terms != nullptr && *std::min_element(factors.begin(), factors.end()) < 1.0)
+      ++result.step_bound_cuts;
     // A descent direction: H is block diagonal across bodies that no term couples, and blocks
     // are scaled alike within each coupled group (see ConfigurationTerms::step_bounds).
-    const double slope = gradient.dot(direction);  // < 0 for a descent direction
+    double slope = gradient.dot(direction);  // < 0 for a descent direction
     const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
     double trial_energy = 0.0;
     int halvings = 0;
     for (;; ++halvings) {
       step_poses(poses, system, direction, alpha, trial);
-      trial_energy = configuration_terms == nullptr || configuration_terms->admissible(trial)
-                         ? energy_at(trial)
-                         : std::numeric_limits<double>::infinity();
-      if (trial_energy <= energy + 1e-4 * alpha * slope + rounding) break;
+      const bool admissible =
+          configuration_terms == nullptr || configuration_terms->admissible(trial);
+      trial_energy = admissible ? energy_at(trial) : std::numeric_limits<double>::infinity();
+      const bool sufficient = trial_energy <= energy + 1e-4 * alpha * slope + rounding;
+      if (!sufficient && halvings == 0 && configuration_terms != nullptr && !limited &&
+          limit_direction()) {
+        if (!bound_direction()) {
+          result.stop = NewtonStop::at_separation_floor;
+          return result;
+        }
+        slope = gradient.dot(direction);
+        --halvings;  // the limited direction's first trial
+        continue;
+      }
+      if (sufficient) break;
       if (halvings == settings.max_line_search_steps) break;
       alpha *= 0.5;
     }

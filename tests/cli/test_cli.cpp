@@ -416,7 +416,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   const json& solver = s["solver"];
   EXPECT_EQ(solver["parametrization"], "recentered");
   EXPECT_EQ(solver["tolerance"], 1e-9);
-  EXPECT_EQ(solver["max_iterations"], 50);
+  EXPECT_EQ(solver["max_iterations"], 100);
   EXPECT_EQ(solver["on_failure"], "stop");
   EXPECT_EQ(solver["rotation_bound"], 0.5 * std::numbers::pi);
   EXPECT_EQ(solver["max_step_splits"], 4);

@@ -67,8 +67,8 @@ class ContactStage final : public ConfigurationTerms {
   // The trial keeps every exact distance (min_distance) above the floor of the last bound.
   bool admissible(const Poses& trial) const override;
   // The pairs within d̂ plus the farthest any point moves from -> to (|Δx| + |θ| × bounding
-  // radius, at most the largest bounding radius of a moving body: farther pairs are left to the
-  // time-of-impact bound).
+  // radius, at most the largest bounding radius of a moving body and 10 d̂: farther pairs are
+  // left to the time-of-impact bound).
   void gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) override;
   void row_gaps(const Poses& poses, std::vector<double>& gaps) const override;
 

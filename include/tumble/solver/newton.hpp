@@ -30,7 +30,11 @@ enum class Parametrization { recentered, fixed_reference };
 struct NewtonSettings {
   Parametrization parametrization = Parametrization::recentered;
   double tolerance = 1e-9;
-  int max_iterations = 50;
+  // 100: a solve whose exact Hessian is indefinite near its solution converges linearly under
+  // the projected Hessian (measured at about 0.72 per iteration on a generated pile, 8.8e-5 to
+  // 3e-8 in 24 iterations), so 50 cut such solves short of 1e-9 and split their steps; with 100
+  // the nine generated piles of docs/contact.md have 0 of 540 steps not converged against 1.
+  int max_iterations = 100;
   double length_scale = 1.0;                             // m
   double rotation_bound = 0.5 * 3.14159265358979323846;  // rad, fixed_reference only
   int max_line_search_steps = 40;

@@ -107,20 +107,20 @@ INSTANTIATE_TEST_SUITE_P(
                       ArticulationCase{false, 8, "bdf2", kH60, 4, false},
                       ArticulationCase{false, 8, "bdf2", kH60, 7, true},
                       ArticulationCase{false, 20, "bdf2", kH60, 9, false},
-                      ArticulationCase{true, 20, "implicit_euler", kH60, 6, true}),
+                      ArticulationCase{true, 20, "implicit_euler", kH60, 6, true},
+                      ArticulationCase{true, 20, "implicit_euler", 0.01, 5, false}),
     case_name);
 
 // What issue 18 still has to fix (measured at the commit that added them; run them with
-// --gtest_also_run_disabled_tests): a tree of 20 links under implicit Euler, whose links touch and
-// whose failures are contact Newton solves (issue 11's friction; 5 of 300 steps not converged at
-// h = 0.01, 1 with split steps, solver.max_step_splits; seed 6 at 1/60, which diverged at step 29
-// before steps were split, passes since and is in the cases above), and the
-// trapezoidal rule, whose multiplier rounds contract by only about 0.2 and hit the cap of 20
-// (3 to 282 of 300 steps not converged; docs/joints.md). Each takes 2 s to 3 min.
+// --gtest_also_run_disabled_tests): the trapezoidal rule, whose multiplier rounds contract by only
+// about 0.2 and hit the cap of 20 (3 to 282 of 300 steps not converged; docs/joints.md). Each
+// takes 2 s to 3 min. The tree of 20 links under implicit Euler at h = 0.01 (seed 5), whose links
+// touch and whose failures were contact Newton solves (5 of 300 steps not converged, 1 with split
+// steps), converges at every step since the gap-limited Newton directions (joint error 9.98e-9)
+// and is in the cases above, as seed 6 at 1/60 is since split steps.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailing, RandomArticulation,
-    ::testing::Values(ArticulationCase{true, 20, "implicit_euler", 0.01, 5, false},
-                      ArticulationCase{false, 8, "trapezoidal", 0.01, 1, true},
+    ::testing::Values(ArticulationCase{false, 8, "trapezoidal", 0.01, 1, true},
                       ArticulationCase{false, 8, "trapezoidal", 0.01, 3, false},
                       ArticulationCase{false, 8, "trapezoidal", kH60, 7, true},
                       ArticulationCase{true, 20, "trapezoidal", 0.01, 8, false}),

@@ -110,8 +110,8 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
     return v;
   };
   const size_t n = rows.size();
-  std::vector<bool> is_active(n, false);
-  std::vector<size_t> slot(n, 0);          // is_active: the row's index in active
+  constexpr size_t kFree = static_cast<size_t>(-1);
+  std::vector<size_t> slot(n, kFree);      // a constrained row's index in active
   std::vector<double> correction(n, 0.0);  // linear minus true gap at the last direction
   std::vector<size_t> active;              // rows with a constraint
   std::vector<SparseRow> a;                // their gradients a_i
@@ -127,15 +127,15 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
     bool violated = false;
     for (size_t i = 0; i < n; ++i) {
       const bool keeps = gaps[i] >= kKeptGapFraction * rows[i].gap;
+      const bool constrained = slot[i] != kFree;
       const bool loose =
-          is_active[i] && lambda[slot[i]] > 0.0 && gaps[i] > 2.0 * kKeptGapFraction * rows[i].gap;
+          constrained && lambda[slot[i]] > 0.0 && gaps[i] > 2.0 * kKeptGapFraction * rows[i].gap;
       violated = violated || !keeps || loose;
-      if (keeps && !is_active[i]) continue;
+      if (keeps && !constrained) continue;
       const SparseRow r = sparse_row(rows[i]);
       // The gap's nonlinearity at this direction (the linear gap minus the true one).
       correction[i] = std::max(0.0, rows[i].gap + r.dot(limited) - gaps[i]);
-      if (is_active[i]) continue;
-      is_active[i] = true;
+      if (constrained) continue;
       slot[i] = active.size();
       active.push_back(i);
       y.push_back(solver.solve(dense(r)));
@@ -338,17 +338,15 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       ++result.gap_limited_iterations;
       return true;
     };
-    if (!bound_direction()) {
+    auto cut = [&]() {
+      return configuration_terms != nullptr &&
+             *std::min_element(factors.begin(), factors.end()) < 1.0;
+    };
+    if (!bound_direction() || (cut() && limit_direction() && !bound_direction())) {
       result.stop = NewtonStop::at_separation_floor;
       return result;
     }
-    if (configuration_terms != nullptr && *std::min_element(factors.begin(), factors.end()) < 1.0 &&
-        limit_direction() && !bound_direction()) {
-      result.stop = NewtonStop::at_separation_floor;
-      return result;
-    }
-    if (configuration_terms != nullptr && *std::min_element(factors.begin(), factors.end()) < 1.0)
-      ++result.step_bound_cuts;
+    if (cut()) ++result.step_bound_cuts;
     // A descent direction: H is block diagonal across bodies that no term couples, and blocks
     // are scaled alike within each coupled group (see ConfigurationTerms::step_bounds).
     double slope = gradient.dot(direction);  // < 0 for a descent direction

@@ -8,7 +8,6 @@
 #include <random>
 #include <vector>
 
-#include "tumble/so3.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton.hpp"
 #include "tumble/solver/newton_system.hpp"

@@ -147,6 +147,57 @@ void ContactStage::build_pattern(const std::vector<std::pair<int, int>>& extra,
 
 void ContactStage::begin_step(const Poses& poses, const StageState& stage,
                               std::vector<FrictionTerm>& friction) {
+  lag(poses, stage, friction);
+  lag_residual_.clear();
+}
+
+// Re-lagging is a fixed-point iteration λ_{k+1} = T(λ_k) on the normal forces (with the points
+// and tangent bases that come with them). Where T' is near -1 it does not converge: on a settled
+// generated pile (gen_scene pile --seed 4, BDF2, step 181) two boxes on the ground alternated
+// between two lags 3 % apart for all 30 solves of every step, at about 7 Newton iterations each.
+// Aitken's Δ² in Irons and Tuck's form (Küttler and Wall, Comput. Mech. 43, 2008) takes
+// λ_{k+1} = λ_k + α_k r_k, r_k = T(λ_k) - λ_k, α_k = -α_{k-1} r_{k-1}ᵀ(r_k - r_{k-1}) /
+// |r_k - r_{k-1}|²: on a scalar map with slope s it gives α = 1/(1 - s), 1/2 on that cycle, and
+// more than 1 where T contracts slowly. It applies only while the terms correspond one to one
+// (same count, same bodies in order); otherwise the new lag is taken as it is.
+void ContactStage::relag(const Poses& poses, const StageState& stage, bool first,
+                         std::vector<FrictionTerm>& friction) {
+  std::vector<double> used(friction.size());
+  std::vector<std::array<int, 2>> used_bodies(friction.size());
+  for (size_t i = 0; i < friction.size(); ++i) {
+    used[i] = friction[i].normal_force;
+    used_bodies[i] = friction[i].bodies();
+  }
+  lag(poses, stage, friction);
+  bool corresponding = friction.size() == used.size();
+  for (size_t i = 0; corresponding && i < friction.size(); ++i)
+    corresponding = friction[i].bodies() == used_bodies[i];
+  if (!corresponding) {
+    lag_residual_.clear();
+    return;
+  }
+  std::vector<double> residual(used.size());
+  for (size_t i = 0; i < used.size(); ++i) residual[i] = friction[i].normal_force - used[i];
+  if (first || lag_residual_.size() != residual.size()) {
+    relaxation_ = 1.0;  // taken as it is; the memory starts here
+    lag_residual_ = std::move(residual);
+    return;
+  }
+  double along = 0.0, change = 0.0;
+  for (size_t i = 0; i < residual.size(); ++i) {
+    const double d = residual[i] - lag_residual_[i];
+    along += lag_residual_[i] * d;
+    change += d * d;
+  }
+  if (change > 0.0)
+    relaxation_ = std::clamp(-relaxation_ * along / change, kMinLagRelaxation, kMaxLagRelaxation);
+  for (size_t i = 0; i < used.size(); ++i)
+    friction[i].normal_force = std::max(0.0, used[i] + relaxation_ * residual[i]);
+  lag_residual_ = std::move(residual);
+}
+
+void ContactStage::lag(const Poses& poses, const StageState& stage,
+                       std::vector<FrictionTerm>& friction) {
   const auto start = Clock::now();
   const double h = stage.tau;
   auto friction_of = [&](int body) {

@@ -392,7 +392,7 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       if (had_friction) ++report.friction_lag_capped;
       return;
     }
-    contacts_->begin_step(poses, stage, world_.terms.friction);
+    contacts_->relag(poses, stage, solves == 1, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
   }
 }

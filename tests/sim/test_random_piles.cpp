@@ -89,6 +89,36 @@ INSTANTIATE_TEST_SUITE_P(
                       PileCase{PileShapes::capsules, 5, 8}, PileCase{PileShapes::cylinders, 6, 8},
                       PileCase{PileShapes::hulls, 7, 8}));
 
+// A settled pile lags its friction to a fixed point: the normal forces of the re-lagged friction
+// converge within contact.max_solves solves. Without the Aitken relaxation of the re-lag
+// (ContactStage::relag), two boxes of this pile alternated between two lags 3 % apart from
+// about 0.7 s on, so that every solve of every step was taken (measured: 60 of the 60 steps of
+// the second second capped, 207 Newton iterations per step in the median; 0 and 21 with it).
+TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
+  PileSettings settings;
+  settings.seed = 4;
+  settings.bodies = 12;
+  settings.duration = 2.0;
+  Scene scene = testing::scene_from_json(scenegen::random_pile(settings));
+  scene.world.settings.integrator = Integrator::bdf2;
+  Simulation sim(std::move(scene.world));
+  int capped = 0, late_steps = 0;
+  std::vector<int> iterations;
+  for (long n = 0; n < scene.steps; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n;
+    if (2 * n < scene.steps) continue;
+    ++late_steps;
+    capped += report.friction_lag_capped > 0 ? 1 : 0;
+    iterations.push_back(report.newton.iterations);
+  }
+  std::printf(
+      "settled pile seed 4 (BDF2), second second: %d of %d steps capped the friction lag, "
+      "median %d Newton iterations\n",
+      capped, late_steps, median(iterations));
+  EXPECT_LE(capped, late_steps / 10);
+}
+
 // The generator: the same seed gives the same scene; different seeds differ; every scene loads
 // (bodies apart at the start) whatever the seed.
 TEST(RandomPileGenerator, IsReproducibleAndLoads) {

@@ -31,6 +31,12 @@ inline constexpr double kSeparationFloorFraction = 0.1;
 // floor rather than on it.
 inline constexpr double kImpactStepFraction = 0.8;
 
+// Bounds of the Aitken factor of the re-lagged normal forces (ContactStage::relag): 1/(1 - s)
+// for a lag map of slope s, so [0.1, 4] covers slopes from -9 to 0.75 and keeps a factor
+// estimated from two nearly equal residuals from throwing the normal forces far off.
+inline constexpr double kMinLagRelaxation = 0.1;
+inline constexpr double kMaxLagRelaxation = 4.0;
+
 // What one primitive pair carries at the end of a step (output.forces: contacts.csv).
 struct ContactForce {
   int body_a = kWorld;
@@ -57,6 +63,12 @@ class ContactStage final : public ConfigurationTerms {
   // Friction terms of the pairs at `poses` (the start of the implicit stage), slip measured
   // from the stage start (StageState::start_value) over its step τ; written to `friction`.
   void begin_step(const Poses& poses, const StageState& stage, std::vector<FrictionTerm>& friction);
+  // Friction lagged again at a solution `poses` of the stage: the terms of begin_step there, with
+  // their normal forces relaxed against those of `friction` (the lag the solve used) by Aitken's
+  // dynamic relaxation (docs/contact.md, "Friction"). `first`: the first re-lag of a sequence of
+  // solves, taken as it is, and the start of the relaxation's memory.
+  void relag(const Poses& poses, const StageState& stage, bool first,
+             std::vector<FrictionTerm>& friction);
 
   void update(const Poses& poses, NewtonSystem& system) override;
   void add_derivatives(const Poses& poses, HessianKind kind, NewtonSystem& system) const override;
@@ -88,6 +100,7 @@ class ContactStage final : public ConfigurationTerms {
   std::pair<PointAttachment, PointAttachment> surface_points(const Contact& contact,
                                                              const Poses& poses) const;
   void build_pattern(const std::vector<std::pair<int, int>>& extra, NewtonSystem& system);
+  void lag(const Poses& poses, const StageState& stage, std::vector<FrictionTerm>& friction);
 
   const World& world_;
   const CollisionWorld& collision_;
@@ -98,7 +111,11 @@ class ContactStage final : public ConfigurationTerms {
   std::vector<BarrierTerm> terms_;              // at the last update
   std::vector<std::pair<int, int>> couplings_;  // of the last update's pattern
   double floor_ = 0.0;                          // separation floor of the last step bound, m
-  mutable double collision_seconds_ = 0.0;      // also counted by the const admissible()
+  // Aitken's relaxation of the re-lagged normal forces: its factor and the last residual
+  // (re-lagged minus used normal force per term, N); empty when the last re-lag was taken as is.
+  double relaxation_ = 1.0;
+  std::vector<double> lag_residual_;
+  mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
 };
 
 }  // namespace tumble

@@ -12,6 +12,7 @@ target_link_libraries(tumble_tests PRIVATE tumble tumble_warnings GTest::gtest G
 target_compile_definitions(tumble_tests PRIVATE
   TUMBLE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"
+  TUMBLE_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs"
   TUMBLE_CLI_PATH="$<TARGET_FILE:tumble_cli>")
 add_dependencies(tumble_tests tumble_cli)
 gtest_discover_tests(tumble_tests DISCOVERY_TIMEOUT 60

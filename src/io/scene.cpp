@@ -209,6 +209,38 @@ json& with_default(json& node, const std::string& key, const json& fallback) {
   return node[key];
 }
 
+json vector_json(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+// The scene-file names of an enumeration's values, in the order error messages list them.
+template <class Enum>
+using Names = std::vector<std::pair<std::string, Enum>>;
+const Names<Integrator> kIntegratorNames{{"implicit_euler", Integrator::implicit_euler},
+                                         {"trapezoidal", Integrator::trapezoidal},
+                                         {"bdf2", Integrator::bdf2}};
+const Names<Parametrization> kParametrizationNames{
+    {"recentered", Parametrization::recentered},
+    {"fixed_reference", Parametrization::fixed_reference}};
+const Names<FailurePolicy> kFailurePolicyNames{{"stop", FailurePolicy::stop},
+                                               {"continue", FailurePolicy::continue_}};
+
+// node[key] as one of `names`, `fallback` (the settings struct's default) when absent.
+template <class Enum>
+Enum read_named(const Reader& reader, json& node, const std::string& key, const std::string& path,
+                const Names<Enum>& names, Enum fallback) {
+  std::vector<std::string> options;
+  std::string fallback_name;
+  for (const auto& [name, value] : names) {
+    options.push_back(name);
+    if (value == fallback) fallback_name = name;
+  }
+  const std::string chosen = reader.choice(with_default(node, key, fallback_name), path, options);
+  for (const auto& [name, value] : names)
+    if (name == chosen) return value;
+  return fallback;  // not reached: choice() accepts only the names
+}
+
 Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const std::string& path) {
   reader.check_keys(node, path, {"quaternion", "axis", "angle", "rotation_vector"});
   const bool quaternion = node.contains("quaternion");
@@ -345,13 +377,13 @@ double read_material(const Reader& reader, json& node, const std::string& key,
 }
 
 Materials read_materials(const Reader& reader, json& root) {
-  Materials materials{{"default", 0.5}};
+  Materials materials{{"default", kDefaultFriction}};
   json& node = with_default(root, "materials", json::object());
   reader.expect_object(node, "materials");
   for (auto& [name, material] : node.items()) {
     const std::string path = child_path("materials", name);
     reader.check_keys(material, path, {"friction"});
-    materials[name] = reader.non_negative(with_default(material, "friction", 0.5),
+    materials[name] = reader.non_negative(with_default(material, "friction", kDefaultFriction),
                                           child_path(path, "friction"), "");
   }
   return materials;
@@ -384,10 +416,11 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
   if (node.contains("density") && node.contains("mass"))
     reader.fail(path, "expected either \"density\" or \"mass\", not both");
   const std::string mass_path = child_path(path, node.contains("mass") ? "mass" : "density");
-  const double mass = node.contains("mass") ? reader.positive(node["mass"], mass_path, "kg")
-                                            : reader.positive(with_default(node, "density", 1000.0),
-                                                              mass_path, "kg/m^3") *
-                                                  shape.unit.mass;
+  const double mass =
+      node.contains("mass")
+          ? reader.positive(node["mass"], mass_path, "kg")
+          : reader.positive(with_default(node, "density", kDefaultDensity), mass_path, "kg/m^3") *
+                shape.unit.mass;
   // A huge density or mass overflows the mass or the inertia (a size of 1e308 m gave "with_mass:
   // mass must be positive and finite, got inf"); a tiny one underflows them.
   const auto mass_failure = [&](const std::string& what) {
@@ -788,14 +821,15 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   scene.description = reader.string(with_default(root, "description", ""), "description");
   World& world = scene.world;
   IntegrationSettings& settings = world.settings;
-  settings.time_step = reader.positive(with_default(root, "time_step", 0.01), "time_step", "s");
+  settings.time_step = reader.positive(
+      with_default(root, "time_step", IntegrationSettings{}.time_step), "time_step", "s");
   if (root.contains("duration") && root.contains("steps"))
     reader.fail("", "expected either \"duration\" or \"steps\", not both");
   if (root.contains("steps")) {
     scene.steps = reader.integer(root["steps"], "steps", 0);
   } else {
     const double duration =
-        reader.non_negative(with_default(root, "duration", 1.0), "duration", "s");
+        reader.non_negative(with_default(root, "duration", kDefaultDuration), "duration", "s");
     // A duration that is a whole number of steps up to rounding gives exactly that many.
     const double ratio = duration / settings.time_step;
     if (!(ratio < 1e15))
@@ -804,60 +838,55 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
                                   describe(root["time_step"]) + " s");
     scene.steps = steps_for_duration(duration, settings.time_step);
   }
-  world.gravity =
-      reader.vector3(with_default(root, "gravity", json::array({0, 0, -9.81})), "gravity", "m/s^2");
-  {
-    const std::string integrator =
-        reader.choice(with_default(root, "integrator", "implicit_euler"), "integrator",
-                      {"implicit_euler", "trapezoidal", "bdf2"});
-    settings.integrator = integrator == "trapezoidal" ? Integrator::trapezoidal
-                          : integrator == "bdf2"      ? Integrator::bdf2
-                                                      : Integrator::implicit_euler;
-  }
+  world.gravity = reader.vector3(with_default(root, "gravity", vector_json(kDefaultGravity)),
+                                 "gravity", "m/s^2");
+  settings.integrator = read_named(reader, root, "integrator", "integrator", kIntegratorNames,
+                                   IntegrationSettings{}.integrator);
 
   json& solver = with_default(root, "solver", json::object());
   reader.check_keys(solver, "solver",
                     {"parametrization", "tolerance", "max_iterations", "length_scale",
                      "rotation_bound", "on_failure", "max_step_splits"});
   NewtonSettings& newton = settings.newton;
-  newton.parametrization =
-      reader.choice(with_default(solver, "parametrization", "recentered"), "solver.parametrization",
-                    {"recentered", "fixed_reference"}) == "recentered"
-          ? Parametrization::recentered
-          : Parametrization::fixed_reference;
-  newton.tolerance =
-      reader.positive(with_default(solver, "tolerance", 1e-9), "solver.tolerance", "");
+  const NewtonSettings newton_defaults;
+  newton.parametrization = read_named(reader, solver, "parametrization", "solver.parametrization",
+                                      kParametrizationNames, newton_defaults.parametrization);
+  newton.tolerance = reader.positive(with_default(solver, "tolerance", newton_defaults.tolerance),
+                                     "solver.tolerance", "");
   newton.max_iterations = static_cast<int>(
-      reader.integer(with_default(solver, "max_iterations", NewtonSettings{}.max_iterations),
+      reader.integer(with_default(solver, "max_iterations", newton_defaults.max_iterations),
                      "solver.max_iterations", 1, 100000));
   newton.rotation_bound =
-      reader.positive(with_default(solver, "rotation_bound", 0.5 * std::numbers::pi),
+      reader.positive(with_default(solver, "rotation_bound", newton_defaults.rotation_bound),
                       "solver.rotation_bound", "rad");
   if (newton.rotation_bound >= std::numbers::pi)
     reader.fail("solver.rotation_bound", "expected an angle below pi (rad)");
   settings.max_step_splits = static_cast<int>(
       reader.integer(with_default(solver, "max_step_splits", IntegrationSettings{}.max_step_splits),
                      "solver.max_step_splits", 0, kMaxStepSplits));
-  settings.on_failure = reader.choice(with_default(solver, "on_failure", "stop"),
-                                      "solver.on_failure", {"stop", "continue"}) == "stop"
-                            ? FailurePolicy::stop
-                            : FailurePolicy::continue_;
+  settings.on_failure = read_named(reader, solver, "on_failure", "solver.on_failure",
+                                   kFailurePolicyNames, IntegrationSettings{}.on_failure);
 
   json& output = with_default(root, "output", json::object());
   reader.check_keys(output, "output", {"every", "forces", "checkpoint_every"});
-  scene.output_every = reader.integer(with_default(output, "every", 1), "output.every", 1);
+  const Scene scene_defaults;
+  scene.output_every =
+      reader.integer(with_default(output, "every", scene_defaults.output_every), "output.every", 1);
   scene.checkpoint_every =
-      reader.integer(with_default(output, "checkpoint_every", 0), "output.checkpoint_every", 0);
-  scene.output_forces = reader.boolean(with_default(output, "forces", false), "output.forces");
+      reader.integer(with_default(output, "checkpoint_every", scene_defaults.checkpoint_every),
+                     "output.checkpoint_every", 0);
+  scene.output_forces =
+      reader.boolean(with_default(output, "forces", scene_defaults.output_forces), "output.forces");
 
   const Materials materials = read_materials(reader, root);
   if (root.contains("ground")) {
     json& ground = root["ground"];
     reader.check_keys(ground, "ground", {"height", "normal", "material"});
     GroundPlane plane;
-    plane.height = reader.number(with_default(ground, "height", 0.0), "ground.height", "m");
-    plane.normal =
-        reader.vector3(with_default(ground, "normal", json::array({0, 0, 1})), "ground.normal", "");
+    plane.height =
+        reader.number(with_default(ground, "height", plane.height), "ground.height", "m");
+    plane.normal = reader.vector3(with_default(ground, "normal", vector_json(plane.normal)),
+                                  "ground.normal", "");
     // Scaled by its largest component first: (0, 0, -1e308) has an infinite norm but a direction.
     const double largest = plane.normal.cwiseAbs().maxCoeff();
     if (!(largest > 0.0)) reader.fail("ground.normal", "expected a non-zero vector");
@@ -868,16 +897,19 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   json& contact = with_default(root, "contact", json::object());
   reader.check_keys(contact, "contact",
                     {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves"});
+  const ContactSettings contact_defaults;
   world.contact.activation_distance = reader.positive(
-      with_default(contact, "activation_distance", 1e-3), "contact.activation_distance", "m");
+      with_default(contact, "activation_distance", contact_defaults.activation_distance),
+      "contact.activation_distance", "m");
   const json& stiffness = with_default(contact, "barrier_stiffness", "auto");
   if (!(stiffness.is_string() && stiffness.get<std::string>() == "auto"))
     world.contact.barrier_stiffness =
         reader.positive(stiffness, "contact.barrier_stiffness", "N/m, or \"auto\"");
   world.contact.slip_speed =
-      reader.positive(with_default(contact, "slip_speed", 1e-5), "contact.slip_speed", "m/s");
+      reader.positive(with_default(contact, "slip_speed", contact_defaults.slip_speed),
+                      "contact.slip_speed", "m/s");
   world.contact.max_solves = static_cast<int>(
-      reader.integer(with_default(contact, "max_solves", ContactSettings{}.max_solves),
+      reader.integer(with_default(contact, "max_solves", contact_defaults.max_solves),
                      "contact.max_solves", 1, 10000));
 
   json& bodies = with_default(root, "bodies", json::array());

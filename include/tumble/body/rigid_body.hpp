@@ -19,6 +19,10 @@
 
 namespace tumble {
 
+// Defaults of a body that a scene does not give (docs/scenes.md reads them from here).
+inline constexpr double kDefaultDensity = 1000.0;  // kg/m³ (water)
+inline constexpr double kDefaultFriction = 0.5;    // Coulomb coefficient of a material
+
 struct SphereShape {
   double radius;
 };
@@ -47,7 +51,7 @@ struct RigidBody {
   std::string name;
   Shape shape;
   bool fixed = false;
-  double friction = 0.5;  // Coulomb coefficient of the body's material
+  double friction = kDefaultFriction;  // Coulomb coefficient of the body's material
 
   double mass = 0.0;
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();  // in the shape frame

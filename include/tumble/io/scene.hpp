@@ -30,6 +30,9 @@ struct SceneOverrides {
   std::optional<double> time_step;
 };
 
+// A scene without "steps" or "duration" runs this long.
+inline constexpr double kDefaultDuration = 1.0;  // s
+
 struct Scene {
   std::string path;
   std::string description;

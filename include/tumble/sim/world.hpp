@@ -71,16 +71,19 @@ struct ContactSettings {
   double barrier_stiffness = 0.0;
   double slip_speed = 1e-5;  // ε_v, m/s: friction is static below this relative speed
   // Newton solves per step while the lagged friction changes (its normal forces are taken again
-  // at each solution until a solve starts at its own solution; the fixed point converges
-  // linearly, at about 0.3 per update on a tumbling box landing).
+  // at each solution, relaxed by Aitken's factor, until a solve starts at its own solution; the
+  // fixed point converges linearly, at about 0.3 per update on a tumbling box landing).
   int max_solves = 30;
 };
 
+// Standard gravity (m/s²), along -z: the default of World::gravity and of a scene's "gravity".
+inline const Eigen::Vector3d kDefaultGravity{0.0, 0.0, -9.81};
+
 struct World {
   std::vector<RigidBody> bodies;
-  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gravity = kDefaultGravity;  // m/s², acts through add_gravity_terms
   std::optional<GroundPlane> ground;
-  double ground_friction = 0.5;
+  double ground_friction = kDefaultFriction;
   ContactSettings contact;
   // Persistent potential terms (gravity, forces, springs); the inertia terms are rebuilt by the
   // prediction stage of every step.

@@ -411,7 +411,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_FALSE(s.contains("duration"));
   EXPECT_EQ(s["description"], "three bodies: ground, ball on a spring, crate");
   EXPECT_EQ(s["gravity"], json::parse("[0, 0, -9.81]"));
-  EXPECT_EQ(s["integrator"], "implicit_euler");
+  EXPECT_EQ(s["integrator"], "bdf2");
   EXPECT_EQ(s["output"]["every"], 1);
   const json& solver = s["solver"];
   EXPECT_EQ(solver["parametrization"], "recentered");

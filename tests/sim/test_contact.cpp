@@ -27,23 +27,29 @@ Scene shipped(const std::string& name, const SceneOverrides& overrides = {}) {
 }
 
 struct RunChecks {
-  bool passive = true;  // no energy input: the total energy must never rise
+  bool passive = true;  // no energy input: the total energy must not rise (below)
   std::function<void(const Simulation&, long)> each_step;
 };
 
-// Runs the scene to its end, asserting convergence, min_gap > 0 and (passive) no energy gain.
+// Runs the scene to its end, asserting convergence, min_gap > 0 and (passive) no energy gain:
+// under implicit Euler the total energy never rises from one step to the next; under BDF2, which
+// is not monotone, it never rises above its initial value by more than 1e-6 of its scale (the
+// bound of issue 12; a multistep method's energy oscillates by O(h²) per step about its decay).
 std::unique_ptr<Simulation> run(Scene scene, const RunChecks& checks = {}) {
+  const bool monotone = scene.world.settings.integrator == Integrator::implicit_euler;
   auto simulation = std::make_unique<Simulation>(std::move(scene.world));
   Simulation& sim = *simulation;
   double previous = sim.energies().total();
-  const double scale = std::abs(previous) + 1.0;
+  const double initial = previous, scale = std::abs(previous) + 1.0;
   for (long n = 1; n <= scene.steps; ++n) {
     const StepReport report = sim.step();
     EXPECT_TRUE(report.newton.converged) << "step " << n;
     const EnergyReport e = sim.energies();
     EXPECT_GT(e.min_gap, 0.0) << "step " << n;
-    if (checks.passive) {
+    if (checks.passive && monotone) {
       EXPECT_LE(e.total(), previous + 1e-8 * scale) << "step " << n;
+    } else if (checks.passive) {
+      EXPECT_LE(e.total(), initial + 1e-6 * scale) << "step " << n;
     }
     previous = e.total();
     if (checks.each_step) checks.each_step(sim, n);
@@ -146,7 +152,8 @@ TEST(Contact, BlockSticksOnInclineAboveTanTheta) {
 // friction reaches it.
 TEST(Contact, FrictionLagBoundIsCountedNotFailed) {
   SceneOverrides overrides;
-  overrides.assignments = {"contact.max_solves=1"};
+  // Implicit Euler: one Newton solve per step (BDF2 solves a step with an impulse again).
+  overrides.assignments = {"contact.max_solves=1", "integrator=implicit_euler"};
   Scene scene = shipped("incline_block.json", overrides);
   Simulation sim(std::move(scene.world));
   int capped = 0;
@@ -341,59 +348,70 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
     shape = {{"type", "mesh"},
              {"file", write_box_obj("tumble_block.obj", Eigen::Vector3d(0.1, 0.1, 0.1))}};
   }
-  const json scene = {{"time_step", h},
-                      {"steps", 200},
-                      {"materials",
-                       {{"ice", {{"friction", 0.0}}},
-                        {"rubber", {{"friction", c.cart_friction}}},
-                        {"block", {{"friction", c.block_friction}}}}},
-                      {"ground", {{"height", 0}, {"material", "ice"}}},
-                      {"bodies",
-                       {{{"name", "cart"},
-                         {"shape", {{"type", "box"}, {"size", {3.0, 0.5, 0.1}}}},
-                         {"mass", m_cart},
-                         {"material", "rubber"},
-                         {"position", {0, 0, 0.0502}},
-                         {"velocity", {v0, 0, 0}}},
-                        {{"name", "block"},
-                         {"shape", shape},
-                         {"mass", m_block},
-                         {"material", "block"},
-                         {"position", {0, 0, 0.1504}}}}}};
+  json scene = {{"time_step", h},
+                {"steps", 200},
+                {"materials",
+                 {{"ice", {{"friction", 0.0}}},
+                  {"rubber", {{"friction", c.cart_friction}}},
+                  {"block", {{"friction", c.block_friction}}}}},
+                {"ground", {{"height", 0}, {"material", "ice"}}},
+                {"bodies",
+                 {{{"name", "cart"},
+                   {"shape", {{"type", "box"}, {"size", {3.0, 0.5, 0.1}}}},
+                   {"mass", m_cart},
+                   {"material", "rubber"},
+                   {"position", {0, 0, 0.0502}},
+                   {"velocity", {v0, 0, 0}}},
+                  {{"name", "block"},
+                   {"shape", shape},
+                   {"mass", m_block},
+                   {"material", "block"},
+                   {"position", {0, 0, 0.1504}}}}}};
   const double mu = std::sqrt(c.block_friction * c.cart_friction);
   const double t_star = mu > 0.0 ? v0 / (mu * g * (1.0 + m_block / m_cart)) : 1.0;
-  double block_speed_at_half = 0.0, half_time = 0.0, momentum_error = 0.0;
-  RunChecks checks;
-  checks.each_step = [&](const Simulation& sim, long n) {
-    const double px =
-        m_cart * sim.world().bodies[0].velocity.x() + m_block * sim.world().bodies[1].velocity.x();
-    momentum_error = std::max(momentum_error, std::abs(px - m_cart * v0));
-    if (std::abs(static_cast<double>(n) * h - 0.5 * t_star) < 0.5 * h) {
-      block_speed_at_half = sim.world().bodies[1].velocity.x();
-      half_time = sim.world().time;
+  // The sliding block's speed at t*/2 against μ g t: exact to 1e-5 under implicit Euler. Under
+  // BDF2 the sliding block rocks on its base (about 5e-2 rad/s and 3e-3 m/s vertically for the
+  // cylinder, sustained while it slides, where implicit Euler's rocking decays to 1e-5 rad/s), so
+  // its normal force and friction oscillate about their mean: measured 1.2e-4 (box) to 2.9e-3
+  // (cylinder) off at that step, 4e-5 to 6e-4 averaged over 17 steps around it.
+  for (const auto& [integrator, speed_tolerance] :
+       {std::pair{"implicit_euler", 1e-5}, std::pair{"bdf2", 5e-3}}) {
+    SCOPED_TRACE(integrator);
+    scene["integrator"] = integrator;
+    double block_speed_at_half = 0.0, half_time = 0.0, momentum_error = 0.0;
+    RunChecks checks;
+    checks.each_step = [&](const Simulation& sim, long n) {
+      const double px = m_cart * sim.world().bodies[0].velocity.x() +
+                        m_block * sim.world().bodies[1].velocity.x();
+      momentum_error = std::max(momentum_error, std::abs(px - m_cart * v0));
+      if (std::abs(static_cast<double>(n) * h - 0.5 * t_star) < 0.5 * h) {
+        block_speed_at_half = sim.world().bodies[1].velocity.x();
+        half_time = sim.world().time;
+      }
+    };
+    const auto sim = run(testing::scene_from_json(scene), checks);
+    const double cart = sim->world().bodies[0].velocity.x();
+    const double block = sim->world().bodies[1].velocity.x();
+    std::printf(
+        "%s, %s, block μ %.2f on %.2f: cart %.7f, block %.7f m/s at 1 s; block at %.3f s %.7f (μ g "
+        "t %.7f); momentum error %.2e\n",
+        integrator, c.shape, c.block_friction, c.cart_friction, cart, block, half_time,
+        block_speed_at_half, mu * g * half_time, momentum_error);
+    EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
+    if (c.block_friction > 0.0) {
+      const double common = v0 * m_cart / (m_cart + m_block);
+      EXPECT_NEAR(cart, common, 1e-4 * common);
+      EXPECT_NEAR(block, common, 1e-4 * common);
+      EXPECT_NEAR(block_speed_at_half, mu * g * half_time, speed_tolerance * mu * g * half_time);
+    } else {
+      // Not exactly at rest: as the cart slides on, the block's weight moves to its rear half,
+      // whose ground contacts close by more (the barrier's resting gap grows with the load), so the
+      // cart tilts by about 1e-6 rad and the block slides down that slope: measured 2.4e-6 m/s
+      // after 1 s for every shape (the cart is then turning at 5e-7 rad/s; a cart at rest does not
+      // tilt).
+      EXPECT_LT(std::abs(block), 1e-5);
+      EXPECT_NEAR(cart, v0, 1e-5);
     }
-  };
-  const auto sim = run(testing::scene_from_json(scene), checks);
-  const double cart = sim->world().bodies[0].velocity.x();
-  const double block = sim->world().bodies[1].velocity.x();
-  std::printf(
-      "%s, block μ %.2f on %.2f: cart %.7f, block %.7f m/s at 1 s; block at %.3f s %.7f (μ g t "
-      "%.7f); momentum error %.2e\n",
-      c.shape, c.block_friction, c.cart_friction, cart, block, half_time, block_speed_at_half,
-      mu * g * half_time, momentum_error);
-  EXPECT_LT(momentum_error, 5e-11 * m_cart * v0);  // measured at most 4.9e-12 (the hull's)
-  if (c.block_friction > 0.0) {
-    const double common = v0 * m_cart / (m_cart + m_block);
-    EXPECT_NEAR(cart, common, 1e-4 * common);
-    EXPECT_NEAR(block, common, 1e-4 * common);
-    EXPECT_NEAR(block_speed_at_half, mu * g * half_time, 1e-5 * mu * g * half_time);
-  } else {
-    // Not exactly at rest: as the cart slides on, the block's weight moves to its rear half, whose
-    // ground contacts close by more (the barrier's resting gap grows with the load), so the cart
-    // tilts by about 1e-6 rad and the block slides down that slope: measured 2.4e-6 m/s after 1 s
-    // for every shape (the cart is then turning at 5e-7 rad/s; a cart at rest does not tilt).
-    EXPECT_LT(std::abs(block), 1e-5);
-    EXPECT_NEAR(cart, v0, 1e-5);
   }
 }
 
@@ -406,9 +424,14 @@ INSTANTIATE_TEST_SUITE_P(Shapes, FrictionOnACart,
                                            CartCase{"mesh", 0.16, 1.0},
                                            CartCase{"mesh", 0.0, 1.0}));
 
-TEST(Contact, SphereRollsWithoutSlipping) {
+// The shipped sphere rolls down the incline at (5/7) g sin θ without slipping; its error has the
+// integrator's order: implicit Euler's (-0.69 % at h = 0.005) halves with h, BDF2's (the
+// default: -0.028 %) quarters.
+void expect_sphere_rolls_without_slipping(const std::string& integrator, double order) {
   const double expected = 5.0 / 7.0 * 9.81 * std::sin(kTheta);
-  const Scene scene = shipped("rolling_sphere.json");
+  SceneOverrides overrides;
+  overrides.assignments = {"integrator=" + integrator};
+  const Scene scene = shipped("rolling_sphere.json", overrides);
   const double radius = std::get<SphereShape>(scene.world.bodies[0].shape).radius;
   double worst_slip = 0.0;
   RunChecks checks;
@@ -422,21 +445,25 @@ TEST(Contact, SphereRollsWithoutSlipping) {
   const auto sim = run(scene, checks);
   const double acceleration = sim->world().bodies[0].velocity.dot(kDownSlope) / sim->world().time;
   std::printf(
-      "rolling: acceleration %.5f, expected %.5f (error %.3f%%), worst slip speed %.2e m/s\n",
-      acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
+      "rolling, %s: acceleration %.5f, expected %.5f (error %.3f%%), worst slip speed %.2e m/s\n",
+      integrator.c_str(), acceleration, expected, 100 * (acceleration / expected - 1), worst_slip);
   EXPECT_NEAR(acceleration, expected, 0.01 * expected);
   EXPECT_LT(worst_slip, 1e-3);
-  // The residual (-0.69 %) is implicit Euler's first-order error: it halves with h.
-  SceneOverrides finer;
+  SceneOverrides finer = overrides;
   finer.time_step = 0.5 * scene.world.settings.time_step;
   finer.steps = 2 * scene.steps;
   const auto half = run(shipped("rolling_sphere.json", finer));
   const double half_acceleration =
       half->world().bodies[0].velocity.dot(kDownSlope) / half->world().time;
   const double ratio = (acceleration - expected) / (half_acceleration - expected);
-  std::printf("rolling: error %.4g %% at h, %.4g %% at h/2 (ratio %.2f)\n",
+  std::printf("rolling, %s: error %.4g %% at h, %.4g %% at h/2 (ratio %.2f)\n", integrator.c_str(),
               100 * (acceleration / expected - 1), 100 * (half_acceleration / expected - 1), ratio);
-  EXPECT_NEAR(ratio, 2.0, 0.3) << "first order";
+  EXPECT_NEAR(ratio, std::pow(2.0, order), 0.15 * std::pow(2.0, order)) << "order " << order;
+}
+
+TEST(Contact, SphereRollsWithoutSlipping) {
+  expect_sphere_rolls_without_slipping("implicit_euler", 1.0);
+  expect_sphere_rolls_without_slipping("bdf2", 2.0);
 }
 
 // Implicit Euler's energy estimate, T1 + V1 <= T0 + V0, needs a potential convex along the

@@ -21,7 +21,7 @@ TEST(FreeMotion, FreeFallMatchesClosedFormOfImplicitEuler) {
   const double h = 0.01;
   const Eigen::Vector3d g(0.3, 0.0, -9.81), x0(1, 2, 3), v0(1, 0, 2);
   Simulation sim(testing::scene_from_json(json::parse(R"({
-    "time_step": 0.01, "steps": 200, "gravity": [0.3, 0, -9.81],
+    "time_step": 0.01, "steps": 200, "gravity": [0.3, 0, -9.81], "integrator": "implicit_euler",
     "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.1}, "mass": 2,
                 "position": [1, 2, 3], "velocity": [1, 0, 2]}]})"))
                      .world);
@@ -46,6 +46,7 @@ TEST(FreeMotion, IsotropicBodyTurnsByTheClosedFormPerStep) {
   const double h = 0.1;
   Simulation sim(testing::scene_from_json(json::parse(R"({
     "time_step": 0.1, "steps": 30, "gravity": [0, 0, 0], "solver": {"tolerance": 1e-12},
+    "integrator": "implicit_euler",
     "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.2}, "density": 500,
                 "orientation": {"axis": [1, 1, 0], "angle": 0.7},
                 "angular_velocity": [0, 3, 4]}]})"))
@@ -73,7 +74,7 @@ TumbleRun run_torque_free_box(double h, double duration) {
   overrides.time_step = h;
   overrides.duration = duration;
   Simulation sim(testing::scene_from_json(json::parse(R"({
-    "gravity": [0, 0, 0],
+    "gravity": [0, 0, 0], "integrator": "implicit_euler",
     "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1,
                 "angular_velocity": [1, 2, 3]}]})"),
                                           overrides)

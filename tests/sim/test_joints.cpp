@@ -79,7 +79,8 @@ void print(const char* name, const RunStats& s) {
 
 // The pendulum of scenes/pendulum.json released from θ0: the period from the first and third
 // zero crossings of x (T/4 and 5T/4), linearly interpolated between steps.
-double pendulum_period(double theta0, double h, RunStats* stats = nullptr) {
+double pendulum_period(double theta0, double h, RunStats* stats = nullptr,
+                       const std::string& integrator = "bdf2") {
   const double L = 1.0;
   SceneOverrides overrides;
   overrides.time_step = h;
@@ -87,7 +88,7 @@ double pendulum_period(double theta0, double h, RunStats* stats = nullptr) {
   const json position = {L * std::sin(theta0), 0.0, -L * std::cos(theta0)};
   const json anchor = {-L * std::sin(theta0), 0.0, L * std::cos(theta0)};
   overrides.assignments = {"bodies[0].position=" + position.dump(),
-                           "joints[0].point_a=" + anchor.dump()};
+                           "joints[0].point_a=" + anchor.dump(), "integrator=" + integrator};
   Simulation sim(shipped_scene("pendulum.json", overrides).world);
   std::vector<double> crossings;
   double previous_x = sim.world().bodies[0].position.x();
@@ -126,13 +127,13 @@ TEST(Joints, PendulumSmallOscillationPeriod) {
 
 TEST(Joints, PendulumNinetyDegreePeriod) {
   RunStats stats;
-  const double T = pendulum_period(0.5 * std::numbers::pi, 5e-4, &stats);
+  const double T = pendulum_period(0.5 * std::numbers::pi, 5e-4, &stats, "implicit_euler");
   const double exact = 4.0 * std::sqrt(effective_length() / 9.81) * elliptic_k(0.5);  // sin²(45°)
   std::printf("90 degree swing: T = %.6f s, theory 4√(L/g) K(1/2) = %.6f s\n", T, exact);
   print("pendulum 90 degrees, h = 5e-4", stats);
   EXPECT_NEAR(T, exact, 5e-3 * exact);
   // The residual (-0.39 %) is implicit Euler's first-order error: it halves with h.
-  const double T_half = pendulum_period(0.5 * std::numbers::pi, 2.5e-4);
+  const double T_half = pendulum_period(0.5 * std::numbers::pi, 2.5e-4, nullptr, "implicit_euler");
   const double ratio = (T - exact) / (T_half - exact);
   std::printf("90 degree swing: error %.4g %% at h = 5e-4, %.4g %% at 2.5e-4 (ratio %.2f)\n",
               100 * (T / exact - 1), 100 * (T_half / exact - 1), ratio);
@@ -146,6 +147,7 @@ TEST(Joints, PendulumEnergyLossIsFirstOrderInH) {
   for (double h : {4e-3, 2e-3, 1e-3}) {
     SceneOverrides overrides;
     overrides.time_step = h;
+    overrides.assignments = {"integrator=implicit_euler"};
     Simulation sim(shipped_scene("pendulum.json", overrides).world);
     const double initial = sim.energies().total();
     const RunStats stats = run(sim, std::lround(1.0 / h));
@@ -162,8 +164,11 @@ TEST(Joints, PendulumEnergyLossIsFirstOrderInH) {
   }
 }
 
+// Implicit Euler (BDF2's own energy bound is Bdf2.PendulumEnergyNeverRisesAndLosesLittle).
 TEST(Joints, DoublePendulumEnergyAndJointErrorOverTwentySeconds) {
-  Simulation sim(shipped_scene("double_pendulum.json").world);
+  SceneOverrides implicit_euler;
+  implicit_euler.assignments = {"integrator=implicit_euler"};
+  Simulation sim(shipped_scene("double_pendulum.json", implicit_euler).world);
   const double scale = std::abs(sim.energies().total()) + 1.0;
   const RunStats stats = run(sim, 2000);
   print("double pendulum 20 s", stats);
@@ -232,7 +237,9 @@ double next_rate(double omega, double h, double inertia, double effort_slope, do
 }
 
 TEST(Joints, MotorSpinsTheWheelUpToItsTargetSpeed) {
-  Simulation sim(shipped_scene("motor_wheel.json").world);
+  SceneOverrides implicit_euler;
+  implicit_euler.assignments = {"integrator=implicit_euler"};
+  Simulation sim(shipped_scene("motor_wheel.json", implicit_euler).world);
   const double inertia = 0.5 * 2.0 * 0.2 * 0.2, h = 0.01;  // ½ m r²
   // Saturated (the rate is more than ε_v below the target): a constant torque τ_max = 0.2 N m.
   double expected = 0.0;
@@ -264,12 +271,14 @@ TEST(Joints, MotorSpinsTheWheelUpToItsTargetSpeed) {
 }
 
 // A wheel on a hinge about z, given by inline JSON with `extra` merged into the joint.
-Scene wheel_scene(const json& extra, double h, double spin) {
+Scene wheel_scene(const json& extra, double h, double spin,
+                  const std::string& integrator = "bdf2") {
   json joint = {{"type", "hinge"}, {"body_a", "world"}, {"body_b", "wheel"}};
   joint.update(extra);
   return testing::scene_from_json(
       {{"time_step", h},
        {"steps", 1},
+       {"integrator", integrator},
        {"bodies",
         json::array({{{"name", "wheel"},
                       {"shape", {{"type", "cylinder"}, {"radius", 0.2}, {"height", 0.05}}},
@@ -282,7 +291,7 @@ Scene wheel_scene(const json& extra, double h, double spin) {
 // stationarity condition (next_rate); the decay is faster than free spin by the factor ~(1 + hc/I).
 TEST(Joints, DampingDecaysTheRateAsImplicitEuler) {
   const double h = 0.01, c = 0.04, inertia = 0.04;
-  Simulation sim(wheel_scene({{"damping", c}}, h, 5.0).world);
+  Simulation sim(wheel_scene({{"damping", c}}, h, 5.0, "implicit_euler").world);
   const RunStats stats = run(sim, 100);
   double expected = 5.0, undamped = 5.0;
   for (int n = 0; n < 100; ++n) {
@@ -297,7 +306,7 @@ TEST(Joints, DampingDecaysTheRateAsImplicitEuler) {
   // itself (about (h ω)² per step, docs/integrators.md), so at h = 0.01 it is 9 % below; the
   // error is first order, so at h = 1e-3 it is ten times smaller.
   const double exact = 5.0 * std::exp(-c / inertia * 1.0);
-  Simulation fine(wheel_scene({{"damping", c}}, 1e-3, 5.0).world);
+  Simulation fine(wheel_scene({{"damping", c}}, 1e-3, 5.0, "implicit_euler").world);
   ASSERT_TRUE(run(fine, 1000).converged);
   const double coarse_error = exact - sim.world().bodies[0].angular_velocity.z();
   const double fine_error = exact - fine.world().bodies[0].angular_velocity.z();

@@ -1,7 +1,8 @@
 // Random piles nobody placed by hand (tools/scenegen/random_scenes.hpp): mixed shapes and each
 // shape type alone, random sizes, orientations, spins, densities and materials, dropped into a
-// bin, under implicit Euler. What must hold at every step: the step is valid (every gap positive,
-// the energy finite) and, with the step's Newton iterations, what the closing notes report.
+// bin, under the default integrator (BDF2 since 2026-12-21). What must hold at every step: the step
+// is valid (every gap positive, the energy finite) and, with the step's Newton iterations, what the
+// closing notes report.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -117,6 +118,34 @@ TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
       "median %d Newton iterations\n",
       capped, late_steps, median(iterations));
   EXPECT_LE(capped, late_steps / 10);
+}
+
+// Issue 12: a generated mixed pile settles under the default integrator (BDF2): every step
+// converges, every gap stays positive, and the kinetic energy falls below 1e-4 of its peak.
+// Measured over 5 s at 1/60 (docs/integrators.md, "BDF2 as the default"): seeds 1-4 settle at
+// 2.4, 1.5, 3.4 and 4.2 s; this one, seed 2, ends its 2.5 s at 5.6e-6 of its peak.
+TEST(RandomPile, MixedPileSettlesUnderTheDefaultIntegrator) {
+  PileSettings settings;
+  settings.seed = 2;
+  settings.bodies = 12;
+  settings.duration = 2.5;
+  Scene scene = testing::scene_from_json(scenegen::random_pile(settings));
+  ASSERT_EQ(scene.world.settings.integrator, Integrator::bdf2);
+  Simulation sim(std::move(scene.world));
+  double peak = 0.0, min_gap = 1e9;
+  for (long n = 0; n < scene.steps; ++n) {
+    ASSERT_TRUE(sim.step().newton.converged) << "step " << n;
+    const EnergyReport e = sim.energies();
+    peak = std::max(peak, e.kinetic);
+    min_gap = std::min(min_gap, e.min_gap);
+  }
+  const double last = sim.energies().kinetic;
+  std::printf(
+      "mixed pile seed 2, BDF2, 2.5 s: kinetic energy %.3g J at the end, %.3g of its peak "
+      "%.3g J; min gap %.3g m\n",
+      last, last / peak, peak, min_gap);
+  EXPECT_GT(min_gap, 0.0);
+  EXPECT_LT(last, 1e-4 * peak);
 }
 
 // The generator: the same seed gives the same scene; different seeds differ; every scene loads

@@ -98,6 +98,7 @@ constexpr int kSplitSceneIterations = 4;
 nlohmann::json split_scene(double h, int steps, int max_step_splits) {
   return {{"time_step", h},
           {"steps", steps},
+          {"integrator", "implicit_euler"},
           {"solver",
            {{"max_iterations", kSplitSceneIterations},
             {"tolerance", 1e-8},

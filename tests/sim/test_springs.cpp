@@ -17,6 +17,12 @@ Scene shipped_scene(const std::string& name, const SceneOverrides& overrides = {
   return load_scene(std::string(TUMBLE_SCENES_DIR) + "/" + name, overrides);
 }
 
+Scene under_implicit_euler(const std::string& name) {
+  SceneOverrides overrides;
+  overrides.assignments = {"integrator=implicit_euler"};
+  return shipped_scene(name, overrides);
+}
+
 // Implicit Euler on a conservative (or damped) system never gains energy: the total energy after
 // each step is at most the one before, up to the solver tolerance.
 void expect_energy_never_rises(Scene scene, long steps) {
@@ -32,21 +38,25 @@ void expect_energy_never_rises(Scene scene, long steps) {
 }
 
 TEST(Springs, SpringPendulumEnergyNeverRises) {
-  expect_energy_never_rises(shipped_scene("spring_pendulum.json"), 1000);
+  expect_energy_never_rises(under_implicit_euler("spring_pendulum.json"), 1000);
 }
 
 TEST(Springs, DampedChainEnergyNeverRises) {
-  expect_energy_never_rises(shipped_scene("spring_chain.json"), 500);
+  expect_energy_never_rises(under_implicit_euler("spring_chain.json"), 500);
 }
 
 // The Sec. 1 alternative (R0 fixed for the step, full formulas at w != 0, bounded |w|) must reach
-// the same states as re-centred Newton.
+// the same states as re-centred Newton. Under implicit Euler, whose bound below was measured
+// (under BDF2 the chain differs by 2.3e-12 after 200 steps: its two-step history carries the
+// differences of both parametrizations' last two solutions).
 TEST(Springs, BothParametrizationsReachTheSameState) {
   for (const char* name : {"spring_pendulum.json", "spring_chain.json", "tumbling_box.json"}) {
     SceneOverrides recentered, fixed;
     recentered.steps = fixed.steps = 200;
-    recentered.assignments = {"solver.parametrization=recentered", "solver.tolerance=1e-12"};
-    fixed.assignments = {"solver.parametrization=fixed_reference", "solver.tolerance=1e-12"};
+    recentered.assignments = {"solver.parametrization=recentered", "solver.tolerance=1e-12",
+                              "integrator=implicit_euler"};
+    fixed.assignments = {"solver.parametrization=fixed_reference", "solver.tolerance=1e-12",
+                         "integrator=implicit_euler"};
     Simulation a(shipped_scene(name, recentered).world);
     Simulation b(shipped_scene(name, fixed).world);
     long iterations_a = 0, iterations_b = 0;
@@ -74,10 +84,11 @@ TEST(Springs, BothParametrizationsReachTheSameState) {
 }
 
 // On a hard free-body step (fast asymmetric spin, large h) Newton converges quadratically:
-// once the scaled step is small, the next one is at most C times its square.
+// once the scaled step is small, the next one is at most C times its square. One implicit Euler
+// step: one Newton solve (BDF2 may solve a step twice, and step_sizes has both).
 TEST(Newton, ConvergesQuadraticallyOnAFreeBodyStep) {
   Simulation sim(testing::scene_from_json(json::parse(R"({
-    "time_step": 0.2, "steps": 1, "gravity": [0, 0, 0],
+    "time_step": 0.2, "steps": 1, "gravity": [0, 0, 0], "integrator": "implicit_euler",
     "solver": {"tolerance": 1e-14},
     "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.1, 0.2, 0.3]}, "mass": 1,
                 "angular_velocity": [5, 10, 15]}]})"))

@@ -34,7 +34,8 @@ inline constexpr int kMaxStepSplits = 10;
 
 struct IntegrationSettings {
   double time_step = 0.01;  // s
-  Integrator integrator = Integrator::implicit_euler;
+  // BDF2 since 2026-12-21 (docs/integrators.md, "BDF2 as the default").
+  Integrator integrator = Integrator::bdf2;
   NewtonSettings newton;
   FailurePolicy on_failure = FailurePolicy::stop;
   // Implicit Euler: a step that does not converge is taken back and split in two of h/2, each

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -701,6 +702,64 @@ TEST(Bdf2, StopsDoNotBounce) {
 // chain converges at every step at h = 1/60 (no explicit half to lack a solution), every step
 // converged with every gap positive. (Tower and pyramid: measured through the CLI, not run here
 // for time: 600 and 300 steps, 0 not converged, min gaps 9.7e-7 and 1.3e-6 m.)
+// Issue 12: a box dropped on a corner converges at every step under BDF2 and comes to rest. Boxes
+// of random sizes (0.05-0.3 m per side) and densities (300-3000 kg/m³), turned at random (a
+// corner or an edge lands first), spinning at up to 3 rad/s, dropped from 0.3 m at h = 1/60;
+// 3 s, four seeds.
+TEST(Bdf2, BoxDroppedOnACornerConvergesAndComesToRest) {
+  std::mt19937_64 random(12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int seed = 0; seed < 4; ++seed) {
+    const Eigen::Vector3d size(0.05 + 0.25 * unit(random), 0.05 + 0.25 * unit(random),
+                               0.05 + 0.25 * unit(random));
+    const Eigen::Vector3d turn =
+        Eigen::Vector3d(unit(random), unit(random), unit(random)) - 0.5 * Eigen::Vector3d::Ones();
+    const Eigen::Vector3d rotation = (0.3 + 2.5 * unit(random)) * turn.normalized();
+    const Eigen::Vector3d spin = 6.0 * (Eigen::Vector3d(unit(random), unit(random), unit(random)) -
+                                        0.5 * Eigen::Vector3d::Ones());
+    const double density = 300.0 + 2700.0 * unit(random);
+    const json scene = {
+        {"time_step", 1.0 / 60.0},
+        {"duration", 3.0},
+        {"ground", json::object()},
+        {"bodies",
+         {{{"name", "box"},
+           {"shape", {{"type", "box"}, {"size", {size.x(), size.y(), size.z()}}}},
+           {"density", density},
+           {"position", {0.0, 0.0, 0.3 + 0.5 * size.norm()}},
+           {"orientation", {{"rotation_vector", {rotation.x(), rotation.y(), rotation.z()}}}},
+           {"angular_velocity", {spin.x(), spin.y(), spin.z()}}}}}};
+    Scene loaded = testing::scene_from_json(scene);
+    ASSERT_EQ(loaded.world.settings.integrator, Integrator::bdf2);
+    Simulation sim(std::move(loaded.world));
+    const double initial = sim.energies().total();
+    double peak = 0.0, min_gap = 1e9, highest = -1e300;
+    int nonconverged = 0;
+    for (long n = 0; n < loaded.steps; ++n) {
+      nonconverged += sim.step().newton.converged ? 0 : 1;
+      const EnergyReport e = sim.energies();
+      peak = std::max(peak, e.kinetic);
+      min_gap = std::min(min_gap, e.min_gap);
+      highest = std::max(highest, e.total() - initial);
+    }
+    const double last = sim.energies().kinetic;
+    std::printf(
+        "box %.3f x %.3f x %.3f m on a corner, BDF2: %d of %ld steps not converged, min "
+        "gap %.3g m, energy at most %.3g J above its start (%.2g of it), kinetic energy at 3 s "
+        "%.3g of its peak\n",
+        size.x(), size.y(), size.z(), nonconverged, loaded.steps, min_gap, highest,
+        highest / initial, last / peak);
+    EXPECT_EQ(nonconverged, 0) << "seed " << seed;
+    EXPECT_GT(min_gap, 0.0) << "seed " << seed;
+    // BDF2 is not monotone: its energy rises in the first steps of the free flight, by the
+    // starter's O(h³) error (measured 1.3e-7 to 4.4e-6 of the initial energy, which is the energy
+    // above the ground at rest to within the resting box's own), and never above that at the
+    // impacts.
+    EXPECT_LE(highest, 3e-5 * std::abs(initial)) << "seed " << seed;
+    EXPECT_LT(last, 1e-4 * peak) << "seed " << seed;
+  }
+}
+
 TEST(Bdf2, ShippedStacksAndChainHold) {
   for (const char* name :
        {"mass_ratio_stack.json", "box_on_ground.json", "hanging_chain_50.json"}) {

@@ -751,10 +751,10 @@ TEST(Bdf2, BoxDroppedOnACornerConvergesAndComesToRest) {
         highest / initial, last / peak);
     EXPECT_EQ(nonconverged, 0) << "seed " << seed;
     EXPECT_GT(min_gap, 0.0) << "seed " << seed;
-    // BDF2 is not monotone: its energy rises in the first steps of the free flight, by the
-    // starter's O(h³) error (measured 1.3e-7 to 4.4e-6 of the initial energy, which is the energy
-    // above the ground at rest to within the resting box's own), and never above that at the
-    // impacts.
+    // BDF2 is not monotone: its energy rises in the first two or three steps of the free flight,
+    // after the synthesised starting history (docs/integrators.md, "Starter"), by 1.3e-7 to
+    // 4.4e-6 of the initial energy (measured; the energy above the ground at rest to within the
+    // resting box's own), and never above that at the impacts.
     EXPECT_LE(highest, 3e-5 * std::abs(initial)) << "seed " << seed;
     EXPECT_LT(last, 1e-4 * peak) << "seed " << seed;
   }

@@ -95,12 +95,16 @@ INSTANTIATE_TEST_SUITE_P(
 // (ContactStage::relag), two boxes of this pile alternated between two lags 3 % apart from
 // about 0.7 s on, so that every solve of every step was taken (measured: 60 of the 60 steps of
 // the second second capped, 207 Newton iterations per step in the median; 0 and 21 with it).
-TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
+Scene mixed_pile(std::uint64_t seed, int bodies, double duration) {
   PileSettings settings;
-  settings.seed = 4;
-  settings.bodies = 12;
-  settings.duration = 2.0;
-  Scene scene = testing::scene_from_json(scenegen::random_pile(settings));
+  settings.seed = seed;
+  settings.bodies = bodies;
+  settings.duration = duration;
+  return testing::scene_from_json(scenegen::random_pile(settings));
+}
+
+TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
+  Scene scene = mixed_pile(4, 12, 2.0);
   scene.world.settings.integrator = Integrator::bdf2;
   Simulation sim(std::move(scene.world));
   int capped = 0, late_steps = 0;
@@ -125,11 +129,7 @@ TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
 // Measured over 5 s at 1/60 (docs/integrators.md, "BDF2 as the default"): seeds 1-4 settle at
 // 2.4, 1.5, 3.4 and 4.2 s; this one, seed 2, ends its 2.5 s at 5.6e-6 of its peak.
 TEST(RandomPile, MixedPileSettlesUnderTheDefaultIntegrator) {
-  PileSettings settings;
-  settings.seed = 2;
-  settings.bodies = 12;
-  settings.duration = 2.5;
-  Scene scene = testing::scene_from_json(scenegen::random_pile(settings));
+  Scene scene = mixed_pile(2, 12, 2.5);
   ASSERT_EQ(scene.world.settings.integrator, Integrator::bdf2);
   Simulation sim(std::move(scene.world));
   double peak = 0.0, min_gap = 1e9;

@@ -370,12 +370,12 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
   const double mu = std::sqrt(c.block_friction * c.cart_friction);
   const double t_star = mu > 0.0 ? v0 / (mu * g * (1.0 + m_block / m_cart)) : 1.0;
   // The sliding block's speed at t*/2 against μ g t: exact to 1e-5 under implicit Euler. Under
-  // BDF2 the sliding block rocks on its base (about 5e-2 rad/s and 3e-3 m/s vertically for the
-  // cylinder, sustained while it slides, where implicit Euler's rocking decays to 1e-5 rad/s), so
-  // its normal force and friction oscillate about their mean: measured 1.2e-4 (box) to 2.9e-3
-  // (cylinder) off at that step, 4e-5 to 6e-4 averaged over 17 steps around it. The rocking is
-  // the contact model's friction-induced vibration, which implicit Euler damps at this h: at
-  // h = 0.001 both integrators rock the cylinder and are about 1 % off (docs/integrators.md).
+  // BDF2 the sliding block rocks on its base (the cylinder up to 7.5e-2 rad/s and 5.7e-3 m/s
+  // vertically while it slides, ten times what implicit Euler leaves), so its normal force and
+  // friction oscillate about their mean: measured 1.2e-4 (box) to 2.9e-3 (cylinder) off at that
+  // step, 4e-5 to 6e-4 averaged over 17 steps around it. The rocking is the contact model's
+  // friction-induced vibration, which implicit Euler damps at this h: at h = 0.001 both integrators
+  // rock the cylinder and are about 1 % off (docs/integrators.md).
   for (const auto& [integrator, speed_tolerance] :
        {std::pair{"implicit_euler", 1e-5}, std::pair{"bdf2", 5e-3}}) {
     SCOPED_TRACE(integrator);

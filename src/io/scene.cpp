@@ -437,8 +437,7 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
   const MassProperties props = with_mass(shape.unit, mass);
   const Eigen::Vector3d principal = props.principal_moments;
   if (!node.contains("inertia") && !(props.inertia.allFinite() && principal.minCoeff() > 0.0))
-    mass_failure("principal moments " +
-                 describe(json::array({principal.x(), principal.y(), principal.z()})) +
+    mass_failure("principal moments " + describe(vector_json(principal)) +
                  " kg m^2 (a shape too thin for its length loses its small moments)");
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
   body.friction = read_material(reader, node, "material", path, materials);
@@ -550,11 +549,10 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
                                child_path(path, "force"), "N");
   force.torque = reader.vector3(with_default(node, "torque", json::array({0, 0, 0})),
                                 child_path(path, "torque"), "N m");
-  const Eigen::Vector3d com = body.center_of_mass;
   const Eigen::Vector3d point =
-      reader.vector3(with_default(node, "point", json::array({com[0], com[1], com[2]})),
+      reader.vector3(with_default(node, "point", vector_json(body.center_of_mass)),
                      child_path(path, "point"), "m");
-  force.point = point - com;
+  force.point = point - body.center_of_mass;
   return force;
 }
 
@@ -670,8 +668,7 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     default_frame_b = rb.R0.transpose() * world_frame;
   }
   const Eigen::Vector3d point_b = reader.vector3(
-      with_default(node, "point_b", json::array({default_b[0], default_b[1], default_b[2]})),
-      child_path(path, "point_b"), "m");
+      with_default(node, "point_b", vector_json(default_b)), child_path(path, "point_b"), "m");
   const Eigen::Matrix3d frame_b =
       read_orientation(reader, with_default(node, "frame_b", quaternion_json(default_frame_b)),
                        child_path(path, "frame_b"));

@@ -700,8 +700,8 @@ TEST(Bdf2, StopsDoNotBounce) {
 // The contact and chain scenes that hold under implicit Euler hold under BDF2 (issue 12): the
 // 1000:1 stack and the box on the ground keep every body within 1 mm of its start, the 50-link
 // chain converges at every step at h = 1/60 (no explicit half to lack a solution), every step
-// converged with every gap positive. (Tower and pyramid: measured through the CLI, not run here
-// for time: 600 and 300 steps, 0 not converged, min gaps 9.7e-7 and 1.3e-6 m.)
+// converged with every gap positive. (Tower and pyramid: Contact.TowerOfTenBoxesStands and
+// Contact.PyramidOfFiftyFiveBoxesStands run them under the default integrator, BDF2.)
 // Issue 12: a box dropped on a corner converges at every step under BDF2 and comes to rest. Boxes
 // of random sizes (0.05-0.3 m per side) and densities (300-3000 kg/m³), turned at random (a
 // corner or an edge lands first), spinning at up to 3 rad/s, dropped from 0.3 m at h = 1/60;

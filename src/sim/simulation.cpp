@@ -257,8 +257,18 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
     history_ = bdf2_starting_history(world_, {});
     stage = stage_start();
     solve_stage(poses, stage, report);
+    for (size_t i = 0; i < start_forces.size(); ++i)
+      history_.bodies[i].stop_force = start_forces[i];
+    // A trial step with an impulse (a landing within the first step) means a BDF2 step that
+    // would be solved again by implicit Euler: implicit Euler solves it at once (the 2 m landing
+    // of compare_engines' pile at h = 4/15 was solved three times).
+    const bool impulse =
+        report.newton.converged &&
+        std::ranges::any_of(bdf2_impulses(world_, start, poses, stop_forces(poses), history_),
+                            [](bool b) { return b; });
     if (report.newton.converged) {
       history_ = bdf2_starting_history(world_, bdf2_accelerations(world_, stage, poses));
+      history_.euler_next = impulse;
       poses = start;
       report.failure = StepFailure::none;
     }

@@ -760,6 +760,42 @@ TEST(Bdf2, BoxDroppedOnACornerConvergesAndComesToRest) {
   }
 }
 
+// A first step in which a body lands is an impulse (bdf2_impulses): BDF2's starter trial step
+// shows it, so the step is solved once more, by implicit Euler, and not also by BDF2 first (which
+// an impulse would send back to implicit Euler anyway). A frictionless box dropped from 0.5 m
+// lands within a step of 0.4 s; each stage is one Newton solve (no friction to lag again).
+TEST(Bdf2, FirstStepThatLandsIsSolvedByTheTrialAndImplicitEulerOnly) {
+  auto scene_with = [](const char* integrator) {
+    const json scene = {{"time_step", 0.4},
+                        {"steps", 1},
+                        {"integrator", integrator},
+                        {"materials", {{"ice", {{"friction", 0.0}}}}},
+                        {"ground", {{"material", "ice"}}},
+                        {"bodies",
+                         {{{"name", "box"},
+                           {"shape", {{"type", "box"}, {"size", {0.2, 0.2, 0.2}}}},
+                           {"material", "ice"},
+                           {"position", {0.0, 0.0, 0.6}},
+                           {"orientation", {{"rotation_vector", {0.0, 0.0, 0.3}}}}}}}};
+    return testing::scene_from_json(scene).world;
+  };
+  Simulation bdf2(scene_with("bdf2")), euler(scene_with("implicit_euler"));
+  const StepReport report = bdf2.step();
+  ASSERT_TRUE(report.newton.converged);
+  ASSERT_TRUE(euler.step().newton.converged);
+  const Eigen::Vector3d x = bdf2.world().bodies[0].position;
+  const Eigen::Vector3d v = bdf2.world().bodies[0].velocity;
+  std::printf(
+      "landing in BDF2's first step: %d solves, %d bdf2 restarts, z %.9f m (implicit "
+      "Euler %.9f), v_z %.6f m/s\n",
+      report.solves, report.bdf2_restarts, x.z(), euler.world().bodies[0].position.z(), v.z());
+  EXPECT_GT(report.bdf2_restarts, 0);
+  EXPECT_EQ(report.solves, 2);  // the trial and implicit Euler's
+  EXPECT_LT((x - euler.world().bodies[0].position).norm(), 1e-12);
+  EXPECT_LT((v - euler.world().bodies[0].velocity).norm(), 1e-10);
+  EXPECT_LT(x.z(), 0.2);  // it landed: the box's centre is within reach of the ground
+}
+
 TEST(Bdf2, ShippedStacksAndChainHold) {
   for (const char* name :
        {"mass_ratio_stack.json", "box_on_ground.json", "hanging_chain_50.json"}) {

@@ -49,6 +49,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.gap_limited_iterations += part.gap_limited_iterations;
   total.prox_iterations += part.prox_iterations;
   total.prox_fallbacks += part.prox_fallbacks;
+  total.motor_prox_iterations += part.motor_prox_iterations;
   total.step_sizes.insert(total.step_sizes.end(), part.step_sizes.begin(), part.step_sizes.end());
   total.timings.assembly += part.timings.assembly;
   total.timings.factorization += part.timings.factorization;

@@ -8,6 +8,7 @@
 #include "tumble/assert.hpp"
 #include "tumble/so3.hpp"
 #include "tumble/solver/friction_kinks.hpp"
+#include "tumble/solver/motor_kinks.hpp"
 
 namespace tumble {
 
@@ -282,6 +283,19 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         gradient = system.gradient();
         ++result.prox_fallbacks;
       }
+    }
+    // Motors outside their smooth zone take their prox step too (solver/motor_kinks.hpp); with
+    // friction contacts at their kink the plain step is kept for them (the two duals are not
+    // solved together).
+    if (!kinks.any_handled() && !terms.joint_motors.empty()) {
+      Eigen::VectorXd prox = d;
+      const auto start = Clock::now();
+      if (motor_prox_step(terms.joint_motors, poses, system, solver, prox) &&
+          gradient.dot(prox) < 0.0) {
+        d = std::move(prox);
+        ++result.motor_prox_iterations;
+      }
+      result.timings.solve += seconds_since(start);
     }
     result.gradient_norm = gradient.norm();
 

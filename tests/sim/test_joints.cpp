@@ -609,21 +609,8 @@ TEST(Joints, EveryTypeAndOptionBetweenTwoMovingBodies) {
       {"hinge", "drive"},  {"hinge", "motor"}, {"slider", ""}, {"slider", "limit"},
       {"slider", "drive"}, {"slider", "motor"}};
   for (const char* integrator : {"implicit_euler", "trapezoidal", "bdf2"})
-    for (size_t c = 0; c < cases.size(); ++c) {
-      const bool known_failing = std::string(integrator) == "trapezoidal" &&
-                                 std::string(cases[c].type) == "hinge" &&
-                                 std::string(cases[c].option) == "motor";
-      if (!known_failing)
-        check_joint_between_moving_bodies(integrator, cases[c], static_cast<unsigned>(17 + c));
-    }
-}
-
-// What issue 18 still has to fix: the trapezoidal rule with a hinge motor between these two
-// moving bodies (seed 22): at step 33 a Newton solve reaches its 50 iterations with a scaled step
-// of 0.02 (the motor's velocity-level potential acts in the implicit half with twice its effort),
-// after which the joint error stays at 2.9e-5. Implicit Euler and BDF2 pass the same case.
-TEST(Joints, DISABLED_TrapezoidalHingeMotorBetweenTwoMovingBodies) {
-  check_joint_between_moving_bodies("trapezoidal", {"hinge", "motor"}, 22);
+    for (size_t c = 0; c < cases.size(); ++c)
+      check_joint_between_moving_bodies(integrator, cases[c], static_cast<unsigned>(17 + c));
 }
 
 // What a drive, a damper and a motor do between two free bodies, against the closed forms of the

@@ -72,6 +72,8 @@ struct NewtonResult {
                                    // (solver/friction_kinks.hpp)
   int prox_fallbacks = 0;          // of those, iterations whose prox step was not a descent
                                    // direction (the plain Newton step was taken)
+  int motor_prox_iterations = 0;   // iterations with joint motors outside their smooth zone
+                                   // (solver/motor_kinks.hpp)
   bool invalid = false;            // a non-finite gradient or Hessian stopped the solve
   double gradient_norm = 0.0;      // |g| at the last assembled configuration
   std::vector<double> step_sizes;  // scaled Newton step per iteration (convergence history)

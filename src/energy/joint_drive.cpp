@@ -117,14 +117,13 @@ SlipEnergy slip_energy(double y, double eps) {
 }  // namespace
 
 double JointMotorTerm::value(const Poses& poses) const {
-  const double y = coordinate.value(poses) - coordinate.reference - time_step * speed;
-  return effort_scale * max_effort * slip_energy(y, slip).value;
+  return effort_bound() * slip_energy(target_slip(coordinate.value(poses)), slip).value;
 }
 
 TermDerivatives JointMotorTerm::derivatives(const Poses& poses, HessianKind kind) const {
   const JointScalar q = coordinate.evaluate(poses);
-  const SlipEnergy f = slip_energy(q.value - coordinate.reference - time_step * speed, slip);
-  const double bound = effort_scale * max_effort;
+  const SlipEnergy f = slip_energy(target_slip(q.value), slip);
+  const double bound = effort_bound();
   return coordinate_derivatives(coordinate, q, bound * f.first, bound * f.second, kind);
 }
 

@@ -255,11 +255,14 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
     // state, an undone step) is not part of the saved state, and a loaded one must step alike.
     world_.terms.friction.clear();
     const std::vector<Vector6d> start_forces = stop_forces(start);
+    auto keep_start_forces = [&] {
+      for (size_t i = 0; i < start_forces.size(); ++i)
+        history_.bodies[i].stop_force = start_forces[i];
+    };
     history_ = bdf2_starting_history(world_, {});
     stage = stage_start();
     solve_stage(poses, stage, report);
-    for (size_t i = 0; i < start_forces.size(); ++i)
-      history_.bodies[i].stop_force = start_forces[i];
+    keep_start_forces();
     // A trial step with an impulse (a landing within the first step) means a BDF2 step that
     // would be solved again by implicit Euler: implicit Euler solves it at once (the 2 m landing
     // of compare_engines' pile at h = 4/15 was solved three times).
@@ -273,8 +276,7 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
       poses = start;
       report.failure = StepFailure::none;
     }
-    for (size_t i = 0; i < start_forces.size(); ++i)
-      history_.bodies[i].stop_force = start_forces[i];
+    keep_start_forces();
   }
   // BDF2 after an impulse (sim/integrator.hpp, bdf2_impulses): implicit Euler, whose velocity
   // (x_{t+1} - x_t)/h never reverses at a stop, until the history holds two states after it.

@@ -21,10 +21,10 @@ bool motor_prox_step(const std::vector<JointMotorTerm>& motors, const Poses& pos
   std::vector<Eigen::VectorXd> columns;
   std::vector<double> slips, bounds;
   for (const JointMotorTerm& motor : motors) {
-    const double bound = motor.effort_scale * motor.max_effort;
+    const double bound = motor.effort_bound();
     if (!(bound > 0.0)) continue;
     const JointScalar q = motor.coordinate.evaluate(poses);
-    const double y = q.value - motor.coordinate.reference - motor.time_step * motor.speed;
+    const double y = motor.target_slip(q.value);
     if (std::abs(y) < motor.slip) continue;  // within the zone: the exact Hessian
     Eigen::VectorXd a = Eigen::VectorXd::Zero(n);
     const int sides[2] = {motor.coordinate.a.body, motor.coordinate.b.body};

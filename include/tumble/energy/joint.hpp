@@ -151,6 +151,10 @@ struct JointMotorTerm {
   // the stage, h/τ = 2 for the trapezoidal rule, whose motors act in its implicit half only.
   double effort_scale = 1.0;
 
+  // y of (J5) at the coordinate value q, and the stage's effort bound F × effort_scale.
+  double target_slip(double q) const { return q - coordinate.reference - time_step * speed; }
+  double effort_bound() const { return effort_scale * max_effort; }
+
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
 };

@@ -360,15 +360,20 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   }
 }
 
-using Materials = std::map<std::string, double>;  // name -> friction coefficient
+// A material as the contacts see it (energy/contact.hpp, sim/restitution.hpp).
+struct Material {
+  double friction = kDefaultFriction;
+  double restitution = kDefaultRestitution;
+};
+using Materials = std::map<std::string, Material>;
 
-double read_material(const Reader& reader, json& node, const std::string& key,
-                     const std::string& path, const Materials& materials) {
+const Material& read_material(const Reader& reader, json& node, const std::string& key,
+                              const std::string& path, const Materials& materials) {
   const std::string name = reader.string(with_default(node, key, "default"), child_path(path, key));
   const auto found = materials.find(name);
   if (found == materials.end()) {
     std::string known;
-    for (const auto& [material, friction] : materials)
+    for (const auto& [material, properties] : materials)
       known += (known.empty() ? "" : ", ") + material;
     reader.fail(child_path(path, key),
                 "expected the name of a material (" + known + "), got " + in_quotes(name));
@@ -377,14 +382,21 @@ double read_material(const Reader& reader, json& node, const std::string& key,
 }
 
 Materials read_materials(const Reader& reader, json& root) {
-  Materials materials{{"default", kDefaultFriction}};
+  Materials materials{{"default", Material{}}};
   json& node = with_default(root, "materials", json::object());
   reader.expect_object(node, "materials");
   for (auto& [name, material] : node.items()) {
     const std::string path = child_path("materials", name);
-    reader.check_keys(material, path, {"friction"});
-    materials[name] = reader.non_negative(with_default(material, "friction", kDefaultFriction),
-                                          child_path(path, "friction"), "");
+    reader.check_keys(material, path, {"friction", "restitution"});
+    Material& read = materials[name];
+    read.friction = reader.non_negative(with_default(material, "friction", kDefaultFriction),
+                                        child_path(path, "friction"), "");
+    const std::string restitution_path = child_path(path, "restitution");
+    read.restitution = reader.non_negative(
+        with_default(material, "restitution", kDefaultRestitution), restitution_path, "");
+    if (read.restitution > 1.0)
+      reader.fail(restitution_path, "expected a number from 0 to 1, got " +
+                                        describe(material["restitution"]));
   }
   return materials;
 }
@@ -440,7 +452,9 @@ RigidBody read_body(const Reader& reader, json& node, const std::string& path,
     mass_failure("principal moments " + describe(vector_json(principal)) +
                  " kg m^2 (a shape too thin for its length loses its small moments)");
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
-  body.friction = read_material(reader, node, "material", path, materials);
+  const Material& material = read_material(reader, node, "material", path, materials);
+  body.friction = material.friction;
+  body.restitution = material.restitution;
   body.mass = props.mass;
   body.center_of_mass = props.center_of_mass;
   body.second_moment = props.second_moment;
@@ -889,11 +903,14 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     if (!(largest > 0.0)) reader.fail("ground.normal", "expected a non-zero vector");
     plane.normal = (plane.normal / largest).normalized();
     world.ground = plane;
-    world.ground_friction = read_material(reader, ground, "material", "ground", materials);
+    const Material& material = read_material(reader, ground, "material", "ground", materials);
+    world.ground_friction = material.friction;
+    world.ground_restitution = material.restitution;
   }
   json& contact = with_default(root, "contact", json::object());
   reader.check_keys(contact, "contact",
-                    {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves"});
+                    {"activation_distance", "barrier_stiffness", "slip_speed", "max_solves",
+                     "restitution_threshold"});
   const ContactSettings contact_defaults;
   world.contact.activation_distance = reader.positive(
       with_default(contact, "activation_distance", contact_defaults.activation_distance),
@@ -908,6 +925,9 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   world.contact.max_solves = static_cast<int>(
       reader.integer(with_default(contact, "max_solves", contact_defaults.max_solves),
                      "contact.max_solves", 1, 10000));
+  world.contact.restitution_threshold = reader.non_negative(
+      with_default(contact, "restitution_threshold", contact_defaults.restitution_threshold),
+      "contact.restitution_threshold", "m/s");
 
   json& bodies = with_default(root, "bodies", json::array());
   reader.array(bodies, "bodies");

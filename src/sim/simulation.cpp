@@ -1,6 +1,7 @@
 #include "tumble/sim/simulation.hpp"
 
 #include "tumble/assert.hpp"
+#include "tumble/sim/restitution.hpp"
 
 #include <cstdio>
 
@@ -119,6 +120,9 @@ StepReport Simulation::step() {
   StepReport report;
   contacts_->reset_collision_seconds();
   const double h = world_.settings.time_step;
+  const bool restitution = has_restitution(world_);
+  std::vector<BodyMotion> start;
+  if (restitution) start = body_motions(world_);
   switch (world_.settings.integrator) {
     case Integrator::implicit_euler:
       advance_implicit_euler(h, world_.settings.max_step_splits, report);
@@ -130,6 +134,7 @@ StepReport Simulation::step() {
       take_step(h, Integrator::trapezoidal, report);
       break;
   }
+  if (restitution && report.failure != StepFailure::invalid_state) restitute(start, report);
   report.collision_seconds = contacts_->collision_seconds();
 
   ++world_.step;
@@ -196,6 +201,41 @@ void Simulation::advance_bdf2(StepReport& report) {
   history_.euler_next = true;
 }
 
+// The restitution stage (sim/restitution.hpp) after the step's solve: where a contact struck, the
+// velocities of its bodies and of those in contact with them follow Newton's impact law; BDF2
+// then restarts from the new velocities (implicit Euler next, as after any impulse).
+void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& report) {
+  const RestitutionReport restitution =
+      apply_restitution(world_, start, contact_forces(), contact_impulse_time_);
+  report.restitution_impacts = restitution.impacts;
+  report.restitution_bodies = static_cast<int>(restitution.bodies.size());
+  report.restitution_converged = restitution.converged;
+  if (restitution.bodies.empty() || world_.settings.integrator != Integrator::bdf2 ||
+      !history_.started)
+    return;
+  // BDF2 must not extrapolate across the velocity jump: the bodies it set start again from their
+  // new state, with the starter's history one step back along their velocities under gravity
+  // (bdf2_starting_history; a leaving body's acceleration is gravity's once its contact opens)
+  // and no stop force, so that the next step is BDF2's where their contacts open. Implicit Euler
+  // after the impulse instead loses ½ g h² of height per step of the rebound: 5.6 % of a 1 m drop's
+  // rebound at e = 0.25, h = 1/60 (Restitution.SphereReboundsToESquaredOfItsDropHeight).
+  std::vector<Vector6d> accelerations(world_.bodies.size(), Vector6d::Zero());
+  std::vector<bool> set(world_.bodies.size(), false);
+  for (int body : restitution.bodies) {
+    accelerations[size_t(body)].head<3>() = world_.gravity;
+    set[size_t(body)] = true;
+  }
+  const Bdf2History fresh = bdf2_starting_history(world_, accelerations);
+  for (int body : restitution.bodies) {
+    history_.bodies[size_t(body)] = fresh.bodies[size_t(body)];
+    history_.bodies[size_t(body)].stop_force.setZero();
+  }
+  // Implicit Euler next only for an impulse the restitution did not take over, or a failed step.
+  bool other_impulse = false;
+  for (size_t i = 0; i < impulses_.size(); ++i) other_impulse = other_impulse || (impulses_[i] && !set[i]);
+  history_.euler_next = other_impulse || !report.newton.converged;
+}
+
 Simulation::StepStart Simulation::step_start() const {
   return {world_.bodies,  world_.terms, solved_joints_,
           solved_limits_, history_,     world_.torque_work};
@@ -236,6 +276,8 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
     report.failure = StepFailure::invalid_state;
   }
   update_velocities(stage, poses);
+  contact_impulse_time_ = stage.tau / world_.settings.implicit_impulse_share();
+  if (method == Integrator::implicit_euler) contact_impulse_time_ = stage.tau;
   if (bdf2) end_bdf2_step(stage, report);
   // Per part of a split step, as its work potential measures it (from the part's start).
   const Poses end = current_poses(world_);
@@ -248,6 +290,7 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
 // implicit Euler from `start`.
 void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage,
                                  StepReport& report) {
+  impulses_.clear();
   if (!history_.started) {
     // BDF2's starter (sim/integrator.hpp, bdf2_starting_history): a trial step on the history
     // of constant velocities gives the accelerations that the history's velocities need.
@@ -289,8 +332,8 @@ void Simulation::solve_bdf2_step(const Poses& start, Poses& poses, StageState& s
     solve_stage(poses, stage, report);
   }
   if (report.newton.converged) {
-    const std::vector<bool> impulses =
-        bdf2_impulses(world_, start, poses, stop_forces(poses), history_);
+    impulses_ = bdf2_impulses(world_, start, poses, stop_forces(poses), history_);
+    const std::vector<bool>& impulses = impulses_;
     report.bdf2_restarts = static_cast<int>(std::count(impulses.begin(), impulses.end(), true));
     if (report.bdf2_restarts > 0 && !euler_step) {  // solved again by implicit Euler
       const Poses bdf2_poses = poses;

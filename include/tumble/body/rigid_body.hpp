@@ -22,6 +22,9 @@ namespace tumble {
 // Defaults of a body that a scene does not give (docs/scenes.md reads them from here).
 inline constexpr double kDefaultDensity = 1000.0;  // kg/m³ (water)
 inline constexpr double kDefaultFriction = 0.5;    // Coulomb coefficient of a material
+// Coefficient of restitution of a material: 0, fully inelastic impacts (Tumble's behaviour
+// before restitution existed, and what the barrier under a dissipative integrator gives).
+inline constexpr double kDefaultRestitution = 0.0;
 
 struct SphereShape {
   double radius;
@@ -51,7 +54,8 @@ struct RigidBody {
   std::string name;
   Shape shape;
   bool fixed = false;
-  double friction = kDefaultFriction;  // Coulomb coefficient of the body's material
+  double friction = kDefaultFriction;        // Coulomb coefficient of the body's material
+  double restitution = kDefaultRestitution;  // of the body's material, in [0, 1]
 
   double mass = 0.0;
   Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();  // in the shape frame

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "tumble/sim/contact_stage.hpp"
+#include "tumble/sim/restitution.hpp"
 #include "tumble/sim/integrator.hpp"
 #include "tumble/sim/world.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
@@ -52,6 +53,12 @@ struct StepReport {
   // BDF2: 1 when the step did not converge and was made again by implicit Euler (split as that
   // needs, step_splits); the next step is then implicit Euler's too.
   int bdf2_fallbacks = 0;
+  // Restitution (sim/restitution.hpp): contact rows that struck faster than
+  // contact.restitution_threshold with e > 0, and the bodies whose velocities the restitution
+  // stage set; restitution_converged false: its passes stopped at their cap.
+  int restitution_impacts = 0;
+  int restitution_bodies = 0;
+  bool restitution_converged = true;
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };
@@ -180,6 +187,7 @@ class Simulation {
   void restore_step_start(StepStart&& start);
   void solve_bdf2_step(const Poses& start, Poses& poses, StageState& stage, StepReport& report);
   void end_bdf2_step(const StageState& stage, const StepReport& report);
+  void restitute(const std::vector<BodyMotion>& start, StepReport& report);
   // The force (f, T) of the one-sided terms on every body at `poses`: contact (barrier and the
   // lagged friction) and joint limits (BDF2's impulse test, sim/integrator.hpp).
   std::vector<Vector6d> stop_forces(const Poses& poses) const;
@@ -194,6 +202,11 @@ class Simulation {
   std::vector<Vector6d> forces_;
   // BDF2: the previous state and the matrix velocities (sim/integrator.hpp).
   Bdf2History history_;
+  // The barrier impulse over the step per newton of the reported contact force of the last
+  // solve's stage, s (restitution's input; sim/restitution.hpp).
+  double contact_impulse_time_ = 0.0;
+  // BDF2: the bodies that took an impulse in the last step (bdf2_impulses), within the step.
+  std::vector<bool> impulses_;
   // The joint and limit terms as the step's last converged solve had them (multipliers before
   // their update): what joint_forces() evaluates.
   std::vector<JointConstraintTerm> solved_joints_;

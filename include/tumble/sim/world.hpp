@@ -75,6 +75,12 @@ struct ContactSettings {
   // at each solution, relaxed by Aitken's factor, until a solve starts at its own solution; the
   // fixed point converges linearly, at about 0.3 per update on a tumbling box landing).
   int max_solves = 30;
+  // Restitution (sim/restitution.hpp) acts on impacts whose approach speed exceeds this, m/s.
+  // Slower contacts are inelastic, so that a resting body or one settling after its bounces has
+  // no restitution to jitter with (Jolt's mMinVelocityForRestitution and Box2D's
+  // b2_velocityThreshold play this part at 1 m/s; 0.01 m/s keeps the bounces of a Newton's
+  // cradle, whose balls strike at about 0.7 m/s, and of slow impacts in small scenes).
+  double restitution_threshold = 0.01;
 };
 
 // Standard gravity (m/s²), along -z: the default of World::gravity and of a scene's "gravity".
@@ -85,6 +91,7 @@ struct World {
   Eigen::Vector3d gravity = kDefaultGravity;  // m/s², acts through add_gravity_terms
   std::optional<GroundPlane> ground;
   double ground_friction = kDefaultFriction;
+  double ground_restitution = kDefaultRestitution;
   ContactSettings contact;
   // Persistent potential terms (gravity, forces, springs); the inertia terms are rebuilt by the
   // prediction stage of every step.

@@ -200,13 +200,19 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     row.threshold = world.contact.restitution_threshold +
                     std::max(0.0, -closing_gravity) * impulse_time;
     // The approach speed at the moment of contact: the normal speed at the step's start, plus
-    // what gravity added while the gap closed from its start value to the end's,
-    // v² = v₀² - 2 a (g₀ - g) (exact for a body falling onto a fixed one).
+    // what gravity added while the gap closed from its start value g₀ to the end's,
+    // v² = v₀² - 2 a (g₀ - g) (exact for a body falling onto a fixed one). The material points
+    // at the contact point coincide at the end; at the start they were n·(p_a - p_b) apart.
     const auto [pa, ua] = start_point(contact.body_a, contact.point);
     const auto [pb, ub] = start_point(contact.body_b, contact.point);
     const double start_speed = row.normal.dot(ua - ub);
-    const double closed = std::max(0.0, row.normal.dot(pa - pb) - contact.gap);
-    if (start_speed < 0.0 && row.restitution > 0.0) {
+    const double closed = std::max(0.0, row.normal.dot(pa - pb));
+    // Only a contact that engages in the step strikes (its gap at the start was at least d̂): a
+    // pair that stays within d̂ has the barrier for its spring, and a rebound that cannot leave
+    // the barrier's reach would strike again at every step (a resting box of e = 0.5 dropped
+    // from 0.2 mm kept bouncing within 1e-4 m at 0.03 m/s).
+    const bool engages = contact.gap + closed >= world.contact.activation_distance;
+    if (engages && start_speed < 0.0 && row.restitution > 0.0) {
       const double approach =
           std::sqrt(std::max(0.0, start_speed * start_speed - 2.0 * closing_gravity * closed));
       if (approach > world.contact.restitution_threshold) {

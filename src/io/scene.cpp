@@ -395,8 +395,8 @@ Materials read_materials(const Reader& reader, json& root) {
     read.restitution = reader.non_negative(
         with_default(material, "restitution", kDefaultRestitution), restitution_path, "");
     if (read.restitution > 1.0)
-      reader.fail(restitution_path, "expected a number from 0 to 1, got " +
-                                        describe(material["restitution"]));
+      reader.fail(restitution_path,
+                  "expected a number from 0 to 1, got " + describe(material["restitution"]));
   }
   return materials;
 }

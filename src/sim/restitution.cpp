@@ -42,20 +42,20 @@ struct Row {
   Eigen::Vector3d arm_a = Eigen::Vector3d::Zero();    // contact point - centre of mass, m
   Eigen::Vector3d arm_b = Eigen::Vector3d::Zero();
   double restitution = 0.0;
-  // Approach speed above which the row restitutes when a pass finds it approaching, m/s: the
-  // threshold plus what gravity alone closes over the impulse time (a resting row, its support
-  // impulse taken out, approaches at g τ and must stay inelastic).
+  // Approach speed above which the row makes its pair restitute when a pass finds it approaching,
+  // m/s: the threshold plus what gravity alone closes over the impulse time (a resting row, its
+  // support impulse taken out, approaches at g τ and must stay inelastic).
   double threshold = 0.0;
-  // A struck row's separation speed after its first treatment, m/s (e times its approach speed
-  // at the moment of contact); negative once used or for a row that did not strike.
-  double target = -1.0;
+  // A struck row's approach speed at the moment of contact, m/s, until its pair is first
+  // treated; negative once used or for a row that did not strike.
+  double impact_speed = -1.0;
 };
 
 // The velocities the stage works on: one 6-vector (v, ω) per body, and the inverse mass.
 struct Motion {
   std::vector<Eigen::Vector3d> velocity, angular_velocity;
-  std::vector<double> inverse_mass;                 // 0 for fixed bodies
-  std::vector<Eigen::Matrix3d> inverse_inertia;     // world, at the step's end
+  std::vector<double> inverse_mass;              // 0 for fixed bodies
+  std::vector<Eigen::Matrix3d> inverse_inertia;  // world, at the step's end
   bool moves(int body) const { return body != kWorld && inverse_mass[size_t(body)] > 0.0; }
 
   // Normal relative velocity of the row's contact point, b to a (positive: separating), m/s.
@@ -104,33 +104,60 @@ struct Motion {
   }
 };
 
-// Projected Gauss-Seidel sweeps on one pair's rows (a 1-4 row LCP: impulses p >= 0 with every
-// row's speed at least its target, complementary); the pair's Delassus matrix may be singular (a
-// face's four corners), which PGS tolerates: the speeds converge.
+// One pair's impact by Poisson's hypothesis (Stronge, "Impact Mechanics", 2000, ch. 4): the
+// compression impulses P ≥ 0 that stop every approaching row (the LCP: speeds w + W P ≥ 0,
+// complementary; W = J M⁻¹ Jᵀ of the pair's rows, projected Gauss-Seidel, which tolerates the
+// singular W of a face's four corners), then the restitution impulses e s P. Newton's law row by
+// row (each row's speed reversed to e times its own approach) was the first version: on a hull
+// meeting a wall at 16 rows of different approach speeds it turned the body and raised the
+// kinetic energy from 29.5 J to 112 J. Poisson's impulses change the pair's kinetic energy by
+// -(1 - e² s²) ½ Pᵀ W P ≤ 0 (the compression removes ½ Pᵀ W P, complementarity makes the
+// restitution's first-order term vanish), and agree with Newton's law for a single row or rows
+// of one approach speed. s ≤ 1 scales the rebound from the approach speed of the stage's
+// velocities (the step's start plus its whole gravity impulse) to the one at the moment of
+// contact (Row::impact_speed).
 inline constexpr int kPairSweeps = 200;
 
-void treat_pair(const std::vector<Row*>& rows, const std::vector<double>& targets,
-                Motion& motion) {
+// Returns whether the pair was treated (a row approached).
+bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
   const size_t n = rows.size();
   Eigen::MatrixXd W(n, n);
   Eigen::VectorXd speed(n), p = Eigen::VectorXd::Zero(n);
+  bool approaching = false, restitutes = false;
   for (size_t i = 0; i < n; ++i) {
-    speed[Eigen::Index(i)] = motion.normal_speed(*rows[i]);
+    const Row& row = *rows[i];
+    speed[Eigen::Index(i)] = motion.normal_speed(row);
+    approaching = approaching || speed[Eigen::Index(i)] < -kRestitutionSpeedTolerance;
+    restitutes = restitutes || row.impact_speed >= 0.0 || -speed[Eigen::Index(i)] > row.threshold;
     for (size_t j = 0; j < n; ++j)
-      W(Eigen::Index(i), Eigen::Index(j)) = motion.coupling(*rows[i], *rows[j]);
+      W(Eigen::Index(i), Eigen::Index(j)) = motion.coupling(row, *rows[j]);
   }
+  if (!approaching) return false;
   for (int sweep = 0; sweep < kPairSweeps; ++sweep) {
     double change = 0.0;
     for (Eigen::Index i = 0; i < Eigen::Index(n); ++i) {
       if (!(W(i, i) > 0.0)) continue;
-      const double residual = speed[i] + W.row(i).dot(p) - targets[size_t(i)];
-      const double next = std::max(0.0, p[i] - residual / W(i, i));
+      const double next = std::max(0.0, p[i] - (speed[i] + W.row(i).dot(p)) / W(i, i));
       change = std::max(change, std::abs(next - p[i]) * W(i, i));
       p[i] = next;
     }
     if (change <= kRestitutionSpeedTolerance) break;
   }
-  for (size_t i = 0; i < n; ++i) motion.apply(*rows[i], p[Eigen::Index(i)]);
+  // The rebound's scale: the struck rows' impact speeds against their approach speeds here,
+  // weighted by their compression impulses.
+  double impact = 0.0, here = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    Row& row = *rows[i];
+    if (row.impact_speed < 0.0) continue;
+    impact += row.impact_speed * p[Eigen::Index(i)];
+    here += std::max(0.0, -speed[Eigen::Index(i)]) * p[Eigen::Index(i)];
+    row.impact_speed = -1.0;  // used
+  }
+  const double scale = here > 0.0 ? std::min(1.0, impact / here) : 1.0;
+  // Every row of a pair has the same coefficient (the bodies' materials).
+  const double e = restitutes ? rows.front()->restitution * scale : 0.0;
+  for (size_t i = 0; i < n; ++i) motion.apply(*rows[i], (1.0 + e) * p[Eigen::Index(i)]);
+  return true;
 }
 
 int find(std::vector<int>& parent, int i) {
@@ -168,8 +195,8 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   };
   // Where the material point of `body` at the end point p was at the step's start, and its
   // velocity there.
-  auto start_point = [&](int body, const Eigen::Vector3d& p) -> std::pair<Eigen::Vector3d,
-                                                                           Eigen::Vector3d> {
+  auto start_point = [&](int body,
+                         const Eigen::Vector3d& p) -> std::pair<Eigen::Vector3d, Eigen::Vector3d> {
     if (!motion.moves(body)) return {p, Eigen::Vector3d::Zero()};
     const BodyMotion& s = start[size_t(body)];
     const RigidBody& end = world.bodies[size_t(body)];
@@ -197,8 +224,8 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     // Gravity's normal relative acceleration (negative: closing) over the step.
     const double closing_gravity =
         row.normal.dot(gravity_on(contact.body_a) - gravity_on(contact.body_b));
-    row.threshold = world.contact.restitution_threshold +
-                    std::max(0.0, -closing_gravity) * impulse_time;
+    row.threshold =
+        world.contact.restitution_threshold + std::max(0.0, -closing_gravity) * impulse_time;
     // The approach speed at the moment of contact: the normal speed at the step's start, plus
     // what gravity added while the gap closed from its start value g₀ to the end's,
     // v² = v₀² - 2 a (g₀ - g) (exact for a body falling onto a fixed one). The material points
@@ -216,7 +243,7 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
       const double approach =
           std::sqrt(std::max(0.0, start_speed * start_speed - 2.0 * closing_gravity * closed));
       if (approach > world.contact.restitution_threshold) {
-        row.target = row.restitution * approach;
+        row.impact_speed = approach;
         ++report.impacts;
       }
     }
@@ -230,7 +257,7 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     return find(parent, motion.moves(row.body_a) ? row.body_a : row.body_b);
   };
   for (const Row& row : rows)
-    if (row.target >= 0.0) struck_group[size_t(group(row))] = 1;
+    if (row.impact_speed >= 0.0) struck_group[size_t(group(row))] = 1;
 
   // The struck groups' rows by body pair, in the order of the contacts, and their bodies'
   // velocities without the barrier's impulses of the step (what they had as they met).
@@ -246,34 +273,13 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     pairs[found->second].push_back(&row);
   }
 
-  // Passes over the pairs, each treated while it has an unused impact target or an approaching
-  // row: Newton's law on its rows (e times the approach speed above the row's threshold, else
-  // an inelastic stop), all rows of the pair together.
-  const int cap =
-      kRestitutionBasePasses + kRestitutionPassesPerRow * static_cast<int>(rows.size());
+  // Passes over the pairs, each treated while one of its rows approaches, until none does.
+  const int cap = kRestitutionBasePasses + kRestitutionPassesPerRow * static_cast<int>(rows.size());
   bool approaching = true;
-  std::vector<double> targets;
   for (; approaching && report.passes < cap; ++report.passes) {
     approaching = false;
-    for (const std::vector<Row*>& pair : pairs) {
-      targets.assign(pair.size(), 0.0);
-      bool treat = false;
-      for (size_t i = 0; i < pair.size(); ++i) {
-        Row& row = *pair[i];
-        const double speed = motion.normal_speed(row);
-        if (row.target >= 0.0) {
-          targets[i] = row.target;
-          row.target = -1.0;
-          treat = true;
-        } else if (speed < -kRestitutionSpeedTolerance) {
-          targets[i] = -speed > row.threshold ? row.restitution * -speed : 0.0;
-          treat = true;
-        }
-      }
-      if (!treat) continue;
-      approaching = true;
-      treat_pair(pair, targets, motion);
-    }
+    for (const std::vector<Row*>& pair : pairs)
+      approaching = treat_pair(pair, motion) || approaching;
   }
   report.converged = !approaching;
 

@@ -232,7 +232,8 @@ void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& rep
   }
   // Implicit Euler next only for an impulse the restitution did not take over, or a failed step.
   bool other_impulse = false;
-  for (size_t i = 0; i < impulses_.size(); ++i) other_impulse = other_impulse || (impulses_[i] && !set[i]);
+  for (size_t i = 0; i < impulses_.size(); ++i)
+    other_impulse = other_impulse || (impulses_[i] && !set[i]);
   history_.euler_next = other_impulse || !report.newton.converged;
 }
 

@@ -1,6 +1,6 @@
 // gen_scene: writes a random scene (tools/scenegen/random_scenes.hpp) to stdout.
 //   gen_scene pile [--bodies N] [--seed S] [--shapes mixed|boxes|spheres|capsules|cylinders|hulls]
-//                  [--no-walls] [--dt H] [--duration T]
+//                  [--no-walls] [--restitution] [--dt H] [--duration T]
 //   gen_scene articulation [--links N] [--seed S] [--tree] [--no-motors] [--integrator I] [--dt H]
 //                          [--duration T]
 #include <cstdio>
@@ -13,7 +13,8 @@
 namespace {
 
 const char* const kUsage =
-    "usage: gen_scene pile [--bodies N] [--seed S] [--shapes K] [--no-walls] [--dt H] "
+    "usage: gen_scene pile [--bodies N] [--seed S] [--shapes K] [--no-walls] [--restitution] [--dt "
+    "H] "
     "[--duration T]\n       gen_scene articulation [--links N] [--seed S] [--tree] "
     "[--no-motors] [--integrator I] [--dt H] [--duration T]";
 
@@ -43,6 +44,8 @@ int main(int argc, char** argv) {
         pile.shapes = tumble::scenegen::parse_pile_shapes(value());
       else if (kind == "pile" && flag == "--no-walls")
         pile.walls = false;
+      else if (kind == "pile" && flag == "--restitution")
+        pile.restitution = true;
       else if (kind == "articulation" && flag == "--links")
         articulation.links = std::stoi(value());
       else if (kind == "articulation" && flag == "--tree")

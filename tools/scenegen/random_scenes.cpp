@@ -104,8 +104,10 @@ json random_pile(const PileSettings& s) {
                 {"solver", {{"on_failure", "continue"}}},
                 {"ground", {{"material", "m0"}}}};
   json materials = json::object();
-  for (int m = 0; m < 4; ++m)
+  for (int m = 0; m < 4; ++m) {
     materials["m" + std::to_string(m)] = {{"friction", r.uniform(0.2, 0.9)}};
+    if (s.restitution) materials["m" + std::to_string(m)]["restitution"] = r.uniform(0.0, 1.0);
+  }
   scene["materials"] = materials;
   json bodies = json::array();
   if (s.walls) {

@@ -19,6 +19,7 @@ struct PileSettings {
   double time_step = 1.0 / 60.0;  // s
   double duration = 3.0;          // s
   double max_spin = 2.0;          // rad/s, per component of the initial angular velocity
+  bool restitution = false;       // materials with a random restitution in [0, 1] (else 0)
 };
 
 // A pile dropped from a jittered grid onto the ground (inside the bin): boxes of random sizes

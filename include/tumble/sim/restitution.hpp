@@ -4,12 +4,12 @@
 // The barrier under a dissipative integrator stops an approach within the step (the CCD line
 // search keeps the gap positive): every impact it resolves is fully inelastic. With a coefficient
 // e > 0 the stage then sets the velocities of the bodies that struck, and of every body in
-// contact with them, to what Newton's impact law gives (the normal relative velocity of each
-// struck contact reversed to e times its approach speed), treating the impacts pair by pair in
-// sequence (Guendelman, Bridson & Fedkiw 2003, "Nonconvex rigid bodies with stacking", Sec. 5:
-// collisions processed pair after pair; a Newton's cradle passes its impulse down the row) and
-// the contact points of one pair together (a box landing flat rebounds without turning). Positions
-// stay the solve's, so every state keeps its positive gaps.
+// contact with them, from their velocities before the step's contact impulses by Poisson's
+// impact law (compression impulses that stop the approach, then e times them), treating the
+// impacts pair by pair in sequence (Guendelman, Bridson & Fedkiw 2003, "Nonconvex rigid bodies
+// with stacking", Sec. 5: collisions processed pair after pair, so that a Newton's cradle passes
+// its impulse down the row) and the contact points of one pair together (a box landing flat
+// rebounds without turning). Positions stay the solve's, so every state keeps its positive gaps.
 #pragma once
 
 #include <Eigen/Core>
@@ -48,10 +48,10 @@ inline constexpr int kRestitutionPassesPerRow = 4;
 inline constexpr double kRestitutionSpeedTolerance = 1e-12;
 
 struct RestitutionReport {
-  int impacts = 0;        // contact rows that struck faster than contact.restitution_threshold
+  int impacts = 0;          // contact rows that struck faster than contact.restitution_threshold
   std::vector<int> bodies;  // the bodies whose velocities the stage set
-  int passes = 0;         // passes over the pairs
-  bool converged = true;  // false: stopped at the pass cap with a pair still approaching
+  int passes = 0;           // passes over the pairs
+  bool converged = true;    // false: stopped at the pass cap with a pair still approaching
 };
 
 // Sets the velocities of `world`'s bodies (at the step's end, with the solve's velocities) where
@@ -60,7 +60,6 @@ struct RestitutionReport {
 // reported normal force, s (h for implicit Euler and the trapezoidal rule's mean force, 2h/3 for
 // a BDF2 stage).
 RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>& start,
-                                    const std::vector<ContactForce>& contacts,
-                                    double impulse_time);
+                                    const std::vector<ContactForce>& contacts, double impulse_time);
 
 }  // namespace tumble

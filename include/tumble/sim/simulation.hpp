@@ -12,8 +12,8 @@
 #include <string>
 
 #include "tumble/sim/contact_stage.hpp"
-#include "tumble/sim/restitution.hpp"
 #include "tumble/sim/integrator.hpp"
+#include "tumble/sim/restitution.hpp"
 #include "tumble/sim/world.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton.hpp"

@@ -121,24 +121,32 @@ void print_joints_ground_and_gap(const tumble::Scene& scene) {
     std::printf("  spring %s - %s  stiffness %.6g N/m  rest length %.6g m  length %.6g m\n",
                 body_name(spring.a.body).c_str(), body_name(spring.b.body).c_str(),
                 spring.stiffness, spring.rest_length, spring.length(poses));
+  // A material's restitution is shown where it is not 0 (the default).
+  auto restitution_text = [](double e) {
+    char text[64] = "";
+    if (e > 0.0) std::snprintf(text, sizeof text, " restitution %.6g", e);
+    return std::string(text);
+  };
   if (world.ground)
-    std::printf("  ground: height %.6g m, normal (%.6g, %.6g, %.6g), friction %.6g\n",
+    std::printf("  ground: height %.6g m, normal (%.6g, %.6g, %.6g), friction %.6g%s\n",
                 world.ground->height, world.ground->normal.x(), world.ground->normal.y(),
-                world.ground->normal.z(), world.ground_friction);
+                world.ground->normal.z(), world.ground_friction,
+                restitution_text(world.ground_restitution).c_str());
   else
     std::printf("  ground: none\n");
-  // The materials the bodies use, with the friction in force (settings: every body's material
-  // is filled in).
-  std::map<std::string, double> materials;
+  // The materials the bodies use, with the friction and restitution in force (settings: every
+  // body's material is filled in).
+  std::map<std::string, std::pair<double, double>> materials;
   const nlohmann::json& body_settings = scene.settings["bodies"];
   for (size_t i = 0; i < world.bodies.size() && i < body_settings.size(); ++i)
-    materials[body_settings[i].value("material", std::string("default"))] =
-        world.bodies[i].friction;
+    materials[body_settings[i].value("material", std::string("default"))] = {
+        world.bodies[i].friction, world.bodies[i].restitution};
   std::string used;
-  for (const auto& [name, friction] : materials) {
+  for (const auto& [name, material] : materials) {
     char text[64];
-    std::snprintf(text, sizeof text, " %.6g", friction);
-    used += (used.empty() ? "" : ", ") + name + " friction" + text;
+    std::snprintf(text, sizeof text, " %.6g", material.first);
+    used +=
+        (used.empty() ? "" : ", ") + name + " friction" + text + restitution_text(material.second);
   }
   if (!used.empty()) std::printf("  materials: %s\n", used.c_str());
   tumble::World copy = world;

@@ -448,6 +448,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_GE(totals["newton_iterations"].get<long>(), 10);
   EXPECT_EQ(totals["friction_lag_capped_steps"], 0);  // no friction in this scene
   EXPECT_EQ(totals["split_steps"], 0);
+  EXPECT_EQ(totals["restitution_impacts"], 0);  // no restitution in this scene
   for (const char* key : {"line_search_steps", "symbolic_analyses", "wall_seconds"})
     EXPECT_TRUE(totals.contains(key)) << key;
 }
@@ -707,6 +708,9 @@ TEST_F(Cli, CheckListsJointsGroundAndTheSmallestGap) {
             std::string::npos)
       << door.out;
   EXPECT_NE(door.out.find("  materials: default friction 0.5\n"), std::string::npos) << door.out;
+  const Result cradle = cli({"check", (scenes / "newtons_cradle.json").string()});
+  EXPECT_NE(cradle.out.find("  materials: steel friction 0 restitution 1\n"), std::string::npos)
+      << cradle.out;
   const Result three = cli({"check", scene("three_bodies.json")});
   EXPECT_NE(three.out.find(
                 "  spring ball - ground  stiffness 200 N/m  rest length 0.95 m  length 0.95 m\n"),
@@ -801,6 +805,19 @@ TEST_F(Cli, SplitStepsAreCountedAndZeroSplitsFails) {
   const Result r = cli({"run", scene("split_steps.json"), "-o", unsplit.string(), "--set",
                         "solver.max_step_splits=0"});
   EXPECT_EQ(r.exit_code, 3) << r.err;
+}
+
+// The shipped Newton's cradle: ball 1 strikes at t ≈ 0.23 s, then the impulse passes down the
+// row through four impacts (one per gap); run.json counts them and records the materials'
+// restitution and the contact's threshold among the settings.
+TEST_F(Cli, RunJsonCountsRestitutionImpacts) {
+  const fs::path out = run_ok((fs::path(TUMBLE_SCENES_DIR) / "newtons_cradle.json").string(), "out",
+                              {"--duration", "0.3"});
+  const json run = read_json(out / "run.json");
+  EXPECT_EQ(run["totals"]["nonconverged_steps"], 0);
+  EXPECT_GE(run["totals"]["restitution_impacts"].get<long>(), 4);
+  EXPECT_EQ(run["settings"]["materials"]["steel"]["restitution"], 1.0);
+  EXPECT_EQ(run["settings"]["contact"]["restitution_threshold"], 0.01);
 }
 
 TEST_F(Cli, OnFailureStopExitsThreeAfterTheFailedStep) {

@@ -153,6 +153,8 @@ TEST(SceneDefaults, DocsReaderAndStructsAgree) {
       {"activation_distance", "barrier_stiffness", run["contact"]["barrier_stiffness"], "auto"},
       {"activation_distance", "slip_speed", run["contact"]["slip_speed"], contact.slip_speed},
       {"activation_distance", "max_solves", run["contact"]["max_solves"], contact.max_solves},
+      {"activation_distance", "restitution_threshold", run["contact"]["restitution_threshold"],
+       contact.restitution_threshold},
       {"height", "height", run["ground"]["height"], ground.height},
       {"height", "normal", run["ground"]["normal"], vector(ground.normal)},
       {"height", "material", run["ground"]["material"], "default"},
@@ -176,6 +178,12 @@ TEST(SceneDefaults, DocsReaderAndStructsAgree) {
               "friction: docs vs struct");
   EXPECT_EQ(body.friction, kDefaultFriction);
   EXPECT_EQ(World{}.ground_friction, kDefaultFriction);
+  expect_same(documented_default(table_with(tables, "friction"), "restitution"),
+              run["materials"]["rubber"]["restitution"], "restitution: docs vs reader");
+  expect_same(documented_default(table_with(tables, "friction"), "restitution"),
+              kDefaultRestitution, "restitution: docs vs struct");
+  EXPECT_EQ(body.restitution, kDefaultRestitution);
+  EXPECT_EQ(World{}.ground_restitution, kDefaultRestitution);
 
   // The enumerations: the reader's name of the struct's default.
   const World& world = scene.world;

@@ -195,6 +195,21 @@ def test_step_report_counts_split_steps(scenes):
     assert not report.converged and report.step_splits == 0
 
 
+def test_step_report_counts_restitution_impacts():
+    # A ball of restitution 0.5 dropped 0.5 m: the landing step reports its impact, and the ball
+    # leaves at half its impact speed sqrt(2 g 0.5).
+    scene = {"time_step": 1 / 240, "steps": 200, "ground": {},
+             "materials": {"bouncy": {"restitution": 0.5}},
+             "bodies": [{"name": "ball", "shape": {"type": "sphere", "radius": 0.1},
+                         "material": "bouncy", "position": [0, 0, 0.6]}]}
+    sim = tumble.Simulation.from_dict(scene)
+    impacts = 0
+    while impacts == 0 and sim.step_index < 200:
+        impacts = sim.step().restitution_impacts
+    assert impacts == 1
+    assert abs(sim.velocities[0, 2] - 0.5 * (2 * 9.81 * 0.5) ** 0.5) < 1e-3
+
+
 def test_ctrl_c_interrupts_step_and_run(scenes, tmp_path):
     path = os.path.join(scenes, "tumbling_box.json")
     previous = signal.signal(signal.SIGALRM, signal.default_int_handler)  # raises KeyboardInterrupt

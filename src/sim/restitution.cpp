@@ -1,12 +1,15 @@
 #include "tumble/sim/restitution.hpp"
 
+#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <utility>
 
 #include "tumble/assert.hpp"
+#include "tumble/energy/joint.hpp"
 #include "tumble/sim/world.hpp"
 
 namespace tumble {
@@ -27,9 +30,26 @@ bool has_restitution(const World& world) {
 std::vector<BodyMotion> body_motions(const World& world) {
   std::vector<BodyMotion> motions;
   motions.reserve(world.bodies.size());
-  for (const RigidBody& body : world.bodies)
+  for (const RigidBody& body : world.bodies) {
+    TUMBLE_ASSERT(body.omega.isZero(0.0), "between steps the rotation is R0 (ω re-centred)");
     motions.push_back({body.position, body.R0, body.velocity, body.angular_velocity});
+  }
   return motions;
+}
+
+void add_barrier_impulses(const World& world, const std::vector<ContactForce>& contacts,
+                          double impulse_time, std::vector<Vector6d>& impulses) {
+  impulses.resize(world.bodies.size(), Vector6d::Zero());
+  for (const ContactForce& contact : contacts) {
+    if (!(contact.normal_force > 0.0)) continue;
+    const Eigen::Vector3d impulse = contact.normal_force * impulse_time * contact.normal;
+    for (const auto& [body, sign] : {std::pair{contact.body_a, 1.0}, {contact.body_b, -1.0}}) {
+      if (body == kWorld || world.bodies[size_t(body)].fixed) continue;
+      const Eigen::Vector3d arm = contact.point - world.bodies[size_t(body)].position;
+      impulses[size_t(body)].head<3>() += sign * impulse;
+      impulses[size_t(body)].tail<3>() += sign * arm.cross(impulse);
+    }
+  }
 }
 
 namespace {
@@ -51,58 +71,128 @@ struct Row {
   double impact_speed = -1.0;
 };
 
-// The velocities the stage works on: one 6-vector (v, ω) per body, and the inverse mass.
+// The change of every body's (v, ω) per unit impulse on a row: (body, 6-vector) entries.
+using Response = std::vector<std::pair<int, Vector6d>>;
+
+// The velocities the stage works on, and how they respond to an impulse. Bodies that no joint
+// holds respond as free bodies (M⁻¹ Jᵀ: two entries). With joints the response is articulated:
+// A⁻¹ Jᵀ with A = M + τ² K over every moving body, K the Hessian of the joint constraints and
+// engaged limits at their stiffness k = κ m/τ² (Simulation::set_joint_stiffness), so that
+// τ² K = κ M makes the constrained directions about 10⁴ times stiffer than the free ones (the
+// response's error). The free-body response alone gave a door on a hinge that struck a post at
+// 2 rad/s with e = 1 a rebound of -0.027 rad/s: the joint took back the rebound at the next step.
 struct Motion {
   std::vector<Eigen::Vector3d> velocity, angular_velocity;
   std::vector<double> inverse_mass;              // 0 for fixed bodies
   std::vector<Eigen::Matrix3d> inverse_inertia;  // world, at the step's end
+  std::vector<int> dof;                          // first of the body's 6 DOFs in A; -1: fixed
+  std::optional<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> articulated;
+
   bool moves(int body) const { return body != kWorld && inverse_mass[size_t(body)] > 0.0; }
 
+  // The row's normal speed per unit change of each side's (v, ω): ±(n, arm × n).
+  static Vector6d jacobian(const Row& row, bool side_a) {
+    Vector6d j;
+    const Eigen::Vector3d& arm = side_a ? row.arm_a : row.arm_b;
+    j << row.normal, arm.cross(row.normal);
+    return side_a ? j : Vector6d(-j);
+  }
   // Normal relative velocity of the row's contact point, b to a (positive: separating), m/s.
   double normal_speed(const Row& row) const {
     double speed = 0.0;
-    if (moves(row.body_a)) {
-      const auto a = size_t(row.body_a);
-      speed += row.normal.dot(velocity[a] + angular_velocity[a].cross(row.arm_a));
-    }
-    if (moves(row.body_b)) {
-      const auto b = size_t(row.body_b);
-      speed -= row.normal.dot(velocity[b] + angular_velocity[b].cross(row.arm_b));
+    for (const bool side_a : {true, false}) {
+      const int body = side_a ? row.body_a : row.body_b;
+      if (!moves(body)) continue;
+      Vector6d u;
+      u << velocity[size_t(body)], angular_velocity[size_t(body)];
+      speed += jacobian(row, side_a).dot(u);
     }
     return speed;
   }
-  // Applies the impulse p n at the contact point to a and -p n to b, N s.
-  void apply(const Row& row, double p) {
-    if (moves(row.body_a)) {
-      const auto a = size_t(row.body_a);
-      velocity[a] += p * inverse_mass[a] * row.normal;
-      angular_velocity[a] += p * (inverse_inertia[a] * row.arm_a.cross(row.normal));
+  // The change of (v, ω) for generalized impulses (f, τ) on bodies, N s and N m s.
+  Response response(const Response& impulses) const {
+    Response out;
+    if (!articulated) {
+      for (const auto& [body, impulse] : impulses) {
+        Vector6d change;
+        change << inverse_mass[size_t(body)] * impulse.head<3>(),
+            inverse_inertia[size_t(body)] * impulse.tail<3>();
+        out.emplace_back(body, change);
+      }
+      return out;
     }
-    if (moves(row.body_b)) {
-      const auto b = size_t(row.body_b);
-      velocity[b] -= p * inverse_mass[b] * row.normal;
-      angular_velocity[b] -= p * (inverse_inertia[b] * row.arm_b.cross(row.normal));
-    }
+    Eigen::VectorXd stacked = Eigen::VectorXd::Zero(articulated->rows());
+    for (const auto& [body, impulse] : impulses) stacked.segment<6>(dof[size_t(body)]) += impulse;
+    const Eigen::VectorXd change = articulated->solve(stacked);
+    for (size_t k = 0; k < dof.size(); ++k)
+      if (dof[k] >= 0) out.emplace_back(int(k), change.segment<6>(dof[k]));
+    return out;
   }
-  // The change of row i's normal speed per unit impulse on row j (the Delassus entry J M⁻¹ Jᵀ).
-  double coupling(const Row& i, const Row& j) const {
-    double w = 0.0;
-    auto side = [&](int body, const Eigen::Vector3d& arm_i, const Eigen::Vector3d& arm_j,
-                    double sign) {
-      if (!moves(body)) return;
-      const auto k = size_t(body);
-      w += sign * (inverse_mass[k] * i.normal.dot(j.normal) +
-                   arm_i.cross(i.normal).dot(inverse_inertia[k] * arm_j.cross(j.normal)));
-    };
-    // Row i's speed is +(a side) -(b side); an impulse on j pushes j.a along +n, j.b along -n.
-    auto sign = [](bool plus_i, bool plus_j) { return plus_i == plus_j ? 1.0 : -1.0; };
-    if (i.body_a == j.body_a) side(i.body_a, i.arm_a, j.arm_a, sign(true, true));
-    if (i.body_a == j.body_b) side(i.body_a, i.arm_a, j.arm_b, sign(true, false));
-    if (i.body_b == j.body_a) side(i.body_b, i.arm_b, j.arm_a, sign(false, true));
-    if (i.body_b == j.body_b) side(i.body_b, i.arm_b, j.arm_b, sign(false, false));
-    return w;
+  // Per unit impulse on a row.
+  Response response(const Row& row) const {
+    Response impulses;
+    for (const bool side_a : {true, false}) {
+      const int body = side_a ? row.body_a : row.body_b;
+      if (moves(body)) impulses.emplace_back(body, jacobian(row, side_a));
+    }
+    return response(impulses);
+  }
+  // The row's change of normal speed for a response.
+  double speed_change(const Row& row, const Response& response) const {
+    double change = 0.0;
+    for (const auto& [body, delta] : response) {
+      if (body == row.body_a) change += jacobian(row, true).dot(delta);
+      if (body == row.body_b) change += jacobian(row, false).dot(delta);
+    }
+    return change;
+  }
+  void apply(const Response& response, double p) {
+    for (const auto& [body, delta] : response) {
+      velocity[size_t(body)] += p * delta.head<3>();
+      angular_velocity[size_t(body)] += p * delta.tail<3>();
+    }
   }
 };
+
+// A = M + τ² K (Motion) over the moving bodies, factorised.
+void articulate(const World& world, double joint_step, Motion& motion) {
+  int size = 0;
+  for (size_t k = 0; k < world.bodies.size(); ++k)
+    motion.dof.push_back(world.bodies[k].fixed ? -1 : std::exchange(size, size + 6));
+  std::vector<Eigen::Triplet<double>> entries;
+  for (size_t k = 0; k < world.bodies.size(); ++k) {
+    if (motion.dof[k] < 0) continue;
+    const RigidBody& body = world.bodies[k];
+    const int d = motion.dof[k];
+    for (int i = 0; i < 3; ++i) entries.emplace_back(d + i, d + i, body.mass);
+    const Eigen::Matrix3d inertia = body.world_inertia(body.R0);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) entries.emplace_back(d + 3 + i, d + 3 + j, inertia(i, j));
+  }
+  const Poses poses = current_poses(world);
+  auto add = [&](const TermDerivatives& t) {
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        if (t.bodies[size_t(a)] == kWorld || t.bodies[size_t(b)] == kWorld) continue;
+        const int da = motion.dof[size_t(t.bodies[size_t(a)])];
+        const int db = motion.dof[size_t(t.bodies[size_t(b)])];
+        if (da < 0 || db < 0) continue;
+        for (int i = 0; i < 6; ++i)
+          for (int j = 0; j < 6; ++j)
+            entries.emplace_back(da + i, db + j,
+                                 joint_step * joint_step * t.hessian(6 * a + i, 6 * b + j));
+      }
+  };
+  for (const JointConstraintTerm& joint : world.terms.joints)
+    add(joint.derivatives(poses, HessianKind::projected));
+  for (const JointLimitTerm& limit : world.terms.joint_limits)
+    add(limit.derivatives(poses, HessianKind::projected));
+  Eigen::SparseMatrix<double> A(size, size);
+  A.setFromTriplets(entries.begin(), entries.end());
+  motion.articulated.emplace(A);
+  TUMBLE_ASSERT(motion.articulated->info() == Eigen::Success,
+                "M + τ² K is positive definite (K is the projected Hessian)");
+}
 
 // One pair's impact by Poisson's hypothesis (Stronge, "Impact Mechanics", 2000, ch. 4): the
 // compression impulses P ≥ 0 that stop every approaching row (the LCP: speeds w + W P ≥ 0,
@@ -116,7 +206,12 @@ struct Motion {
 // of one approach speed. s ≤ 1 scales the rebound from the approach speed of the stage's
 // velocities (the step's start plus its whole gravity impulse) to the one at the moment of
 // contact (Row::impact_speed).
+//
+// Gauss-Seidel sweeps per pair: at most kPairSweeps, ending once no impulse changes a row's speed
+// by more than kPairSweepTolerance (m/s). A pair has at most a few rows (a face's four corners
+// converge in a handful of sweeps); the cap only bounds a degenerate W.
 inline constexpr int kPairSweeps = 200;
+inline constexpr double kPairSweepTolerance = 1e-12;
 
 // Returns whether the pair was treated (a row approached).
 bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
@@ -129,10 +224,14 @@ bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
     speed[Eigen::Index(i)] = motion.normal_speed(row);
     approaching = approaching || speed[Eigen::Index(i)] < -kRestitutionSpeedTolerance;
     restitutes = restitutes || row.impact_speed >= 0.0 || -speed[Eigen::Index(i)] > row.threshold;
-    for (size_t j = 0; j < n; ++j)
-      W(Eigen::Index(i), Eigen::Index(j)) = motion.coupling(row, *rows[j]);
   }
   if (!approaching) return false;
+  std::vector<Response> responses;
+  for (size_t j = 0; j < n; ++j) {
+    responses.push_back(motion.response(*rows[j]));
+    for (size_t i = 0; i < n; ++i)
+      W(Eigen::Index(i), Eigen::Index(j)) = motion.speed_change(*rows[i], responses.back());
+  }
   for (int sweep = 0; sweep < kPairSweeps; ++sweep) {
     double change = 0.0;
     for (Eigen::Index i = 0; i < Eigen::Index(n); ++i) {
@@ -141,7 +240,7 @@ bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
       change = std::max(change, std::abs(next - p[i]) * W(i, i));
       p[i] = next;
     }
-    if (change <= kRestitutionSpeedTolerance) break;
+    if (change <= kPairSweepTolerance) break;
   }
   // The rebound's scale: the struck rows' impact speeds against their approach speeds here,
   // weighted by their compression impulses.
@@ -156,7 +255,7 @@ bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
   const double scale = here > 0.0 ? std::min(1.0, impact / here) : 1.0;
   // Every row of a pair has the same coefficient (the bodies' materials).
   const double e = restitutes ? rows.front()->restitution * scale : 0.0;
-  for (size_t i = 0; i < n; ++i) motion.apply(*rows[i], (1.0 + e) * p[Eigen::Index(i)]);
+  for (size_t i = 0; i < n; ++i) motion.apply(responses[i], (1.0 + e) * p[Eigen::Index(i)]);
   return true;
 }
 
@@ -169,8 +268,9 @@ int find(std::vector<int>& parent, int i) {
 
 RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>& start,
                                     const std::vector<ContactForce>& contacts,
-                                    double impulse_time) {
+                                    const std::vector<Vector6d>& barrier_impulses) {
   TUMBLE_ASSERT(start.size() == world.bodies.size(), "one start motion per body");
+  TUMBLE_ASSERT(barrier_impulses.size() == world.bodies.size(), "one barrier impulse per body");
   RestitutionReport report;
   const size_t bodies = world.bodies.size();
   Motion motion;
@@ -207,7 +307,6 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   // The rows that push (the barrier is active), the struck ones among them, and the groups of
   // bodies they connect.
   std::vector<Row> rows;
-  std::vector<double> impulses;  // the barrier's normal impulse of each row over the step, N s
   std::vector<int> parent(bodies);
   std::iota(parent.begin(), parent.end(), 0);
   std::vector<char> struck_group(bodies, 0);
@@ -221,11 +320,9 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     row.arm_a = contact.point - centre(contact.body_a);
     row.arm_b = contact.point - centre(contact.body_b);
     row.restitution = pair_restitution(world, contact.body_a, contact.body_b);
-    // Gravity's normal relative acceleration (negative: closing) over the step.
+    // Gravity's normal relative acceleration (negative: closing).
     const double closing_gravity =
         row.normal.dot(gravity_on(contact.body_a) - gravity_on(contact.body_b));
-    row.threshold =
-        world.contact.restitution_threshold + std::max(0.0, -closing_gravity) * impulse_time;
     // The approach speed at the moment of contact: the normal speed at the step's start, plus
     // what gravity added while the gap closed from its start value g₀ to the end's,
     // v² = v₀² - 2 a (g₀ - g) (exact for a body falling onto a fixed one). The material points
@@ -239,9 +336,9 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     // the barrier's reach would strike again at every step (a resting box of e = 0.5 dropped
     // from 0.2 mm kept bouncing within 1e-4 m at 0.03 m/s).
     const bool engages = contact.gap + closed >= world.contact.activation_distance;
-    if (engages && start_speed < 0.0 && row.restitution > 0.0) {
-      const double approach =
-          std::sqrt(std::max(0.0, start_speed * start_speed - 2.0 * closing_gravity * closed));
+    if (engages && closed > 0.0 && row.restitution > 0.0) {
+      const double approach = std::sqrt(
+          std::max(0.0, std::min(start_speed, 0.0) * start_speed - 2.0 * closing_gravity * closed));
       if (approach > world.contact.restitution_threshold) {
         row.impact_speed = approach;
         ++report.impacts;
@@ -250,23 +347,40 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     if (motion.moves(row.body_a) && motion.moves(row.body_b))
       parent[size_t(find(parent, row.body_a))] = find(parent, row.body_b);
     rows.push_back(row);
-    impulses.push_back(contact.normal_force * impulse_time);
   }
   if (report.impacts == 0) return report;
+  // Bodies held together by joints respond together (Motion): one group.
+  if (!world.terms.joints.empty()) {
+    articulate(world, world.settings.stage_step(), motion);
+    for (const JointConstraintTerm& joint : world.terms.joints) {
+      const int a = joint.a.body, b = joint.b.body;
+      if (motion.moves(a) && motion.moves(b)) parent[size_t(find(parent, a))] = find(parent, b);
+    }
+  }
   auto group = [&](const Row& row) {
     return find(parent, motion.moves(row.body_a) ? row.body_a : row.body_b);
   };
   for (const Row& row : rows)
     if (row.impact_speed >= 0.0) struck_group[size_t(group(row))] = 1;
 
-  // The struck groups' rows by body pair, in the order of the contacts, and their bodies'
-  // velocities without the barrier's impulses of the step (what they had as they met).
+  // The struck groups' bodies get the velocities they had without the barrier's impulses of the
+  // step (what they had as they met); each row's threshold is raised by the approach that this
+  // removal gave it, so that a row the step held at rest (against gravity, a spring, a joint)
+  // stays inelastic, and only an approach from a neighbour's impact restitutes.
+  std::vector<double> end_speed(rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) end_speed[i] = motion.normal_speed(rows[i]);
+  Response removal;
+  for (size_t k = 0; k < bodies; ++k)
+    if (motion.moves(int(k)) && struck_group[size_t(find(parent, int(k)))])
+      removal.emplace_back(int(k), -barrier_impulses[k]);
+  motion.apply(motion.response(removal), 1.0);
   std::vector<std::vector<Row*>> pairs;
   std::map<std::pair<int, int>, size_t> pair_index;
   for (size_t i = 0; i < rows.size(); ++i) {
     Row& row = rows[i];
     if (!struck_group[size_t(group(row))]) continue;
-    motion.apply(row, -impulses[i]);
+    row.threshold = world.contact.restitution_threshold +
+                    std::max(0.0, end_speed[i] - motion.normal_speed(row));
     const auto key = std::make_pair(row.body_a, row.body_b);
     const auto [found, added] = pair_index.try_emplace(key, pairs.size());
     if (added) pairs.emplace_back();

@@ -122,7 +122,11 @@ StepReport Simulation::step() {
   const double h = world_.settings.time_step;
   const bool restitution = has_restitution(world_);
   std::vector<BodyMotion> start;
-  if (restitution) start = body_motions(world_);
+  barrier_impulses_.clear();
+  if (restitution) {
+    start = body_motions(world_);
+    barrier_impulses_.assign(world_.bodies.size(), Vector6d::Zero());
+  }
   switch (world_.settings.integrator) {
     case Integrator::implicit_euler:
       advance_implicit_euler(h, world_.settings.max_step_splits, report);
@@ -202,11 +206,11 @@ void Simulation::advance_bdf2(StepReport& report) {
 }
 
 // The restitution stage (sim/restitution.hpp) after the step's solve: where a contact struck, the
-// velocities of its bodies and of those in contact with them follow Newton's impact law; BDF2
-// then restarts from the new velocities (implicit Euler next, as after any impulse).
+// velocities of its bodies, of those in contact with them and of those jointed to them follow
+// Poisson's impact law pair by pair; BDF2 restarts those bodies from their new velocities.
 void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& report) {
   const RestitutionReport restitution =
-      apply_restitution(world_, start, contact_forces(), contact_impulse_time_);
+      apply_restitution(world_, start, contact_forces(), barrier_impulses_);
   report.restitution_impacts = restitution.impacts;
   report.restitution_bodies = static_cast<int>(restitution.bodies.size());
   report.restitution_converged = restitution.converged;
@@ -230,11 +234,14 @@ void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& rep
     history_.bodies[size_t(body)] = fresh.bodies[size_t(body)];
     history_.bodies[size_t(body)].stop_force.setZero();
   }
-  // Implicit Euler next only for an impulse the restitution did not take over, or a failed step.
+  // Implicit Euler next only for an impulse the restitution did not take over, a step that fell
+  // back to implicit Euler (its impulse test did not run) or a failed step. A body the stage set
+  // that is still in contact (under a struck one) may take an impulse at the next step, which is
+  // then solved by implicit Euler as any other.
   bool other_impulse = false;
   for (size_t i = 0; i < impulses_.size(); ++i)
     other_impulse = other_impulse || (impulses_[i] && !set[i]);
-  history_.euler_next = other_impulse || !report.newton.converged;
+  history_.euler_next = other_impulse || report.bdf2_fallbacks > 0 || !report.newton.converged;
 }
 
 Simulation::StepStart Simulation::step_start() const {
@@ -249,6 +256,7 @@ void Simulation::restore_step_start(StepStart&& start) {
   solved_limits_ = std::move(start.solved_limits);
   history_ = std::move(start.history);
   world_.torque_work = start.torque_work;
+  std::ranges::fill(barrier_impulses_, Vector6d::Zero());  // the undone attempt's
 }
 
 // One step of length h from the current state by `method` (implicit Euler's stage has length h;
@@ -277,8 +285,11 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
     report.failure = StepFailure::invalid_state;
   }
   update_velocities(stage, poses);
-  contact_impulse_time_ = stage.tau / world_.settings.implicit_impulse_share();
-  if (method == Integrator::implicit_euler) contact_impulse_time_ = stage.tau;
+  // Restitution takes the barrier's impulses of every part of the step out (sim/restitution.hpp):
+  // the reported force is the stage's times implicit_impulse_share, its impulse τ F.
+  if (!barrier_impulses_.empty())
+    add_barrier_impulses(world_, contact_forces(),
+                         stage.tau / world_.settings.implicit_impulse_share(), barrier_impulses_);
   if (bdf2) end_bdf2_step(stage, report);
   // Per part of a split step, as its work potential measures it (from the part's start).
   const Poses end = current_poses(world_);

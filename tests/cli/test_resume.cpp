@@ -82,12 +82,17 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
   articulation.seed = 3;
   articulation.integrator = "trapezoidal";
   articulation.duration = 1.5;
+  tumble::scenegen::PileSettings bouncy = pile;  // restitution: BDF2 restarts after impacts
+  bouncy.seed = 2;
+  bouncy.restitution = true;
   const std::vector<std::pair<fs::path, std::vector<std::string>>> scenes = {
       {write_scene("pile.json", tumble::scenegen::random_pile(pile)), {"--set", "output.every=4"}},
       {write_scene("articulation.json", tumble::scenegen::random_articulation(articulation)),
        {"--set", "output.forces=true"}},
       {fs::path(TUMBLE_SCENES_DIR) / "tumbling_box.json",
        {"--steps", "4000", "--set", "output.every=7"}},
+      {write_scene("bouncy.json", tumble::scenegen::random_pile(bouncy)), {}},
+      {fs::path(TUMBLE_SCENES_DIR) / "newtons_cradle.json", {"--duration", "0.6"}},
   };
   for (const auto& [scene, extra] : scenes) {
     const std::string name = scene.stem().string();

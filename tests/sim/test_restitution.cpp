@@ -70,8 +70,7 @@ double rebound_height(const json& shape, double half_height, double drop, double
     const RigidBody& body = sim.world().bodies[0];
     EXPECT_LT(body.angular_velocity.norm(), 1e-6) << "a flat landing must not turn the body";
     const double bottom = body.position.z() - half_height;
-    if (!landed && report.restitution_impacts > 0) landed = true;
-    if (!landed && bottom < 1e-3 && body.velocity.z() >= 0.0) landed = true;  // e = 0
+    landed = landed || bottom < 1e-3;  // within the barrier's activation distance
     if (landed) highest = std::max(highest, bottom);
     if (landed && body.velocity.z() < 0.0 && highest > 1e-3) break;  // past the apex
   }
@@ -82,8 +81,10 @@ double rebound_height(const json& shape, double half_height, double drop, double
 // The figures: a sphere dropped from 1 m, e = 0.25 ... 0.95, within 2 % of e² at
 // h = 1/240 and 5 % at h = 1/60 under the default integrator; then random radii and heights.
 TEST(Restitution, SphereReboundsToESquaredOfItsDropHeight) {
+  // The bounds, and 1 % at both steps (the 0.11 % measured at h = 1/60 was 5.6 % before
+  // BDF2 restarted the struck bodies: implicit Euler in the rebound's first steps).
   for (const double h : {1.0 / 240.0, 1.0 / 60.0}) {
-    const double tolerance = h < 0.01 ? 0.02 : 0.05;
+    const double tolerance = std::min(h < 0.01 ? 0.02 : 0.05, 0.01);
     for (const double e : {0.25, 0.5, 0.8, 0.95}) {
       const double height = rebound_height({{"type", "sphere"}, {"radius", 0.1}}, 0.1, 1.0, e, h);
       std::printf("sphere, 1 m, e %.2f, h 1/%.0f: rebound %.6f m = %.5f e² H\n", e, 1.0 / h, height,
@@ -103,11 +104,60 @@ TEST(Restitution, SphereReboundsToESquaredOfItsDropHeight) {
   }
 }
 
+// e = 0 gives no rebound, also where the restitution stage runs (a bouncy body lands beside it).
 TEST(Restitution, ZeroRestitutionDoesNotRebound) {
-  const double height =
-      rebound_height({{"type", "sphere"}, {"radius", 0.1}}, 0.1, 1.0, 0.0, 1.0 / 240.0);
-  std::printf("sphere, 1 m, e 0: highest point after landing %.3g m\n", height);
-  EXPECT_LT(height, 1e-3);  // within the barrier's activation distance
+  json scene = {{"time_step", 1.0 / 240.0},
+                {"duration", 1.2},
+                {"materials", bouncy(0.8)},
+                {"ground", {{"height", 0.0}}},
+                {"bodies",
+                 {{{"name", "dead"},
+                   {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                   {"position", {0, 0, 1.1}}},
+                  {{"name", "live"},
+                   {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                   {"material", "bouncy"},
+                   {"position", {1, 0, 1.1}}}}}};
+  Scene loaded = testing::scene_from_json(scene);
+  Simulation sim(std::move(loaded.world));
+  double dead_after = 0.0, live_after = 0.0;
+  bool landed = false;
+  int impacts = 0;
+  for (long n = 0; n < loaded.steps; ++n) {
+    impacts += sim.step().restitution_impacts;
+    const double dead = sim.world().bodies[0].position.z() - 0.1;
+    landed = landed || dead < 1e-3;
+    if (landed) dead_after = std::max(dead_after, dead);
+    if (landed) live_after = std::max(live_after, sim.world().bodies[1].position.z() - 0.1);
+  }
+  std::printf(
+      "spheres dropped 1 m side by side: e 0 rises to %.3g m after landing, e 0.8 to "
+      "%.4f m (%d impacts)\n",
+      dead_after, live_after, impacts);
+  EXPECT_GE(impacts, 1);  // the bouncy one's (it lands twice)
+  EXPECT_LT(dead_after, 1e-3);
+  EXPECT_GT(live_after, 0.6);
+}
+
+// Elastic impacts under every integrator (a sphere dropped 1 m with e = 1): BDF2 and the
+// trapezoidal rule rebound to H; implicit Euler honours the impact but dissipates the flight, to
+// first order in h (½ g h² per step on the way down and up).
+TEST(Restitution, ElasticDropUnderEveryIntegrator) {
+  for (const char* integrator : {"bdf2", "trapezoidal", "implicit_euler"}) {
+    std::vector<double> ratios;
+    for (const double h : {1.0 / 60.0, 1.0 / 240.0, 1e-3}) {
+      ratios.push_back(
+          rebound_height({{"type", "sphere"}, {"radius", 0.1}}, 0.1, 1.0, 1.0, h, integrator));
+      std::printf("%s, e 1, h %.5f: rebound %.6f of H\n", integrator, h, ratios.back());
+    }
+    if (std::string(integrator) == "implicit_euler") {
+      const double order = std::log((1 - ratios[0]) / (1 - ratios[1])) / std::log(4.0);
+      std::printf("implicit Euler: order of the loss %.3f\n", order);
+      EXPECT_NEAR(order, 1.0, 0.15);
+    } else {
+      for (const double ratio : ratios) EXPECT_NEAR(ratio, 1.0, 1e-4) << integrator;
+    }
+  }
 }
 
 // Boxes of random proportions dropped flat rebound as the sphere does, without turning (all four
@@ -115,7 +165,7 @@ TEST(Restitution, ZeroRestitutionDoesNotRebound) {
 TEST(Restitution, BoxDroppedFlatReboundsToESquaredOfItsDropHeight) {
   Random random(11);
   for (const double h : {1.0 / 240.0, 1.0 / 60.0}) {
-    const double tolerance = h < 0.01 ? 0.02 : 0.05;
+    const double tolerance = std::min(h < 0.01 ? 0.02 : 0.05, 0.01);
     for (const double e : {0.25, 0.5, 0.8, 0.95}) {
       const double x = random.uniform(0.05, 0.4), y = random.uniform(0.05, 0.4),
                    z = random.uniform(0.05, 0.4);
@@ -214,6 +264,55 @@ TEST(Restitution, SlidingBodiesSeparateAtETimesTheirApproachSpeed) {
   }
 }
 
+// A door on a vertical hinge swinging into a fixed post rebounds at -e times its rate: the
+// rebound's response goes through the hinge (articulated, not free-body: the free body's
+// response gave -0.027 rad/s instead of -2 for e = 1). Random door sizes, rates and e.
+TEST(Restitution, HingedDoorReboundsFromAPostAtETimesItsRate) {
+  Random random(5);
+  for (int trial = 0; trial < 4; ++trial) {
+    const double length = random.uniform(0.5, 1.2), rate = random.uniform(0.5, 4.0);
+    const double e = trial == 0 ? 1.0 : random.uniform(0.2, 1.0);
+    json scene = {
+        {"time_step", 1.0 / 240.0},
+        {"duration",
+         0.5 * std::numbers::pi / rate},  // the post is at 30°: struck by a quarter turn
+        {"materials", bouncy(e, 0.0)},
+        {"bodies",
+         {{{"name", "door"},
+           {"shape", {{"type", "box"}, {"size", {length, 0.04, 1.0}}}},
+           {"density", 500},
+           {"material", "bouncy"},
+           {"position", {0.5 * length, 0, 0}},
+           {"velocity", {0, 0.5 * length * rate, 0}},
+           {"angular_velocity", {0, 0, rate}}},
+          {{"name", "post"},
+           {"shape", {{"type", "box"}, {"size", {0.05, 0.05, 1.0}}}},
+           {"fixed", true},
+           {"material", "bouncy"},
+           {"position",
+            {0.75 * length * std::cos(std::numbers::pi / 6),
+             0.75 * length * std::sin(std::numbers::pi / 6) + 0.045, 0}}}}},
+        {"joints",
+         {{{"type", "hinge"}, {"body_a", "world"}, {"point_a", {0, 0, 0}}, {"body_b", "door"}}}}};
+    Scene loaded = testing::scene_from_json(scene);
+    Simulation sim(std::move(loaded.world));
+    int impacts = 0;
+    for (long n = 0; n < loaded.steps; ++n) {
+      const StepReport report = sim.step();
+      ASSERT_TRUE(report.newton.converged) << "step " << n;
+      impacts += report.restitution_impacts;
+      if (impacts > 0) break;
+    }
+    const double after = sim.world().bodies[0].angular_velocity.z();
+    std::printf(
+        "door %.2f m at %.3f rad/s, e %.3f: rebound %.5f rad/s = %.5f of -e times the "
+        "rate\n",
+        length, rate, e, after, -after / (e * rate));
+    ASSERT_GT(impacts, 0);
+    EXPECT_NEAR(-after / (e * rate), 1.0, 0.01);
+  }
+}
+
 // The cradle: five 2 cm steel balls on 0.2 m hinges, frictionless, ball 1 (or balls 1
 // and 2) released from 30°, h = 1e-3, gaps of 2 mm, 0.5 mm or 10 µm (within the barrier's
 // 1 mm: in contact). Largest angle of each ball over the first outgoing swing, degrees.
@@ -271,6 +370,19 @@ TEST(Restitution, NewtonsCradlePassesTheImpulseDownTheRow) {
           EXPECT_LT(swing[size_t(i)], 0.1 * 30.0) << "ball " << i << ", gap " << gap;
       }
     }
+  }
+}
+
+// The cradle under the other integrators, and under BDF2 at a larger step.
+TEST(Restitution, NewtonsCradleUnderEveryIntegrator) {
+  const std::vector<std::pair<std::string, double>> runs = {
+      {"trapezoidal", 1e-3}, {"implicit_euler", 1e-3}, {"bdf2", 1.0 / 240.0}};
+  for (const auto& [integrator, h] : runs) {
+    const std::vector<double> swing = cradle_swings(2e-3, 1.0, 1, integrator, h);
+    std::printf("cradle, gap 2 mm, e 1, %s, h %.5f: swings %.2f %.2f %.2f %.2f %.2f deg\n",
+                integrator.c_str(), h, swing[0], swing[1], swing[2], swing[3], swing[4]);
+    EXPECT_GE(swing[4], 0.9 * 30.0) << integrator;
+    for (int i = 0; i < 4; ++i) EXPECT_LT(swing[size_t(i)], 0.1 * 30.0) << integrator;
   }
 }
 

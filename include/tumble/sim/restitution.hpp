@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "tumble/energy/body_kinematics.hpp"
 #include "tumble/sim/contact_stage.hpp"
 
 namespace tumble {
@@ -38,13 +39,21 @@ struct BodyMotion {
 };
 std::vector<BodyMotion> body_motions(const World& world);
 
+// Adds the barrier's generalized impulse (f, τ about the centre of mass, N s and N m s) of the
+// pushing rows of `contacts` to each body's entry of `impulses` (resized to one per body):
+// normal force × `impulse_time`, the impulse over the solve per newton of reported force (h for
+// implicit Euler and for the trapezoidal rule's mean force, 2h/3 for a BDF2 stage). Summed over
+// the parts of a split step, it is what the stage takes out before it treats the impacts.
+void add_barrier_impulses(const World& world, const std::vector<ContactForce>& contacts,
+                          double impulse_time, std::vector<Vector6d>& impulses);
+
 // Passes over the contact pairs of the struck groups allowed per contact row, beyond a base of
 // kRestitutionBasePasses: an elastic row of n bodies needs n - 1 passes, an inelastic stack
 // converges linearly; at the cap the stage stops with what it has (RestitutionReport::converged).
 inline constexpr int kRestitutionBasePasses = 50;
 inline constexpr int kRestitutionPassesPerRow = 4;
-// A pair is treated again while one of its rows approaches faster than this, m/s (rounding of
-// the velocity updates).
+// A pair is treated (again) while one of its rows approaches faster than this, m/s: the rounding
+// of the velocity updates, not an approach.
 inline constexpr double kRestitutionSpeedTolerance = 1e-12;
 
 struct RestitutionReport {
@@ -56,10 +65,10 @@ struct RestitutionReport {
 
 // Sets the velocities of `world`'s bodies (at the step's end, with the solve's velocities) where
 // a contact of `contacts` (the step's end, ContactStage::forces) struck. `start`: the bodies at
-// the step's start; `impulse_time`: the barrier impulse of a row over the step per newton of its
-// reported normal force, s (h for implicit Euler and the trapezoidal rule's mean force, 2h/3 for
-// a BDF2 stage).
+// the step's start; `barrier_impulses`: the barrier's impulse on each body over the step
+// (add_barrier_impulses over its solves' parts).
 RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>& start,
-                                    const std::vector<ContactForce>& contacts, double impulse_time);
+                                    const std::vector<ContactForce>& contacts,
+                                    const std::vector<Vector6d>& barrier_impulses);
 
 }  // namespace tumble

@@ -202,9 +202,9 @@ class Simulation {
   std::vector<Vector6d> forces_;
   // BDF2: the previous state and the matrix velocities (sim/integrator.hpp).
   Bdf2History history_;
-  // The barrier impulse over the step per newton of the reported contact force of the last
-  // solve's stage, s (restitution's input; sim/restitution.hpp).
-  double contact_impulse_time_ = 0.0;
+  // Restitution's input within a step (sim/restitution.hpp): the barrier's impulse on each body
+  // over the step's solves; empty when no material has restitution.
+  std::vector<Vector6d> barrier_impulses_;
   // BDF2: the bodies that took an impulse in the last step (bdf2_impulses), within the step.
   std::vector<bool> impulses_;
   // The joint and limit terms as the step's last converged solve had them (multipliers before

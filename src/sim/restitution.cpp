@@ -154,8 +154,9 @@ struct Motion {
   }
 };
 
-// A = M + τ² K (Motion) over the moving bodies, factorised.
-void articulate(const World& world, double joint_step, Motion& motion) {
+// A = M + τ² K (Motion) over the moving bodies, factorised, in the step's start configuration.
+void articulate(const World& world, const std::vector<BodyMotion>& start, double joint_step,
+                Motion& motion) {
   int size = 0;
   for (size_t k = 0; k < world.bodies.size(); ++k)
     motion.dof.push_back(world.bodies[k].fixed ? -1 : std::exchange(size, size + 6));
@@ -165,11 +166,12 @@ void articulate(const World& world, double joint_step, Motion& motion) {
     const RigidBody& body = world.bodies[k];
     const int d = motion.dof[k];
     for (int i = 0; i < 3; ++i) entries.emplace_back(d + i, d + i, body.mass);
-    const Eigen::Matrix3d inertia = body.world_inertia(body.R0);
+    const Eigen::Matrix3d inertia = body.world_inertia(start[k].rotation);
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) entries.emplace_back(d + 3 + i, d + 3 + j, inertia(i, j));
   }
-  const Poses poses = current_poses(world);
+  Poses poses = current_poses(world);
+  for (size_t k = 0; k < poses.size(); ++k) poses[k] = {start[k].position, start[k].rotation};
   auto add = [&](const TermDerivatives& t) {
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b) {
@@ -278,20 +280,29 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   motion.angular_velocity.resize(bodies);
   motion.inverse_mass.assign(bodies, 0.0);
   motion.inverse_inertia.assign(bodies, Eigen::Matrix3d::Zero());
+  // The stage works in the step's start configuration (arms, inertia), the contact's to within
+  // the step's travel before contact: the end configuration has already turned by the spin the
+  // inelastic impact gave (0.115 rad for a box landing on an edge at 3.1 m/s, h = 1/240, which
+  // put its rebound 0.10 m/s off the impact law). Angular velocities enter and leave it with
+  // their angular momentum kept: ω_s = I_s⁻¹ I_e ω_e.
+  std::vector<Eigen::Matrix3d> inertia_end(bodies), inertia_start(bodies);
   for (size_t k = 0; k < bodies; ++k) {
     const RigidBody& body = world.bodies[k];
     motion.velocity[k] = body.velocity;
     motion.angular_velocity[k] = body.angular_velocity;
     if (body.fixed) continue;
+    inertia_end[k] = body.world_inertia(body.R0);
+    inertia_start[k] = body.world_inertia(start[k].rotation);
     motion.inverse_mass[k] = 1.0 / body.mass;
-    motion.inverse_inertia[k] = body.world_inertia(body.R0).inverse();
+    motion.inverse_inertia[k] = inertia_start[k].inverse();
+    motion.angular_velocity[k] =
+        motion.inverse_inertia[k] * (inertia_end[k] * body.angular_velocity);
   }
   auto gravity_on = [&](int body) {
     return motion.moves(body) ? world.gravity : Eigen::Vector3d::Zero();
   };
-  auto centre = [&](int body) {
-    return body == kWorld ? Eigen::Vector3d::Zero()
-                          : Eigen::Vector3d(world.bodies[size_t(body)].position);
+  auto start_centre = [&](int body) {
+    return body == kWorld ? Eigen::Vector3d::Zero() : Eigen::Vector3d(start[size_t(body)].position);
   };
   // Where the material point of `body` at the end point p was at the step's start, and its
   // velocity there.
@@ -317,8 +328,6 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     row.body_a = contact.body_a;
     row.body_b = contact.body_b;
     row.normal = contact.normal;
-    row.arm_a = contact.point - centre(contact.body_a);
-    row.arm_b = contact.point - centre(contact.body_b);
     row.restitution = pair_restitution(world, contact.body_a, contact.body_b);
     // Gravity's normal relative acceleration (negative: closing).
     const double closing_gravity =
@@ -329,6 +338,8 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     // at the contact point coincide at the end; at the start they were n·(p_a - p_b) apart.
     const auto [pa, ua] = start_point(contact.body_a, contact.point);
     const auto [pb, ub] = start_point(contact.body_b, contact.point);
+    row.arm_a = pa - start_centre(contact.body_a);
+    row.arm_b = pb - start_centre(contact.body_b);
     const double start_speed = row.normal.dot(ua - ub);
     const double closed = std::max(0.0, row.normal.dot(pa - pb));
     // Only a contact that engages in the step strikes (its gap at the start was at least d̂): a
@@ -351,7 +362,7 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   if (report.impacts == 0) return report;
   // Bodies held together by joints respond together (Motion): one group.
   if (!world.terms.joints.empty()) {
-    articulate(world, world.settings.stage_step(), motion);
+    articulate(world, start, world.settings.stage_step(), motion);
     for (const JointConstraintTerm& joint : world.terms.joints) {
       const int a = joint.a.body, b = joint.b.body;
       if (motion.moves(a) && motion.moves(b)) parent[size_t(find(parent, a))] = find(parent, b);
@@ -400,7 +411,8 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   for (size_t k = 0; k < bodies; ++k) {
     if (!motion.moves(int(k)) || !struck_group[size_t(find(parent, int(k)))]) continue;
     world.bodies[k].velocity = motion.velocity[k];
-    world.bodies[k].angular_velocity = motion.angular_velocity[k];
+    world.bodies[k].angular_velocity =
+        inertia_end[k].inverse() * (inertia_start[k] * motion.angular_velocity[k]);
     report.bodies.push_back(static_cast<int>(k));
   }
   return report;

@@ -138,7 +138,12 @@ StepReport Simulation::step() {
       take_step(h, Integrator::trapezoidal, report);
       break;
   }
-  if (restitution && report.failure != StepFailure::invalid_state) restitute(start, report);
+  if (restitution && report.failure != StepFailure::invalid_state) {
+    const auto restitution_start = Clock::now();
+    restitute(start, report);
+    report.restitution_seconds =
+        std::chrono::duration<double>(Clock::now() - restitution_start).count();
+  }
   report.collision_seconds = contacts_->collision_seconds();
 
   ++world_.step;

@@ -6,6 +6,7 @@
 // issue's own figures.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -205,6 +206,57 @@ TEST(Restitution, RestingBoxWithHighRestitutionStaysAtRest) {
                   drop, 1.0 / h, fastest);
       EXPECT_LT(fastest, 1e-6);
     }
+  }
+}
+
+// A box of random proportions dropped tilted about x lands on one edge, frictionless: the impulse
+// at the edge sets it turning. Against the rigid-body impact law for one contact direction
+// (Newton's = Poisson's here): P = (1 + e) v₀ / (1/m + (r × n)ᵀ I⁻¹ (r × n)), then
+// v' = -v₀ + P/m, ω' = I⁻¹ (r × n) P, with r the edge's midpoint from the centre of mass, n = z
+// and v₀ = √(2 g H) the edge's speed after falling H.
+TEST(Restitution, BoxLandingOnAnEdgeTurnsAsTheImpactLawSays) {
+  Random random(13);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::Vector3d size(random.uniform(0.05, 0.4), random.uniform(0.05, 0.4),
+                               random.uniform(0.05, 0.4));
+    const double tilt = random.uniform(0.2, 1.3), e = random.uniform(0.2, 1.0), drop = 0.5;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Vector3d edge = R * Eigen::Vector3d(0, -0.5 * size.y(), -0.5 * size.z());
+    json scene = {{"time_step", 1.0 / 240.0},
+                  {"duration", 1.0},
+                  {"materials", bouncy(e, 0.0)},
+                  {"ground", {{"height", 0.0}, {"material", "bouncy"}}},
+                  {"bodies",
+                   {{{"name", "box"},
+                     {"shape", {{"type", "box"}, {"size", {size.x(), size.y(), size.z()}}}},
+                     {"material", "bouncy"},
+                     {"orientation", {{"axis", {1, 0, 0}}, {"angle", tilt}}},
+                     {"position", {0, 0, drop - edge.z()}}}}}};
+    Scene loaded = testing::scene_from_json(scene);
+    Simulation sim(std::move(loaded.world));
+    const RigidBody& box = sim.world().bodies[0];
+    const Eigen::Matrix3d inverse_inertia = box.world_inertia(R).inverse();
+    const Eigen::Vector3d torque_arm = edge.cross(Eigen::Vector3d::UnitZ());
+    const double v0 = std::sqrt(2.0 * 9.81 * drop);
+    const double P =
+        (1.0 + e) * v0 / (1.0 / box.mass + torque_arm.dot(inverse_inertia * torque_arm));
+    const double vz = -v0 + P / box.mass;
+    const Eigen::Vector3d omega = inverse_inertia * torque_arm * P;
+    int impacts = 0;
+    for (long n = 0; n < loaded.steps && impacts == 0; ++n) {
+      const StepReport report = sim.step();
+      ASSERT_TRUE(report.newton.converged);
+      impacts = report.restitution_impacts;
+    }
+    ASSERT_GT(impacts, 0);
+    std::printf(
+        "box %.2f x %.2f x %.2f m tilted %.2f rad, e %.2f: vz %.5f (law %.5f), wx %.4f "
+        "(law %.4f) rad/s\n",
+        size.x(), size.y(), size.z(), tilt, e, box.velocity.z(), vz, box.angular_velocity.x(),
+        omega.x());
+    EXPECT_NEAR(box.velocity.z(), vz, 0.01 * v0);
+    EXPECT_NEAR(box.angular_velocity.x(), omega.x(), 0.01 * std::abs(omega.x()) + 1e-6);
+    EXPECT_LT(std::abs(box.angular_velocity.y()) + std::abs(box.angular_velocity.z()), 1e-6);
   }
 }
 

@@ -2,7 +2,8 @@
 // h = 1/60 s: steps per second, Newton iterations and solves per step, and the time split
 // between collision detection (contact queries, time of impact), assembly, factorisation, solve
 // and line search. The first steps are measured, while the layers land and settle. The same for
-// random mixed piles of 50 and 300 bodies (BM_RandomPile).
+// random mixed piles of 50 and 300 bodies (BM_RandomPile), and the pile of 50 with random
+// restitution per material beside it (range(2) = 1: the restitution stage's cost and impacts).
 //
 //   build/tools/bench/bench_pile --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -54,8 +55,8 @@ tumble::World box_pile(int bodies) {
 // simulated step.
 template <class MakeWorld>
 void measure(benchmark::State& state, const MakeWorld& make, int steps) {
-  long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0, split = 0;
-  double collision = 0.0;
+  long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0, split = 0, impacts = 0;
+  double collision = 0.0, restitution = 0.0;
   tumble::NewtonTimings timings;
   for (auto _ : state) {
     state.PauseTiming();
@@ -68,6 +69,8 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
       nonconverged += report.newton.converged ? 0 : 1;
       split += report.step_splits > 0 ? 1 : 0;
       collision += report.collision_seconds;
+      restitution += report.restitution_seconds;
+      impacts += report.restitution_impacts;
       timings.assembly += report.newton.timings.assembly;
       timings.factorization += report.newton.timings.factorization;
       timings.solve += report.newton.timings.solve;
@@ -87,6 +90,8 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
   state.counters["factor_ms"] = timings.factorization * per_step;
   state.counters["solve_ms"] = timings.solve * per_step;
   state.counters["line_search_ms"] = timings.line_search * per_step;
+  state.counters["restitution_ms"] = restitution * per_step;
+  state.counters["impacts"] = static_cast<double>(impacts);
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
   state.counters["split_steps"] = static_cast<double>(split);
 }
@@ -107,18 +112,20 @@ void BM_RandomPile(benchmark::State& state) {
   tumble::scenegen::PileSettings settings;
   settings.bodies = static_cast<int>(state.range(0));
   settings.seed = static_cast<std::uint64_t>(state.range(1));
-  const std::filesystem::path path =
-      std::filesystem::temp_directory_path() /
-      ("tumble_bench_pile_" + std::to_string(settings.seed) + ".json");
+  settings.restitution = state.range(2) != 0;
+  const std::filesystem::path path = std::filesystem::temp_directory_path() /
+                                     ("tumble_bench_pile_" + std::to_string(settings.seed) + "_" +
+                                      std::to_string(state.range(2)) + ".json");
   std::ofstream(path) << tumble::scenegen::random_pile(settings).dump();
   measure(
       state, [&] { return tumble::load_scene(path.string()).world; }, 60);
   std::filesystem::remove(path);
 }
 BENCHMARK(BM_RandomPile)
-    ->Args({50, 1})
-    ->Args({300, 1})
-    ->Args({300, 2})
+    ->Args({50, 1, 0})
+    ->Args({50, 1, 1})
+    ->Args({300, 1, 0})
+    ->Args({300, 2, 0})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

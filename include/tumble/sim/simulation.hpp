@@ -59,6 +59,7 @@ struct StepReport {
   int restitution_impacts = 0;
   int restitution_bodies = 0;
   bool restitution_converged = true;
+  double restitution_seconds = 0.0;  // the restitution stage (included in seconds)
   double seconds = 0.0;
   double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
 };

@@ -54,7 +54,8 @@ void add_barrier_impulses(const World& world, const std::vector<ContactForce>& c
 
 namespace {
 
-// One contact row of a struck group, at the step's end.
+// One contact row of a struck group: a pushing primitive pair at the step's end, its arms taken
+// in the step's start configuration (apply_restitution).
 struct Row {
   int body_a = kWorld;
   int body_b = kWorld;
@@ -63,8 +64,8 @@ struct Row {
   Eigen::Vector3d arm_b = Eigen::Vector3d::Zero();
   double restitution = 0.0;
   // Approach speed above which the row makes its pair restitute when a pass finds it approaching,
-  // m/s: the threshold plus what gravity alone closes over the impulse time (a resting row, its
-  // support impulse taken out, approaches at g τ and must stay inelastic).
+  // m/s: contact.restitution_threshold plus the approach that taking the step's barrier impulses
+  // out gave the row (a row held at rest against gravity, a spring or a joint stays inelastic).
   double threshold = 0.0;
   // A struck row's approach speed at the moment of contact, m/s, until its pair is first
   // treated; negative once used or for a row that did not strike.

@@ -54,6 +54,9 @@ void add_barrier_impulses(const World& world, const std::vector<ContactForce>& c
 
 namespace {
 
+// The change of every body's (v, ω) per unit impulse on a row: (body, 6-vector) entries.
+using Response = std::vector<std::pair<int, Vector6d>>;
+
 // One contact row of a struck group: a pushing primitive pair at the step's end, its arms taken
 // in the step's start configuration (apply_restitution).
 struct Row {
@@ -70,10 +73,10 @@ struct Row {
   // A struck row's approach speed at the moment of contact, m/s, until its pair is first
   // treated; negative once used or for a row that did not strike.
   double impact_speed = -1.0;
+  // The response to a unit impulse on the row (Motion::response), computed once: arms, normals
+  // and A do not change during the stage.
+  std::optional<Response> response;
 };
-
-// The change of every body's (v, ω) per unit impulse on a row: (body, 6-vector) entries.
-using Response = std::vector<std::pair<int, Vector6d>>;
 
 // The velocities the stage works on, and how they respond to an impulse. Bodies that no joint
 // holds respond as free bodies (M⁻¹ Jᵀ: two entries). With joints the response is articulated:
@@ -87,7 +90,7 @@ struct Motion {
   std::vector<double> inverse_mass;              // 0 for fixed bodies
   std::vector<Eigen::Matrix3d> inverse_inertia;  // world, at the step's end
   std::vector<int> dof;                          // first of the body's 6 DOFs in A; -1: fixed
-  std::optional<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> articulated;
+  std::optional<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> articulated;  // at the start
 
   bool moves(int body) const { return body != kWorld && inverse_mass[size_t(body)] > 0.0; }
 
@@ -155,30 +158,32 @@ struct Motion {
   }
 };
 
-// A = M + τ² K (Motion) over the moving bodies, factorised, in the step's start configuration.
-void articulate(const World& world, const std::vector<BodyMotion>& start, double joint_step,
-                Motion& motion) {
+using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+
+// A = M + τ² K (Motion) over the moving bodies at `poses`, factorised; `dof` gets each body's
+// first DOF in A (-1: fixed).
+void articulate(const World& world, const Poses& poses, double joint_step, std::vector<int>& dof,
+                std::optional<Factor>& factor) {
   int size = 0;
+  dof.clear();
   for (size_t k = 0; k < world.bodies.size(); ++k)
-    motion.dof.push_back(world.bodies[k].fixed ? -1 : std::exchange(size, size + 6));
+    dof.push_back(world.bodies[k].fixed ? -1 : std::exchange(size, size + 6));
   std::vector<Eigen::Triplet<double>> entries;
   for (size_t k = 0; k < world.bodies.size(); ++k) {
-    if (motion.dof[k] < 0) continue;
+    if (dof[k] < 0) continue;
     const RigidBody& body = world.bodies[k];
-    const int d = motion.dof[k];
+    const int d = dof[k];
     for (int i = 0; i < 3; ++i) entries.emplace_back(d + i, d + i, body.mass);
-    const Eigen::Matrix3d inertia = body.world_inertia(start[k].rotation);
+    const Eigen::Matrix3d inertia = body.world_inertia(poses[k].rotation());
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) entries.emplace_back(d + 3 + i, d + 3 + j, inertia(i, j));
   }
-  Poses poses = current_poses(world);
-  for (size_t k = 0; k < poses.size(); ++k) poses[k] = {start[k].position, start[k].rotation};
   auto add = [&](const TermDerivatives& t) {
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b) {
         if (t.bodies[size_t(a)] == kWorld || t.bodies[size_t(b)] == kWorld) continue;
-        const int da = motion.dof[size_t(t.bodies[size_t(a)])];
-        const int db = motion.dof[size_t(t.bodies[size_t(b)])];
+        const int da = dof[size_t(t.bodies[size_t(a)])];
+        const int db = dof[size_t(t.bodies[size_t(b)])];
         if (da < 0 || db < 0) continue;
         for (int i = 0; i < 6; ++i)
           for (int j = 0; j < 6; ++j)
@@ -192,8 +197,8 @@ void articulate(const World& world, const std::vector<BodyMotion>& start, double
     add(limit.derivatives(poses, HessianKind::projected));
   Eigen::SparseMatrix<double> A(size, size);
   A.setFromTriplets(entries.begin(), entries.end());
-  motion.articulated.emplace(A);
-  TUMBLE_ASSERT(motion.articulated->info() == Eigen::Success,
+  factor.emplace(A);
+  TUMBLE_ASSERT(factor->info() == Eigen::Success,
                 "M + τ² K is positive definite (K is the projected Hessian)");
 }
 
@@ -229,11 +234,10 @@ bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
     restitutes = restitutes || row.impact_speed >= 0.0 || -speed[Eigen::Index(i)] > row.threshold;
   }
   if (!approaching) return false;
-  std::vector<Response> responses;
   for (size_t j = 0; j < n; ++j) {
-    responses.push_back(motion.response(*rows[j]));
+    if (!rows[j]->response) rows[j]->response = motion.response(*rows[j]);
     for (size_t i = 0; i < n; ++i)
-      W(Eigen::Index(i), Eigen::Index(j)) = motion.speed_change(*rows[i], responses.back());
+      W(Eigen::Index(i), Eigen::Index(j)) = motion.speed_change(*rows[i], *rows[j]->response);
   }
   for (int sweep = 0; sweep < kPairSweeps; ++sweep) {
     double change = 0.0;
@@ -258,7 +262,7 @@ bool treat_pair(const std::vector<Row*>& rows, Motion& motion) {
   const double scale = here > 0.0 ? std::min(1.0, impact / here) : 1.0;
   // Every row of a pair has the same coefficient (the bodies' materials).
   const double e = restitutes ? rows.front()->restitution * scale : 0.0;
-  for (size_t i = 0; i < n; ++i) motion.apply(responses[i], (1.0 + e) * p[Eigen::Index(i)]);
+  for (size_t i = 0; i < n; ++i) motion.apply(*rows[i]->response, (1.0 + e) * p[Eigen::Index(i)]);
   return true;
 }
 
@@ -299,9 +303,6 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     motion.angular_velocity[k] =
         motion.inverse_inertia[k] * (inertia_end[k] * body.angular_velocity);
   }
-  auto gravity_on = [&](int body) {
-    return motion.moves(body) ? world.gravity : Eigen::Vector3d::Zero();
-  };
   auto start_centre = [&](int body) {
     return body == kWorld ? Eigen::Vector3d::Zero() : Eigen::Vector3d(start[size_t(body)].position);
   };
@@ -316,12 +317,10 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     return {s.position + arm, s.velocity + s.angular_velocity.cross(arm)};
   };
 
-  // The rows that push (the barrier is active), the struck ones among them, and the groups of
-  // bodies they connect.
+  // The rows that push (the barrier is active), and which of them engage in the step.
   std::vector<Row> rows;
-  std::vector<int> parent(bodies);
-  std::iota(parent.begin(), parent.end(), 0);
-  std::vector<char> struck_group(bodies, 0);
+  std::vector<double> start_speed, closed;  // per row: v₀ (m/s) and g₀ - g (m)
+  std::vector<char> candidate;
   for (const ContactForce& contact : contacts) {
     if (!(contact.normal_force > 0.0)) continue;
     if (!motion.moves(contact.body_a) && !motion.moves(contact.body_b)) continue;
@@ -330,27 +329,58 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     row.body_b = contact.body_b;
     row.normal = contact.normal;
     row.restitution = pair_restitution(world, contact.body_a, contact.body_b);
-    // Gravity's normal relative acceleration (negative: closing).
-    const double closing_gravity =
-        row.normal.dot(gravity_on(contact.body_a) - gravity_on(contact.body_b));
-    // The approach speed at the moment of contact: the normal speed at the step's start, plus
-    // what gravity added while the gap closed from its start value g₀ to the end's,
-    // v² = v₀² - 2 a (g₀ - g) (exact for a body falling onto a fixed one). The material points
-    // at the contact point coincide at the end; at the start they were n·(p_a - p_b) apart.
+    // The material points at the contact point coincide at the end; at the start they were
+    // n·(p_a - p_b) apart, with the normal speed v₀.
     const auto [pa, ua] = start_point(contact.body_a, contact.point);
     const auto [pb, ub] = start_point(contact.body_b, contact.point);
     row.arm_a = pa - start_centre(contact.body_a);
     row.arm_b = pb - start_centre(contact.body_b);
-    const double start_speed = row.normal.dot(ua - ub);
-    const double closed = std::max(0.0, row.normal.dot(pa - pb));
+    start_speed.push_back(row.normal.dot(ua - ub));
+    closed.push_back(std::max(0.0, row.normal.dot(pa - pb)));
     // Only a contact that engages in the step strikes (its gap at the start was at least d̂): a
     // pair that stays within d̂ has the barrier for its spring, and a rebound that cannot leave
     // the barrier's reach would strike again at every step (a resting box of e = 0.5 dropped
     // from 0.2 mm kept bouncing within 1e-4 m at 0.03 m/s).
-    const bool engages = contact.gap + closed >= world.contact.activation_distance;
-    if (engages && closed > 0.0 && row.restitution > 0.0) {
-      const double approach = std::sqrt(
-          std::max(0.0, std::min(start_speed, 0.0) * start_speed - 2.0 * closing_gravity * closed));
+    const bool engages = contact.gap + closed.back() >= world.contact.activation_distance;
+    candidate.push_back(engages && closed.back() > 0.0 && row.restitution > 0.0);
+    rows.push_back(row);
+  }
+  if (std::ranges::none_of(candidate, [](char c) { return c != 0; })) return report;
+
+  // Every body's velocities without the barrier's impulses of the step (what they had as they
+  // met), through the joints if there are any; the rows' normal speeds before and after.
+  if (!world.terms.joints.empty()) {
+    Poses start_poses = current_poses(world);
+    for (size_t k = 0; k < bodies; ++k) start_poses[k] = {start[k].position, start[k].rotation};
+    articulate(world, start_poses, world.settings.stage_step(), motion.dof, motion.articulated);
+  }
+  std::vector<double> end_speed(rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) end_speed[i] = motion.normal_speed(rows[i]);
+  Response removal;
+  for (size_t k = 0; k < bodies; ++k)
+    if (motion.moves(int(k))) removal.emplace_back(int(k), -barrier_impulses[k]);
+  motion.apply(motion.response(removal), 1.0);
+
+  // Struck rows, and the groups of bodies that rows and joints connect.
+  const double h = world.settings.time_step;
+  std::vector<int> parent(bodies);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    Row& row = rows[i];
+    const double free_speed = motion.normal_speed(row);
+    // Each row's threshold is raised by the approach that the removal gave it, so that a row the
+    // step held at rest (against gravity, a spring, a joint) stays inelastic, and only an approach
+    // from a neighbour's impact restitutes.
+    row.threshold = world.contact.restitution_threshold + std::max(0.0, end_speed[i] - free_speed);
+    if (candidate[i]) {
+      // The approach speed at the moment of contact: v₀ plus what the step's other forces added
+      // while the gap closed, v² = v₀² - 2 a (g₀ - g) with the normal acceleration a of the
+      // free velocities over the step (gravity's -g for a body falling onto a fixed one: exact;
+      // 0 for a door on a vertical hinge, where gravity along a leaning face's normal would
+      // have put its rebound 1.3 % short).
+      const double acceleration = (free_speed - start_speed[i]) / h;
+      const double approach = std::sqrt(std::max(
+          0.0, std::min(start_speed[i], 0.0) * start_speed[i] - 2.0 * acceleration * closed[i]));
       if (approach > world.contact.restitution_threshold) {
         row.impact_speed = approach;
         ++report.impacts;
@@ -358,41 +388,22 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
     }
     if (motion.moves(row.body_a) && motion.moves(row.body_b))
       parent[size_t(find(parent, row.body_a))] = find(parent, row.body_b);
-    rows.push_back(row);
   }
   if (report.impacts == 0) return report;
-  // Bodies held together by joints respond together (Motion): one group.
-  if (!world.terms.joints.empty()) {
-    articulate(world, start, world.settings.stage_step(), motion);
-    for (const JointConstraintTerm& joint : world.terms.joints) {
-      const int a = joint.a.body, b = joint.b.body;
-      if (motion.moves(a) && motion.moves(b)) parent[size_t(find(parent, a))] = find(parent, b);
-    }
+  for (const JointConstraintTerm& joint : world.terms.joints) {
+    const int a = joint.a.body, b = joint.b.body;
+    if (motion.moves(a) && motion.moves(b)) parent[size_t(find(parent, a))] = find(parent, b);
   }
   auto group = [&](const Row& row) {
     return find(parent, motion.moves(row.body_a) ? row.body_a : row.body_b);
   };
+  std::vector<char> struck_group(bodies, 0);
   for (const Row& row : rows)
     if (row.impact_speed >= 0.0) struck_group[size_t(group(row))] = 1;
-
-  // The struck groups' bodies get the velocities they had without the barrier's impulses of the
-  // step (what they had as they met); each row's threshold is raised by the approach that this
-  // removal gave it, so that a row the step held at rest (against gravity, a spring, a joint)
-  // stays inelastic, and only an approach from a neighbour's impact restitutes.
-  std::vector<double> end_speed(rows.size());
-  for (size_t i = 0; i < rows.size(); ++i) end_speed[i] = motion.normal_speed(rows[i]);
-  Response removal;
-  for (size_t k = 0; k < bodies; ++k)
-    if (motion.moves(int(k)) && struck_group[size_t(find(parent, int(k)))])
-      removal.emplace_back(int(k), -barrier_impulses[k]);
-  motion.apply(motion.response(removal), 1.0);
   std::vector<std::vector<Row*>> pairs;
   std::map<std::pair<int, int>, size_t> pair_index;
-  for (size_t i = 0; i < rows.size(); ++i) {
-    Row& row = rows[i];
+  for (Row& row : rows) {
     if (!struck_group[size_t(group(row))]) continue;
-    row.threshold = world.contact.restitution_threshold +
-                    std::max(0.0, end_speed[i] - motion.normal_speed(row));
     const auto key = std::make_pair(row.body_a, row.body_b);
     const auto [found, added] = pair_index.try_emplace(key, pairs.size());
     if (added) pairs.emplace_back();
@@ -409,13 +420,37 @@ RestitutionReport apply_restitution(World& world, const std::vector<BodyMotion>&
   }
   report.converged = !approaching;
 
+  // Back to the end configuration (angular momentum kept). With joints the velocities are then
+  // projected onto the joints at the end poses, u ← A_e⁻¹ M_e u (the constrained components
+  // shrink by 1/(1 + κ)): the stage's increments satisfy the joints at the start poses, and a
+  // door tilted off its principal axes left its hinge at 2.7e-2 m/s (the next step took it back,
+  // its rebound 0.9968 of -e ω instead of 1.0002).
+  std::vector<int> in_group;
   for (size_t k = 0; k < bodies; ++k) {
     if (!motion.moves(int(k)) || !struck_group[size_t(find(parent, int(k)))]) continue;
+    in_group.push_back(int(k));
     world.bodies[k].velocity = motion.velocity[k];
     world.bodies[k].angular_velocity =
         inertia_end[k].inverse() * (inertia_start[k] * motion.angular_velocity[k]);
-    report.bodies.push_back(static_cast<int>(k));
   }
+  if (motion.articulated) {
+    std::vector<int> dof;
+    std::optional<Factor> end;
+    articulate(world, current_poses(world), world.settings.stage_step(), dof, end);
+    Eigen::VectorXd momentum = Eigen::VectorXd::Zero(end->rows());
+    for (size_t k = 0; k < bodies; ++k) {
+      if (dof[k] < 0) continue;
+      const RigidBody& body = world.bodies[k];
+      momentum.segment<3>(dof[k]) = body.mass * body.velocity;
+      momentum.segment<3>(dof[k] + 3) = inertia_end[k] * body.angular_velocity;
+    }
+    const Eigen::VectorXd projected = end->solve(momentum);
+    for (const int k : in_group) {
+      world.bodies[size_t(k)].velocity = projected.segment<3>(dof[size_t(k)]);
+      world.bodies[size_t(k)].angular_velocity = projected.segment<3>(dof[size_t(k)] + 3);
+    }
+  }
+  report.bodies = in_group;
   return report;
 }
 

@@ -250,8 +250,8 @@ void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& rep
 }
 
 Simulation::StepStart Simulation::step_start() const {
-  return {world_.bodies,  world_.terms, solved_joints_,
-          solved_limits_, history_,     world_.torque_work};
+  return {world_.bodies, world_.terms,       solved_joints_,   solved_limits_,
+          history_,      world_.torque_work, barrier_impulses_};
 }
 
 void Simulation::restore_step_start(StepStart&& start) {
@@ -261,7 +261,8 @@ void Simulation::restore_step_start(StepStart&& start) {
   solved_limits_ = std::move(start.solved_limits);
   history_ = std::move(start.history);
   world_.torque_work = start.torque_work;
-  std::ranges::fill(barrier_impulses_, Vector6d::Zero());  // the undone attempt's
+  // The parts before the undone attempt keep theirs (a split's second half split again).
+  barrier_impulses_ = std::move(start.barrier_impulses);
 }
 
 // One step of length h from the current state by `method` (implicit Euler's stage has length h;

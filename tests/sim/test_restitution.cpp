@@ -219,7 +219,8 @@ TEST(Restitution, BoxLandingOnAnEdgeTurnsAsTheImpactLawSays) {
   for (int trial = 0; trial < 4; ++trial) {
     const Eigen::Vector3d size(random.uniform(0.05, 0.4), random.uniform(0.05, 0.4),
                                random.uniform(0.05, 0.4));
-    const double tilt = random.uniform(0.2, 1.3), e = random.uniform(0.2, 1.0), drop = 0.5;
+    const double tilt = random.uniform(0.2, 1.3), drop = 0.5;
+    const double e = trial == 0 ? 0.2 : random.uniform(0.2, 1.0);
     const Eigen::Matrix3d R = Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
     const Eigen::Vector3d edge = R * Eigen::Vector3d(0, -0.5 * size.y(), -0.5 * size.z());
     json scene = {{"time_step", 1.0 / 240.0},
@@ -362,6 +363,61 @@ TEST(Restitution, HingedDoorReboundsFromAPostAtETimesItsRate) {
         length, rate, e, after, -after / (e * rate));
     ASSERT_GT(impacts, 0);
     EXPECT_NEAR(-after / (e * rate), 1.0, 0.01);
+  }
+}
+
+// The same door leaning about its own long axis (the hinge, world z, is then not a principal
+// axis): the velocities the stage writes keep the hinge (the door turns about z only and its
+// centre of mass moves as ω × x), which they did not before the stage projected them onto the
+// joints at the end poses (2.7e-2 m/s off the hinge). The rebound is 0.4-1.3 % short of -e ω
+// here (0.2-0.3 % of the approach rate; not traced: the upright door's is within 0.05 %), so
+// this asserts 2 %.
+TEST(Restitution, LeaningHingedDoorKeepsItsHingeThroughTheRebound) {
+  Random random(17);
+  for (int trial = 0; trial < 3; ++trial) {
+    const double length = random.uniform(0.5, 1.2), rate = random.uniform(0.5, 4.0);
+    const double e = random.uniform(0.2, 1.0), lean = random.uniform(0.2, 0.6), post = 1.0;
+    json door = {{"name", "door"},
+                 {"shape", {{"type", "box"}, {"size", {length, 0.04, 1.0}}}},
+                 {"density", 500},
+                 {"material", "bouncy"},
+                 {"orientation", {{"axis", {1, 0, 0}}, {"angle", lean}}},
+                 {"position", {0.5 * length, 0, 0}},
+                 {"velocity", {0, 0.5 * length * rate, 0}},
+                 {"angular_velocity", {0, 0, rate}}};
+    json scene = {
+        {"time_step", 1.0 / 240.0},
+        {"duration", (post + 0.5) / rate},
+        {"materials", bouncy(e, 0.0)},
+        {"bodies",
+         {door,
+          {{"name", "post"},
+           {"shape", {{"type", "box"}, {"size", {0.05, 0.05, 1.0}}}},
+           {"fixed", true},
+           {"material", "bouncy"},
+           {"position", {0.75 * length * std::cos(post), 0.75 * length * std::sin(post), 0}}}}},
+        {"joints",
+         {{{"type", "hinge"}, {"body_a", "world"}, {"point_a", {0, 0, 0}}, {"body_b", "door"}}}}};
+    Scene loaded = testing::scene_from_json(scene);
+    Simulation sim(std::move(loaded.world));
+    int impacts = 0;
+    for (long n = 0; n < loaded.steps && impacts == 0; ++n) {
+      const StepReport report = sim.step();
+      ASSERT_TRUE(report.newton.converged) << "step " << n;
+      impacts = report.restitution_impacts;
+    }
+    ASSERT_GT(impacts, 0);
+    const RigidBody& body = sim.world().bodies[0];
+    const Eigen::Vector3d w = body.angular_velocity;
+    const double off_hinge = (body.velocity - w.cross(body.position)).norm();
+    std::printf(
+        "door leaning %.2f rad, %.2f m at %.3f rad/s, e %.3f: rebound %.5f rad/s = %.5f "
+        "of -e times the rate; off-axis spin %.2g rad/s, centre of mass off the hinge's "
+        "velocity by %.2g m/s\n",
+        lean, length, rate, e, w.z(), -w.z() / (e * rate), w.head<2>().norm(), off_hinge);
+    EXPECT_NEAR(-w.z() / (e * rate), 1.0, 0.02);
+    EXPECT_LT(w.head<2>().norm(), 1e-3 * rate);
+    EXPECT_LT(off_hinge, 1e-3 * rate * length);
   }
 }
 

@@ -183,6 +183,7 @@ class Simulation {
     std::vector<JointLimitTerm> solved_limits;
     Bdf2History history;
     double torque_work = 0.0;
+    std::vector<Vector6d> barrier_impulses;  // restitution's, of the parts before this one
   };
   StepStart step_start() const;
   void restore_step_start(StepStart&& start);

@@ -226,11 +226,17 @@ int finish_run(const tumble::RunOutcome& outcome, const std::filesystem::path& d
     case tumble::RunStatus::completed:
       break;
   }
+  // A step the run's integrator could not make, made by implicit Euler instead, is said: the
+  // trajectory is then first order (and dissipative) in those steps.
+  const std::string fallbacks = outcome.totals.euler_fallback_steps > 0
+                                    ? ", " + std::to_string(outcome.totals.euler_fallback_steps) +
+                                          " made again by implicit Euler"
+                                    : "";
   std::fprintf(
       stderr,
-      "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged); output in %s\n",
+      "tumble: %ld steps in %.3f s (%ld Newton iterations, %ld not converged%s); output in %s\n",
       outcome.totals.steps, outcome.totals.wall_seconds, outcome.totals.newton_iterations,
-      outcome.totals.nonconverged_steps, directory.c_str());
+      outcome.totals.nonconverged_steps, fallbacks.c_str(), directory.c_str());
   return 0;
 }
 

@@ -192,6 +192,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"nonconverged_steps", totals.nonconverged_steps},
                        {"friction_lag_capped_steps", totals.friction_lag_capped_steps},
                        {"split_steps", totals.split_steps},
+                       {"euler_fallback_steps", totals.euler_fallback_steps},
                        {"restitution_impacts", totals.restitution_impacts},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds}};

@@ -57,6 +57,7 @@ RunOutcome run_steps(Simulation& simulation, OutputWriter& writer, const RunPlan
       totals.line_search_steps += report.newton.line_search_steps;
       totals.friction_lag_capped_steps += report.friction_lag_capped > 0 ? 1 : 0;
       totals.split_steps += report.step_splits > 0 ? 1 : 0;
+      totals.euler_fallback_steps += report.euler_fallbacks > 0 ? 1 : 0;
       totals.restitution_impacts += report.restitution_impacts;
       const bool failed = !report.newton.converged;
       // The last step, and a step after which the run ends, always gets its trajectory rows.

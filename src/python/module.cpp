@@ -384,6 +384,8 @@ PYBIND11_MODULE(_tumble, m) {
                              [](const PyStepReport& r) { return r.report.friction_lag_capped > 0; })
       .def_property_readonly("step_splits",
                              [](const PyStepReport& r) { return r.report.step_splits; })
+      .def_property_readonly("euler_fallbacks",
+                             [](const PyStepReport& r) { return r.report.euler_fallbacks; })
       .def_property_readonly("restitution_impacts",
                              [](const PyStepReport& r) { return r.report.restitution_impacts; })
       .def_property_readonly("seconds", [](const PyStepReport& r) { return r.report.seconds; })

@@ -33,11 +33,42 @@ constexpr double kJointPenaltyFactor = 1e4;  // κ
 constexpr double kJointTolerance = 1e-8;
 constexpr double kTrapezoidalJointTolerance = 1e-11;
 constexpr int kMaxJointIterations = 20;
+// The trapezoidal rule's rounds, when slow, contract at a steady linear rate (0.4-0.6 while a
+// joint limit engages, docs/joints.md). From this round on, a step whose rate over the last two
+// rounds cannot reach the tolerance within kMaxJointIterations stops there and is made again by
+// implicit Euler (Simulation::advance_trapezoidal) instead of spending the rest of the rounds.
+// Not before: a round may rise once and the next ones still converge.
+constexpr int kFirstStallCheck = 4;
 // The multiplier step's conjugate gradients stop once the predicted residual is below this
 // fraction of the joint tolerance (ConstraintSpaceSettings::absolute).
 constexpr double kMultiplierStepFloor = 1e-2;
 // ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
 constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
+
+// The world's integrator set to another for a scope (a step made again by implicit Euler) and
+// restored when it ends, so that every setting derived from it follows (IntegrationSettings).
+class IntegratorScope {
+ public:
+  IntegratorScope(IntegrationSettings& settings, Integrator integrator)
+      : settings_(settings), saved_(settings.integrator) {
+    settings_.integrator = integrator;
+  }
+  ~IntegratorScope() { settings_.integrator = saved_; }
+  IntegratorScope(const IntegratorScope&) = delete;
+  IntegratorScope& operator=(const IntegratorScope&) = delete;
+
+ private:
+  IntegrationSettings& settings_;
+  Integrator saved_;
+};
+
+// Whether rounds whose error went from `before` (two rounds back) to `error` would still be above
+// `tolerance` after `rounds_left` more at the same rate.
+bool rounds_cannot_converge(double before, double error, double tolerance, int rounds_left) {
+  if (error <= tolerance) return false;
+  const double rate = std::sqrt(error / before);
+  return rate >= 1.0 || error * std::pow(rate, rounds_left) > tolerance;
+}
 
 // The work of a Newton solve added to a total (counts, convergence history, timings).
 void add_work(const NewtonResult& part, NewtonResult& total) {
@@ -75,13 +106,14 @@ void add_work(const StepReport& part, StepReport& total) {
   total.friction_lag_capped += part.friction_lag_capped;
   total.bdf2_restarts += part.bdf2_restarts;
   total.step_splits += part.step_splits;
-  total.bdf2_fallbacks += part.bdf2_fallbacks;
+  total.euler_fallbacks += part.euler_fallbacks;
 }
 
 void set_outcome(const StepReport& part, StepReport& total) {
   set_outcome(part.newton, total.newton);
   total.failure = part.failure;
   total.joint_error = part.joint_error;
+  total.joint_tolerance = part.joint_tolerance;
 }
 }  // namespace
 
@@ -135,7 +167,7 @@ StepReport Simulation::step() {
       advance_bdf2(report);
       break;
     case Integrator::trapezoidal:
-      take_step(h, Integrator::trapezoidal, report);
+      advance_trapezoidal(report);
       break;
   }
   if (restitution && report.failure != StepFailure::invalid_state) {
@@ -200,7 +232,7 @@ void Simulation::advance_bdf2(StepReport& report) {
   set_outcome(attempt, report);
   if (attempt.newton.converged || splits == 0) return;
   restore_step_start(std::move(*restore));
-  ++report.bdf2_fallbacks;
+  ++report.euler_fallbacks;
   const StageState start = implicit_euler_stage(world_, world_.settings.time_step);
   StepReport euler;
   advance_implicit_euler(world_.settings.time_step, splits, euler);
@@ -208,6 +240,38 @@ void Simulation::advance_bdf2(StepReport& report) {
   set_outcome(euler, report);
   end_bdf2_step(start, report);
   history_.euler_next = true;
+}
+
+// A trapezoidal step; should it not converge, the state is taken back and the step made by
+// implicit Euler, split as that needs (advance_implicit_euler). The failures this catches are
+// the multiplier rounds that stall while a joint limit engages (docs/joints.md): an engaging limit
+// is an inelastic impulse, which implicit Euler resolves as it resolves contact, so a step of it
+// costs the rule nothing it would have kept. The next step is the rule's again, from the forces
+// at the new state.
+void Simulation::advance_trapezoidal(StepReport& report) {
+  const int splits = world_.settings.max_step_splits;
+  std::optional<StepStart> restore;
+  if (splits > 0) restore = step_start();
+  StepReport attempt;
+  take_step(world_.settings.time_step, Integrator::trapezoidal, attempt);
+  add_work(attempt, report);
+  set_outcome(attempt, report);
+  if (attempt.newton.converged || splits == 0) return;
+  restore_step_start(std::move(*restore));
+  ++report.euler_fallbacks;
+  {
+    // Every stage setting keyed on the integrator (the stage step of the joint stiffness, the
+    // implicit half's impulse share of contacts, limits and motors, the joint tolerance and
+    // multiplier fraction) is implicit Euler's for this step.
+    const IntegratorScope euler(world_.settings, Integrator::implicit_euler);
+    set_joint_stiffness(world_.settings.time_step);
+    StepReport part;
+    advance_implicit_euler(world_.settings.time_step, splits, part);
+    add_work(part, report);
+    set_outcome(part, report);
+  }
+  set_joint_stiffness(world_.settings.stage_step());
+  forces_ = smooth_forces(world_.terms, current_poses(world_));
 }
 
 // The restitution stage (sim/restitution.hpp) after the step's solve: where a contact struck, the
@@ -246,7 +310,7 @@ void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& rep
   bool other_impulse = false;
   for (size_t i = 0; i < impulses_.size(); ++i)
     other_impulse = other_impulse || (impulses_[i] && !set[i]);
-  history_.euler_next = other_impulse || report.bdf2_fallbacks > 0 || !report.newton.converged;
+  history_.euler_next = other_impulse || report.euler_fallbacks > 0 || !report.newton.converged;
 }
 
 Simulation::StepStart Simulation::step_start() const {
@@ -403,6 +467,8 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
   // every step takes at least two rounds, so that both halves use the same multipliers.
   const bool trapezoidal = world_.settings.integrator == Integrator::trapezoidal;
   const bool recompute_stage = trapezoidal && !world_.terms.joints.empty();
+  const bool give_up_early = trapezoidal && world_.settings.max_step_splits > 0;
+  std::vector<double> errors;  // after each converged round
   // Should the solve after a multiplier step fail (the step relies on the last factor, and the
   // round's contacts or curvature may have changed), the step is taken back and the round redone
   // from the same configuration with the classic update, which only moves λ by k c.
@@ -427,15 +493,22 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
       break;
     }
     const double error = joint_error(poses);
+    errors.push_back(error);
     restore = {world_.terms.joints, world_.terms.joint_limits, poses, false};
     solved_joints_ = restore.joints;
     solved_limits_ = restore.limits;
     restore.newton_step = update_joint_multipliers(poses, report);
     if (error <= joint_tolerance() && (!recompute_stage || report.joint_iterations > 1)) break;
-    if (report.joint_iterations == kMaxJointIterations) {
+    const int rounds = static_cast<int>(errors.size());
+    const bool stalled =
+        give_up_early && rounds >= kFirstStallCheck &&
+        rounds_cannot_converge(errors[size_t(rounds - 3)], error, joint_tolerance(),
+                               kMaxJointIterations - report.joint_iterations);
+    if (report.joint_iterations >= kMaxJointIterations || stalled) {
       report.newton.converged = false;
       report.failure = StepFailure::joint_rounds;
       report.joint_error = error;
+      report.joint_tolerance = joint_tolerance();
       break;
     }
     if (recompute_stage) {
@@ -1051,7 +1124,7 @@ std::string Simulation::failure_reason(const StepReport& report) const {
       std::snprintf(text, sizeof text,
                     "the joint error %.3g stayed above its tolerance %.3g after %d multiplier "
                     "rounds; try a smaller time_step",
-                    report.joint_error, joint_tolerance(), kMaxJointIterations);
+                    report.joint_error, report.joint_tolerance, report.joint_iterations);
       return text;
     case StepFailure::explicit_half_step:
       return "the trapezoidal rule's explicit half step has no solution (a large torque impulse "

@@ -448,6 +448,7 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_GE(totals["newton_iterations"].get<long>(), 10);
   EXPECT_EQ(totals["friction_lag_capped_steps"], 0);  // no friction in this scene
   EXPECT_EQ(totals["split_steps"], 0);
+  EXPECT_EQ(totals["euler_fallback_steps"], 0);
   EXPECT_EQ(totals["restitution_impacts"], 0);  // no restitution in this scene
   for (const char* key : {"line_search_steps", "symbolic_analyses", "wall_seconds"})
     EXPECT_TRUE(totals.contains(key)) << key;
@@ -853,12 +854,23 @@ TEST_F(Cli, OnFailureStopExitsThreeAfterTheFailedStep) {
 }
 
 // The shipped pendulum under the trapezoidal rule at h = 0.02 s: at step 16 the explicit half
-// step has no solution, and the message says so (it used to report "35 Newton iterations,
-// |gradient| = 3.48e-09", which looks converged).
+// step has no solution. Without step splits the run fails there, and the message says so (it used
+// to report "35 Newton iterations, |gradient| = 3.48e-09", which looks converged); with them (the
+// default) the step is made again by implicit Euler, which run.json and the summary count.
 TEST_F(Cli, FailureMessageNamesTheExplicitHalfStep) {
+  const fs::path fallback = work_ / "fallback";
+  const Result ok = cli({"run", (fs::path(TUMBLE_SCENES_DIR) / "pendulum.json").string(), "-o",
+                         fallback.string(), "--set", "integrator=trapezoidal", "--dt", "0.02"});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  const long fallbacks = read_json(fallback / "run.json")["totals"]["euler_fallback_steps"];
+  EXPECT_GE(fallbacks, 1);
+  EXPECT_NE(ok.err.find(std::to_string(fallbacks) + " made again by implicit Euler"),
+            std::string::npos)
+      << ok.err;
   const fs::path out = work_ / "out";
-  const Result r = cli({"run", (fs::path(TUMBLE_SCENES_DIR) / "pendulum.json").string(), "-o",
-                        out.string(), "--set", "integrator=trapezoidal", "--dt", "0.02"});
+  const Result r =
+      cli({"run", (fs::path(TUMBLE_SCENES_DIR) / "pendulum.json").string(), "-o", out.string(),
+           "--set", "integrator=trapezoidal", "--dt", "0.02", "--set", "solver.max_step_splits=0"});
   EXPECT_EQ(r.exit_code, 3) << r.err;
   EXPECT_NE(r.err.find("did not converge: the trapezoidal rule's explicit half step has no "
                        "solution"),

@@ -195,6 +195,21 @@ def test_step_report_counts_split_steps(scenes):
     assert not report.converged and report.step_splits == 0
 
 
+def test_step_report_counts_euler_fallbacks(scenes):
+    # The pendulum under the trapezoidal rule at h = 0.02: at step 16 the explicit half step has no
+    # solution, and the step is made again by implicit Euler; without splits it fails.
+    path = os.path.join(scenes, "pendulum.json")
+    overrides = {"integrator": "trapezoidal", "time_step": 0.02}
+    sim = tumble.Simulation.from_file(path, overrides=overrides)
+    reports = [sim.step() for _ in range(20)]
+    assert all(r.converged for r in reports)
+    assert sum(r.euler_fallbacks for r in reports) >= 1
+    strict = tumble.Simulation.from_file(path, overrides={**overrides, "solver.max_step_splits": 0})
+    reports = [strict.step() for _ in range(20)]
+    assert not all(r.converged for r in reports)
+    assert sum(r.euler_fallbacks for r in reports) == 0
+
+
 def test_step_report_counts_restitution_impacts():
     # A ball of restitution 0.5 dropped 0.5 m: the landing step reports its impact, and the ball
     # leaves at half its impact speed sqrt(2 g 0.5).

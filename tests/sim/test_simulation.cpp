@@ -164,7 +164,7 @@ TEST(SplitSteps, Bdf2FallsBackToSplitImplicitEuler) {
     const StepReport report = sim.step();
     EXPECT_TRUE(report.newton.converged) << "step " << n;
     EXPECT_GE(report.step_splits, 1) << "step " << n;
-    EXPECT_EQ(report.bdf2_fallbacks, 1) << "step " << n;
+    EXPECT_EQ(report.euler_fallbacks, 1) << "step " << n;
   }
   // BDF2's penalty is that of its stage, 2h/3, again after the fallback's splits.
   Simulation fresh(testing::scene_from_json(document).world);
@@ -174,7 +174,39 @@ TEST(SplitSteps, Bdf2FallsBackToSplitImplicitEuler) {
   Simulation unsplit(testing::scene_from_json(document).world);
   const StepReport report = unsplit.step();
   EXPECT_FALSE(report.newton.converged);
-  EXPECT_EQ(report.bdf2_fallbacks, 0);
+  EXPECT_EQ(report.euler_fallbacks, 0);
+}
+
+// The trapezoidal rule: a step that does not converge is made again by implicit Euler, split as
+// that needs; it ends exactly (bit for bit) where an implicit Euler simulation's first step ends,
+// and the next step is the rule's again, with the penalty of its own stage (h/2).
+TEST(SplitSteps, TrapezoidalFallsBackToSplitImplicitEuler) {
+  nlohmann::json document = split_scene(0.01, 2, 4);
+  Simulation euler(testing::scene_from_json(document).world);
+  document["integrator"] = "trapezoidal";
+  Simulation sim(testing::scene_from_json(document).world);
+  const StepReport report = sim.step();
+  ASSERT_TRUE(report.newton.converged);
+  EXPECT_EQ(report.euler_fallbacks, 1);
+  EXPECT_GE(report.step_splits, 1);
+  ASSERT_TRUE(euler.step().newton.converged);
+  const std::vector<BodyState> a = sim.body_states(), b = euler.body_states();
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].position, b[i].position) << "body " << i;
+    EXPECT_EQ(a[i].rotation, b[i].rotation) << "body " << i;
+    EXPECT_EQ(a[i].velocity, b[i].velocity) << "body " << i;
+    EXPECT_EQ(a[i].angular_velocity, b[i].angular_velocity) << "body " << i;
+  }
+  Simulation fresh(testing::scene_from_json(document).world);
+  EXPECT_EQ(sim.world().terms.joints[0].linear_stiffness,
+            fresh.world().terms.joints[0].linear_stiffness);
+  EXPECT_NE(sim.world().terms.joints[0].linear_stiffness,
+            euler.world().terms.joints[0].linear_stiffness);
+  document["solver"]["max_step_splits"] = 0;
+  Simulation unsplit(testing::scene_from_json(document).world);
+  const StepReport failed = unsplit.step();
+  EXPECT_FALSE(failed.newton.converged);
+  EXPECT_EQ(failed.euler_fallbacks, 0);
 }
 
 // A step that fails at the deepest split is reported as not converged, and the rest of it is

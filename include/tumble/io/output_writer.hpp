@@ -51,6 +51,7 @@ struct RunTotals {
   long nonconverged_steps = 0;
   long friction_lag_capped_steps = 0;  // steps whose friction lag hit contact.max_solves
   long split_steps = 0;                // steps taken in parts (solver.max_step_splits)
+  long euler_fallback_steps = 0;       // BDF2 and trapezoidal steps made again by implicit Euler
   long restitution_impacts = 0;        // contact rows that struck with restitution (StepReport)
   double wall_seconds = 0.0;
   std::vector<FailedStep> failures;  // the first kListedFailures

@@ -34,6 +34,7 @@ struct StepReport {
   NewtonResult newton;  // summed over the step's Newton solves; converged: the step as a whole
   StepFailure failure = StepFailure::none;
   double joint_error = 0.0;  // joint_rounds: the error after the last round (joint_error's units)
+  double joint_tolerance = 0.0;  // joint_rounds: the tolerance of the stage that missed it
   int solves = 0;  // Newton solves in the step (friction updates and joint multiplier rounds)
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
@@ -50,9 +51,10 @@ struct StepReport {
   // into two of half its length (IntegrationSettings::max_step_splits); 0 when the step converged
   // as one. Solves and iterations above add up over every attempt.
   int step_splits = 0;
-  // BDF2: 1 when the step did not converge and was made again by implicit Euler (split as that
-  // needs, step_splits); the next step is then implicit Euler's too.
-  int bdf2_fallbacks = 0;
+  // BDF2 and the trapezoidal rule: 1 when the step did not converge and was made again by
+  // implicit Euler (split as that needs, step_splits); after BDF2's, the next step is implicit
+  // Euler's too.
+  int euler_fallbacks = 0;
   // Restitution (sim/restitution.hpp): contact rows that struck faster than
   // contact.restitution_threshold with e > 0, and the bodies whose velocities the restitution
   // stage set; restitution_converged false: its passes stopped at their cap.
@@ -175,6 +177,7 @@ class Simulation {
   void take_step(double h, Integrator method, StepReport& report);
   void advance_implicit_euler(double h, int splits, StepReport& report);
   void advance_bdf2(StepReport& report);
+  void advance_trapezoidal(StepReport& report);
   // What a step changes besides what its stages rebuild: taken back when it is made again.
   struct StepStart {
     std::vector<RigidBody> bodies;

@@ -57,7 +57,7 @@ namespace {
 // The change of every body's (v, ω) per unit impulse on a row: (body, 6-vector) entries.
 using Response = std::vector<std::pair<int, Vector6d>>;
 
-// One contact row of a struck group: a pushing primitive pair at the step's end, its arms taken
+// One pushing contact row at the step's end (every pushing pair, struck or not), its arms taken
 // in the step's start configuration (apply_restitution).
 struct Row {
   int body_a = kWorld;

@@ -155,6 +155,7 @@ StepReport Simulation::step() {
   const bool restitution = has_restitution(world_);
   std::vector<BodyMotion> start;
   barrier_impulses_.clear();
+  step_contacts_.clear();
   if (restitution) {
     start = body_motions(world_);
     barrier_impulses_.assign(world_.bodies.size(), Vector6d::Zero());
@@ -279,7 +280,7 @@ void Simulation::advance_trapezoidal(StepReport& report) {
 // Poisson's impact law pair by pair; BDF2 restarts those bodies from their new velocities.
 void Simulation::restitute(const std::vector<BodyMotion>& start, StepReport& report) {
   const RestitutionReport restitution =
-      apply_restitution(world_, start, contact_forces(), barrier_impulses_);
+      apply_restitution(world_, start, step_contacts_, barrier_impulses_);
   report.restitution_impacts = restitution.impacts;
   report.restitution_bodies = static_cast<int>(restitution.bodies.size());
   report.restitution_converged = restitution.converged;
@@ -357,9 +358,11 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
   update_velocities(stage, poses);
   // Restitution takes the barrier's impulses of every part of the step out (sim/restitution.hpp):
   // the reported force is the stage's times implicit_impulse_share, its impulse τ F.
-  if (!barrier_impulses_.empty())
-    add_barrier_impulses(world_, contact_forces(),
+  if (!barrier_impulses_.empty()) {
+    step_contacts_ = contact_forces();
+    add_barrier_impulses(world_, step_contacts_,
                          stage.tau / world_.settings.implicit_impulse_share(), barrier_impulses_);
+  }
   if (bdf2) end_bdf2_step(stage, report);
   // Per part of a split step, as its work potential measures it (from the part's start).
   const Poses end = current_poses(world_);

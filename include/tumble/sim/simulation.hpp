@@ -210,6 +210,9 @@ class Simulation {
   // Restitution's input within a step (sim/restitution.hpp): the barrier's impulse on each body
   // over the step's solves; empty when no material has restitution.
   std::vector<Vector6d> barrier_impulses_;
+  // The contact rows at the end of the step's last part, as contact_forces() reports them with
+  // that part's integrator: restitution's rows, gathered once (with barrier_impulses_).
+  std::vector<ContactForce> step_contacts_;
   // BDF2: the bodies that took an impulse in the last step (bdf2_impulses), within the step.
   std::vector<bool> impulses_;
   // The joint and limit terms as the step's last converged solve had them (multipliers before

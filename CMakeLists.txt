@@ -65,7 +65,11 @@ add_library(tumble STATIC ${TUMBLE_SOURCES})
 add_library(tumble::tumble ALIAS tumble)
 # Position independent, so that the Python module (a shared object) can link it.
 set_target_properties(tumble PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# include/ holds the public headers (installed); src/ the internal ones (collision's mid-phase and
+# primitive pairs, the solver's kink and constraint-space steps), seen by the library, the tests
+# and the tools built here, never by an installed consumer.
 target_include_directories(tumble PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                         $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
                                          $<INSTALL_INTERFACE:include>)
 target_link_libraries(tumble
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json

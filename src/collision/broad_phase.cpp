@@ -1,4 +1,4 @@
-#include "tumble/collision/broad_phase.hpp"
+#include "collision/broad_phase.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "tumble/collision/collision_body.hpp"
+#include "collision/collision_body.hpp"
 
 #include <limits>
 

@@ -1,4 +1,4 @@
-#include "tumble/collision/collision_shape.hpp"
+#include "collision/collision_shape.hpp"
 
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
 #include <btBulletCollisionCommon.h>

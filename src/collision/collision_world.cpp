@@ -6,10 +6,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "tumble/collision/broad_phase.hpp"
-#include "tumble/collision/collision_body.hpp"
-#include "tumble/collision/conservative_advancement.hpp"
-#include "tumble/collision/primitive_pairs.hpp"
+#include "collision/broad_phase.hpp"
+#include "collision/collision_body.hpp"
+#include "collision/conservative_advancement.hpp"
+#include "collision/primitive_pairs.hpp"
 
 namespace tumble {
 namespace {

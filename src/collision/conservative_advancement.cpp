@@ -1,4 +1,4 @@
-#include "tumble/collision/conservative_advancement.hpp"
+#include "collision/conservative_advancement.hpp"
 
 #include <algorithm>
 #include <cmath>

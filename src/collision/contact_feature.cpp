@@ -1,4 +1,4 @@
-#include "tumble/collision/contact_feature.hpp"
+#include "collision/contact_feature.hpp"
 
 #include "tumble/assert.hpp"
 

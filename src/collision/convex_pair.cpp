@@ -1,4 +1,4 @@
-#include "tumble/collision/convex_pair.hpp"
+#include "collision/convex_pair.hpp"
 
 #include <BulletCollision/NarrowPhaseCollision/btGjkEpa2.h>
 #include <btBulletCollisionCommon.h>
@@ -8,9 +8,9 @@
 #include <cmath>
 #include <limits>
 
-#include "tumble/collision/contact_feature.hpp"
-#include "tumble/collision/feature_distance.hpp"
-#include "tumble/collision/separating_axis.hpp"
+#include "collision/contact_feature.hpp"
+#include "collision/feature_distance.hpp"
+#include "collision/separating_axis.hpp"
 
 namespace tumble {
 namespace {

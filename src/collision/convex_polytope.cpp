@@ -1,4 +1,4 @@
-#include "tumble/collision/convex_polytope.hpp"
+#include "collision/convex_polytope.hpp"
 
 #include <Eigen/Geometry>
 #include <map>

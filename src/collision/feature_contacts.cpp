@@ -1,9 +1,9 @@
-#include "tumble/collision/feature_contacts.hpp"
+#include "collision/feature_contacts.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "tumble/collision/feature_distance.hpp"
+#include "collision/feature_distance.hpp"
 
 namespace tumble {
 namespace {

@@ -1,4 +1,4 @@
-#include "tumble/collision/feature_distance.hpp"
+#include "collision/feature_distance.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -1,10 +1,10 @@
-#include "tumble/collision/primitive_pairs.hpp"
+#include "collision/primitive_pairs.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 
-#include "tumble/collision/feature_distance.hpp"
+#include "collision/feature_distance.hpp"
 
 namespace tumble {
 namespace {

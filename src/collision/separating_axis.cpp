@@ -1,10 +1,10 @@
-#include "tumble/collision/separating_axis.hpp"
+#include "collision/separating_axis.hpp"
 
 #include <Eigen/Geometry>
 #include <limits>
 #include <vector>
 
-#include "tumble/collision/feature_distance.hpp"
+#include "collision/feature_distance.hpp"
 
 namespace tumble {
 namespace {

@@ -1,4 +1,4 @@
-#include "tumble/collision/static_mesh.hpp"
+#include "collision/static_mesh.hpp"
 
 #include <btBulletCollisionCommon.h>
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <limits>
 
-#include "tumble/math/psd_projection.hpp"
+#include "math/psd_projection.hpp"
 
 namespace tumble {
 

@@ -1,6 +1,6 @@
 #include "tumble/energy/force.hpp"
 
-#include "tumble/math/psd_projection.hpp"
+#include "math/psd_projection.hpp"
 
 namespace tumble {
 

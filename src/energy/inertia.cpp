@@ -1,6 +1,6 @@
 #include "tumble/energy/inertia.hpp"
 
-#include "tumble/math/psd_projection.hpp"
+#include "math/psd_projection.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble {

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "tumble/math/psd_projection.hpp"
+#include "math/psd_projection.hpp"
 
 namespace tumble {
 

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "math/psd_projection.hpp"
 #include "tumble/energy/joint.hpp"
-#include "tumble/math/psd_projection.hpp"
 
 namespace tumble {
 

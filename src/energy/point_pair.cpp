@@ -1,6 +1,6 @@
 #include "tumble/energy/point_pair.hpp"
 
-#include "tumble/math/psd_projection.hpp"
+#include "math/psd_projection.hpp"
 
 namespace tumble {
 

@@ -13,8 +13,8 @@
 #include <set>
 #include <sstream>
 
+#include "collision/collision_shape.hpp"
 #include "tumble/body/mass_properties.hpp"
-#include "tumble/collision/collision_shape.hpp"
 #include "tumble/collision/collision_world.hpp"
 #include "tumble/so3.hpp"
 

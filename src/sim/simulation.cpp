@@ -16,8 +16,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "solver/constraint_space.hpp"
 #include "tumble/so3.hpp"
-#include "tumble/solver/constraint_space.hpp"
 
 namespace tumble {
 
@@ -220,59 +220,51 @@ void Simulation::advance_implicit_euler(double h, int splits, StepReport& report
   set_joint_stiffness(h == world_.settings.time_step ? world_.settings.stage_step() : h);
 }
 
-// A BDF2 step; should it not converge, the state is taken back and the step made by implicit
-// Euler, split as that needs (advance_implicit_euler), and the next step is implicit Euler's too,
-// as after an impulse (BDF2 resumes from two states of one step length).
-void Simulation::advance_bdf2(StepReport& report) {
+// One step by `method`; should it not converge, the state is taken back and the step made by
+// implicit Euler, split as that needs (advance_implicit_euler), with every stage setting keyed on
+// the integrator (the stage step of the joint stiffness, the implicit stage's impulse share of
+// contacts, limits and motors, the joint tolerance and multiplier fraction) implicit Euler's.
+// Returns whether it fell back; with max_step_splits 0 it does not.
+bool Simulation::step_or_fall_back(Integrator method, StepReport& report) {
+  const double h = world_.settings.time_step;
   const int splits = world_.settings.max_step_splits;
   std::optional<StepStart> restore;
   if (splits > 0) restore = step_start();
   StepReport attempt;
-  take_step(world_.settings.time_step, Integrator::bdf2, attempt);
+  take_step(h, method, attempt);
   add_work(attempt, report);
   set_outcome(attempt, report);
-  if (attempt.newton.converged || splits == 0) return;
-  restore_step_start(std::move(*restore));
-  ++report.euler_fallbacks;
-  const StageState start = implicit_euler_stage(world_, world_.settings.time_step);
-  StepReport euler;
-  advance_implicit_euler(world_.settings.time_step, splits, euler);
-  add_work(euler, report);
-  set_outcome(euler, report);
-  end_bdf2_step(start, report);
-  history_.euler_next = true;
-}
-
-// A trapezoidal step; should it not converge, the state is taken back and the step made by
-// implicit Euler, split as that needs (advance_implicit_euler). The failures this catches are
-// the multiplier rounds that stall while a joint limit engages (docs/joints.md): an engaging limit
-// is an inelastic impulse, which implicit Euler resolves as it resolves contact, so a step of it
-// costs the rule nothing it would have kept. The next step is the rule's again, from the forces
-// at the new state.
-void Simulation::advance_trapezoidal(StepReport& report) {
-  const int splits = world_.settings.max_step_splits;
-  std::optional<StepStart> restore;
-  if (splits > 0) restore = step_start();
-  StepReport attempt;
-  take_step(world_.settings.time_step, Integrator::trapezoidal, attempt);
-  add_work(attempt, report);
-  set_outcome(attempt, report);
-  if (attempt.newton.converged || splits == 0) return;
+  if (attempt.newton.converged || splits == 0) return false;
   restore_step_start(std::move(*restore));
   ++report.euler_fallbacks;
   {
-    // Every stage setting keyed on the integrator (the stage step of the joint stiffness, the
-    // implicit half's impulse share of contacts, limits and motors, the joint tolerance and
-    // multiplier fraction) is implicit Euler's for this step.
     const IntegratorScope euler(world_.settings, Integrator::implicit_euler);
-    set_joint_stiffness(world_.settings.time_step);
+    set_joint_stiffness(h);
     StepReport part;
-    advance_implicit_euler(world_.settings.time_step, splits, part);
+    advance_implicit_euler(h, splits, part);
     add_work(part, report);
     set_outcome(part, report);
   }
   set_joint_stiffness(world_.settings.stage_step());
-  forces_ = smooth_forces(world_.terms, current_poses(world_));
+  return true;
+}
+
+// A BDF2 step, made by implicit Euler should it not converge; the next step is then implicit
+// Euler's too, as after an impulse (BDF2 resumes from two states of one step length).
+void Simulation::advance_bdf2(StepReport& report) {
+  const StageState start = implicit_euler_stage(world_, world_.settings.time_step);
+  if (!step_or_fall_back(Integrator::bdf2, report)) return;
+  end_bdf2_step(start, report);
+  history_.euler_next = true;
+}
+
+// A trapezoidal step, made by implicit Euler should it not converge. The failures this catches are
+// the multiplier rounds that stall while a joint limit engages or pushes (docs/joints.md): an
+// engaging limit is an inelastic impulse, which implicit Euler resolves as it resolves contact.
+// The next step is the rule's again, from the smooth forces at the new state.
+void Simulation::advance_trapezoidal(StepReport& report) {
+  if (step_or_fall_back(Integrator::trapezoidal, report))
+    forces_ = smooth_forces(world_.terms, current_poses(world_));
 }
 
 // The restitution stage (sim/restitution.hpp) after the step's solve: where a contact struck, the

@@ -1,4 +1,4 @@
-#include "tumble/solver/constraint_space.hpp"
+#include "solver/constraint_space.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "tumble/solver/friction_kinks.hpp"
+#include "solver/friction_kinks.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -130,7 +130,7 @@ bool FrictionKinks::flag_reversals(const std::vector<FrictionTerm>& friction, co
   for (size_t i = 0; i < friction.size(); ++i) {
     const FrictionTerm& term = friction[i];
     if (handled_[i] != 0 || !term.active()) continue;
-    const Eigen::Vector2d& u = last_slip_[i];  // observe() took it at these poses
+    const Eigen::Vector2d& u = last_slip_[i];     // observe() took it at these poses
     if (u.norm() < term.slip_distance) continue;  // smooth here: the exact Hessian is right
     const Eigen::Vector2d du = apply(term.slip_jacobian(poses), dof_offsets(term, system), d);
     if (u.dot(u + du) >= 0.0) continue;

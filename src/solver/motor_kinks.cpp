@@ -1,4 +1,4 @@
-#include "tumble/solver/motor_kinks.hpp"
+#include "solver/motor_kinks.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include "solver/friction_kinks.hpp"
+#include "solver/motor_kinks.hpp"
 #include "tumble/assert.hpp"
 #include "tumble/so3.hpp"
-#include "tumble/solver/friction_kinks.hpp"
-#include "tumble/solver/motor_kinks.hpp"
 
 namespace tumble {
 

@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
+#include "collision/collision_shape.hpp"
 #include "collision_test_helpers.hpp"
-#include "tumble/collision/collision_shape.hpp"
 #include "tumble/collision/ground_plane.hpp"
 
 namespace tumble::collision_test {

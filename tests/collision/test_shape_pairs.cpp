@@ -17,8 +17,8 @@
 #include <string>
 
 #include "brute_force_distance.hpp"
+#include "collision/collision_shape.hpp"
 #include "collision_test_helpers.hpp"
-#include "tumble/collision/collision_shape.hpp"
 
 namespace tumble {
 namespace {

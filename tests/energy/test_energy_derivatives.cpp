@@ -7,8 +7,8 @@
 #include <random>
 
 #include "derivative_check.hpp"
+#include "math/psd_projection.hpp"
 #include "tumble/energy/energy_terms.hpp"
-#include "tumble/math/psd_projection.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble {

@@ -16,6 +16,26 @@ foreach(file bin/tumble lib/libtumble.a include/tumble/so3.hpp lib/cmake/tumble/
     message(FATAL_ERROR "not installed: ${file}")
   endif()
 endforeach()
+# Every installed header compiles on its own against the install tree: no public header
+# includes an internal one (src/) or depends on being included after another.
+file(GLOB_RECURSE headers RELATIVE ${WORK}/prefix/include ${WORK}/prefix/include/tumble/*.hpp)
+list(LENGTH headers header_count)
+if(header_count LESS 20)
+  message(FATAL_ERROR "expected the public headers under include/tumble, found ${header_count}")
+endif()
+set(units "")
+foreach(header ${headers})
+  string(MAKE_C_IDENTIFIER ${header} unit)
+  file(WRITE ${WORK}/headers/${unit}.cpp "#include \"${header}\"\n")
+  list(APPEND units ${unit}.cpp)
+endforeach()
+file(WRITE ${WORK}/headers/CMakeLists.txt
+     "cmake_minimum_required(VERSION 3.25)\nproject(headers CXX)\nset(CMAKE_CXX_STANDARD 20)\n"
+     "find_package(tumble REQUIRED)\nadd_library(headers OBJECT ${units})\n"
+     "target_link_libraries(headers PRIVATE tumble::tumble)\n")
+run(${CMAKE_COMMAND} -S ${WORK}/headers -B ${WORK}/headers/build -DCMAKE_PREFIX_PATH=${WORK}/prefix)
+run(${CMAKE_COMMAND} --build ${WORK}/headers/build -j 2)
+message(STATUS "${header_count} installed headers compile on their own")
 run(${CMAKE_COMMAND} -S ${SOURCE}/examples/cpp -B ${WORK}/app -DCMAKE_PREFIX_PATH=${WORK}/prefix
     -DCMAKE_BUILD_TYPE=Release)
 run(${CMAKE_COMMAND} --build ${WORK}/app -j 2)

@@ -6,7 +6,7 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "tumble/solver/constraint_space.hpp"
+#include "solver/constraint_space.hpp"
 
 namespace tumble {
 namespace {

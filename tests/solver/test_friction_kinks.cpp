@@ -6,7 +6,7 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "tumble/solver/friction_kinks.hpp"
+#include "solver/friction_kinks.hpp"
 #include "tumble/solver/newton.hpp"
 
 namespace tumble {

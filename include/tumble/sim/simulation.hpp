@@ -176,6 +176,7 @@ class Simulation {
   // Euler where it does not converge.
   void take_step(double h, Integrator method, StepReport& report);
   void advance_implicit_euler(double h, int splits, StepReport& report);
+  bool step_or_fall_back(Integrator method, StepReport& report);
   void advance_bdf2(StepReport& report);
   void advance_trapezoidal(StepReport& report);
   // What a step changes besides what its stages rebuild: taken back when it is made again.

@@ -16,7 +16,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "tumble/collision/contact_feature.hpp"
+#include "collision/contact_feature.hpp"
 
 namespace tumble {
 

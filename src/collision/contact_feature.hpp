@@ -20,7 +20,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "tumble/collision/collision_shape.hpp"
+#include "collision/collision_shape.hpp"
 
 namespace tumble {
 

@@ -22,7 +22,7 @@
 #include <functional>
 #include <vector>
 
-#include "tumble/collision/separation.hpp"
+#include "collision/separation.hpp"
 #include "tumble/energy/body_kinematics.hpp"
 
 namespace tumble {

@@ -16,8 +16,8 @@
 #include <memory>
 #include <vector>
 
+#include "collision/collision_shape.hpp"
 #include "tumble/body/mesh.hpp"
-#include "tumble/collision/collision_shape.hpp"
 
 namespace tumble {
 

@@ -24,9 +24,9 @@
 
 #include <vector>
 
-#include "tumble/collision/collision_shape.hpp"
-#include "tumble/collision/feature_contacts.hpp"
-#include "tumble/collision/separation.hpp"
+#include "collision/collision_shape.hpp"
+#include "collision/feature_contacts.hpp"
+#include "collision/separation.hpp"
 
 namespace tumble {
 

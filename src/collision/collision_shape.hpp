@@ -18,8 +18,8 @@
 #include <Eigen/Geometry>
 #include <memory>
 
+#include "collision/convex_polytope.hpp"
 #include "tumble/body/rigid_body.hpp"
-#include "tumble/collision/convex_polytope.hpp"
 #include "tumble/energy/body_kinematics.hpp"
 
 class btConvexShape;

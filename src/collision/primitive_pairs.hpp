@@ -20,8 +20,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "tumble/collision/collision_shape.hpp"
-#include "tumble/collision/convex_polytope.hpp"
+#include "collision/collision_shape.hpp"
+#include "collision/convex_polytope.hpp"
 #include "tumble/collision/ground_plane.hpp"
 #include "tumble/energy/contact.hpp"
 #include "tumble/energy/primitive_distance.hpp"

@@ -12,11 +12,11 @@
 #include <variant>
 #include <vector>
 
+#include "collision/collision_shape.hpp"
+#include "collision/convex_pair.hpp"
+#include "collision/static_mesh.hpp"
 #include "tumble/body/rigid_body.hpp"
-#include "tumble/collision/collision_shape.hpp"
-#include "tumble/collision/convex_pair.hpp"
 #include "tumble/collision/ground_plane.hpp"
-#include "tumble/collision/static_mesh.hpp"
 
 namespace tumble {
 

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "tumble/collision/collision_shape.hpp"
-#include "tumble/collision/separation.hpp"
+#include "collision/collision_shape.hpp"
+#include "collision/separation.hpp"
 
 namespace tumble {
 

@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "tumble/collision/contact_feature.hpp"
+#include "collision/contact_feature.hpp"
 
 namespace tumble {
 

@@ -86,11 +86,11 @@ std::pair<PointAttachment, PointAttachment> ContactStage::surface_points(const C
   return {a, b};
 }
 
-std::vector<ContactForce> ContactStage::forces(const Poses& poses,
+std::vector<ContactForce> ContactStage::forces(const Poses& poses, double impulse_share,
                                                const std::vector<FrictionTerm>& friction) const {
   // The trapezoidal rule's contact acts in its implicit half alone: the impulse h F of the step
   // is delivered in the stage τ = h/2, so the mean force of the step is τ/h of the stage's.
-  const double mean = world_.settings.implicit_impulse_share();
+  const double mean = impulse_share;
   std::vector<ContactForce> out;
   for (const Contact& contact :
        collision_.barrier_pairs(poses, world_.contact.activation_distance)) {

@@ -34,10 +34,12 @@ constexpr double kJointTolerance = 1e-8;
 constexpr double kTrapezoidalJointTolerance = 1e-11;
 constexpr int kMaxJointIterations = 20;
 // The trapezoidal rule's rounds, when slow, contract at a steady linear rate (0.4-0.6 while a
-// joint limit engages, docs/joints.md). From this round on, a step whose rate over the last two
-// rounds cannot reach the tolerance within kMaxJointIterations stops there and is made again by
-// implicit Euler (Simulation::advance_trapezoidal) instead of spending the rest of the rounds.
-// Not before: a round may rise once and the next ones still converge.
+// joint limit engages, docs/joints.md). From this converged round on, a step whose rate over the
+// last two rounds (the geometric mean) cannot reach the tolerance within kMaxJointIterations
+// stops there and is made again by implicit Euler (Simulation::advance_trapezoidal) instead of
+// spending the rest of the rounds; only while such a fallback is possible
+// (solver.max_step_splits > 0). Not from the first rounds: their error may rise once before it
+// converges.
 constexpr int kFirstStallCheck = 4;
 // The multiplier step's conjugate gradients stop once the predicted residual is below this
 // fraction of the joint tolerance (ConstraintSpaceSettings::absolute).
@@ -114,6 +116,7 @@ void set_outcome(const StepReport& part, StepReport& total) {
   total.failure = part.failure;
   total.joint_error = part.joint_error;
   total.joint_tolerance = part.joint_tolerance;
+  total.joint_rounds = part.joint_rounds;
 }
 }  // namespace
 
@@ -131,6 +134,7 @@ Simulation::Simulation(World world)
   system_.build(dof_block_, couplings);
   contacts_ = std::make_unique<ContactStage>(world_, collision_, dof_block_, couplings);
   set_joint_stiffness(world_.settings.stage_step());
+  step_share_ = world_.settings.implicit_impulse_share();
   // The trapezoidal rule starts from the forces of the initial state. The dampers are referenced
   // to the state one stage back along the initial velocities, so that f_0 holds the damping force
   // -c l̇_0 of a body that starts moving (without it the rule is first order for damped systems).
@@ -215,8 +219,9 @@ void Simulation::advance_implicit_euler(double h, int splits, StepReport& report
     if (!failed) set_outcome(part, report);
     failed = failed || !part.newton.converged;
   }
-  // The stiffness the caller steps with: the stage step of the integrator at the top (2h/3 when
-  // BDF2 fell back here), the caller's part length within a split.
+  // The stiffness the caller steps with: the stage step of the integrator at the top (h: a BDF2
+  // or trapezoidal fallback runs as implicit Euler and resets its own), the caller's part length
+  // within a split.
   set_joint_stiffness(h == world_.settings.time_step ? world_.settings.stage_step() : h);
 }
 
@@ -348,6 +353,7 @@ void Simulation::take_step(double h, Integrator method, StepReport& report) {
     report.failure = StepFailure::invalid_state;
   }
   update_velocities(stage, poses);
+  step_share_ = world_.settings.implicit_impulse_share();
   // Restitution takes the barrier's impulses of every part of the step out (sim/restitution.hpp):
   // the reported force is the stage's times implicit_impulse_share, its impulse τ F.
   if (!barrier_impulses_.empty()) {
@@ -504,6 +510,7 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
       report.failure = StepFailure::joint_rounds;
       report.joint_error = error;
       report.joint_tolerance = joint_tolerance();
+      report.joint_rounds = report.joint_iterations;
       break;
     }
     if (recompute_stage) {
@@ -1042,7 +1049,7 @@ std::vector<Vector6d> Simulation::stop_forces(const Poses& poses) const {
     f.head<3>() += force;
     f.tail<3>() += (point - poses[static_cast<size_t>(body)].x).cross(force);
   };
-  for (const ContactForce& contact : contacts_->forces(poses, world_.terms.friction)) {
+  for (const ContactForce& contact : contacts_->forces(poses, step_share_, world_.terms.friction)) {
     add(contact.body_a, contact.point, contact.force);
     add(contact.body_b, contact.point, -contact.force);
   }
@@ -1053,7 +1060,7 @@ std::vector<Vector6d> Simulation::stop_forces(const Poses& poses) const {
 }
 
 std::vector<ContactForce> Simulation::contact_forces() const {
-  return contacts_->forces(current_poses(world_), world_.terms.friction);
+  return contacts_->forces(current_poses(world_), step_share_, world_.terms.friction);
 }
 
 // -∇E over the two bodies' DOFs of each joint's constraint and limit terms with the multipliers
@@ -1072,8 +1079,8 @@ std::vector<JointForce> Simulation::joint_forces() const {
   for (size_t j = 0; j < joints.size(); ++j)
     effort[j] -= joints[j].derivatives(poses, HessianKind::exact).gradient;
   // Limits act in the trapezoidal rule's implicit half only (like contact): the step's mean is
-  // τ/h of the stage's force.
-  const double limit_mean = world_.settings.implicit_impulse_share();
+  // τ/h of the stage's force (1 for a step made by implicit Euler).
+  const double limit_mean = step_share_;
   for (const JointLimitTerm& limit : limits)
     if (limit.coordinate.joint >= 0)
       effort[static_cast<size_t>(limit.coordinate.joint)] -=
@@ -1119,7 +1126,7 @@ std::string Simulation::failure_reason(const StepReport& report) const {
       std::snprintf(text, sizeof text,
                     "the joint error %.3g stayed above its tolerance %.3g after %d multiplier "
                     "rounds; try a smaller time_step",
-                    report.joint_error, report.joint_tolerance, report.joint_iterations);
+                    report.joint_error, report.joint_tolerance, report.joint_rounds);
       return text;
     case StepFailure::explicit_half_step:
       return "the trapezoidal rule's explicit half step has no solution (a large torque impulse "

@@ -115,7 +115,17 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
           EXPECT_EQ(read_text(whole / forces), read_text(dir / forces)) << name << " " << forces;
         }
       }
-      EXPECT_EQ(json::parse(read_text(dir / "run.json"))["status"], "completed");
+      const json resumed = json::parse(read_text(dir / "run.json"));
+      EXPECT_EQ(resumed["status"], "completed");
+      // The totals carry over the checkpoint (the articulation's trapezoidal steps fall back to
+      // implicit Euler at most steps, the piles split some).
+      const json all = json::parse(read_text(whole / "run.json"))["totals"];
+      for (const char* key : {"steps", "newton_iterations", "nonconverged_steps", "split_steps",
+                              "euler_fallback_steps", "restitution_impacts"})
+        EXPECT_EQ(resumed["totals"][key], all[key]) << name << " " << fraction << " " << key;
+      if (name == "articulation") {
+        EXPECT_GT(all["euler_fallback_steps"].get<long>(), 0);
+      }
     }
   }
 }

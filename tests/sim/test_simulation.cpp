@@ -58,10 +58,12 @@ TEST(FailureMessage, NamesTheJointErrorAgainstItsTolerance) {
   StepReport report;
   report.failure = StepFailure::joint_rounds;
   report.joint_error = 0.025;
-  report.joint_iterations = 20;
+  report.joint_tolerance = 1e-8;
+  report.joint_rounds = 7;       // the failing stage's own rounds (an early stop)
+  report.joint_iterations = 27;  // summed over every attempt of the step
   const std::string m = sim->failure_message(report);
-  EXPECT_TRUE(contains(m, "joint error 0.025 stayed above its tolerance")) << m;
-  EXPECT_TRUE(contains(m, "after 20 multiplier rounds")) << m;
+  EXPECT_TRUE(contains(m, "joint error 0.025 stayed above its tolerance 1e-08")) << m;
+  EXPECT_TRUE(contains(m, "after 7 multiplier rounds")) << m;
 }
 
 TEST(FailureMessage, NamesAnUndoneInvalidState) {

@@ -87,7 +87,8 @@ class ContactStage final : public ConfigurationTerms {
   // Barrier terms at `poses` (each pair's gap, normal and stiffness).
   std::vector<BarrierTerm> barrier_terms(const Poses& poses) const;
   // The forces of the pairs at `poses` with the friction terms of the step that ended there.
-  std::vector<ContactForce> forces(const Poses& poses,
+  // `impulse_share`: IntegrationSettings::implicit_impulse_share of the stage that was solved.
+  std::vector<ContactForce> forces(const Poses& poses, double impulse_share,
                                    const std::vector<FrictionTerm>& friction) const;
   // Seconds spent in collision queries (pairs and time of impact) since the last reset.
   double collision_seconds() const { return collision_seconds_; }

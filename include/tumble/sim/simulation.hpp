@@ -35,6 +35,7 @@ struct StepReport {
   StepFailure failure = StepFailure::none;
   double joint_error = 0.0;  // joint_rounds: the error after the last round (joint_error's units)
   double joint_tolerance = 0.0;  // joint_rounds: the tolerance of the stage that missed it
+  int joint_rounds = 0;          // joint_rounds: that stage's rounds (at most 20)
   int solves = 0;  // Newton solves in the step (friction updates and joint multiplier rounds)
   int joint_iterations =
       0;  // augmented-Lagrangian rounds (Newton solves with updated λ) for joints
@@ -171,9 +172,8 @@ class Simulation {
     bool newton_step = false;  // the last update was the Newton step
   };
   void update_velocities(const StageState& stage, const Poses& end);
-  // One step of length h by `method` (implicit Euler's stage; the others take their own); implicit
-  // Euler split where it does not converge, at most `splits` times in depth; BDF2 with implicit
-  // Euler where it does not converge.
+  // One attempt at a step of length h by `method` (implicit Euler's stage; the others take their
+  // own). Splitting is advance_implicit_euler's, the fallbacks step_or_fall_back's.
   void take_step(double h, Integrator method, StepReport& report);
   void advance_implicit_euler(double h, int splits, StepReport& report);
   bool step_or_fall_back(Integrator method, StepReport& report);
@@ -214,6 +214,10 @@ class Simulation {
   // The contact rows at the end of the step's last part, as contact_forces() reports them with
   // that part's integrator: restitution's rows, gathered once (with barrier_impulses_).
   std::vector<ContactForce> step_contacts_;
+  // IntegrationSettings::implicit_impulse_share of the stage the last step's last part solved
+  // (implicit Euler's 1 for a trapezoidal step made again by it): what contact_forces() and
+  // joint_forces() scale the stage's forces by.
+  double step_share_ = 1.0;
   // BDF2: the bodies that took an impulse in the last step (bdf2_impulses), within the step.
   std::vector<bool> impulses_;
   // The joint and limit terms as the step's last converged solve had them (multipliers before

@@ -211,6 +211,56 @@ TEST(SplitSteps, TrapezoidalFallsBackToSplitImplicitEuler) {
   EXPECT_EQ(failed.euler_fallbacks, 0);
 }
 
+// The forces a step reports are its own integrator's: a sphere resting on the ground beside
+// the pendulum of Cli.FailureMessageNamesTheExplicitHalfStep (trapezoidal, h = 0.02, whose
+// explicit half step has no solution from step 16 on, so those steps are made by implicit Euler)
+// pushes with m g in every such step, and with m g on average over two of the rule's own steps
+// (its barrier rings between them). Reported with the rule's half share, the fallback steps said
+// m g / 2.
+TEST(SplitSteps, AFallbackStepReportsImplicitEulersContactForce) {
+  const double mass = 2.0, g = 9.81;
+  const nlohmann::json document = {{"time_step", 0.02},
+                                   {"steps", 30},
+                                   {"integrator", "trapezoidal"},
+                                   {"gravity", {0, 0, -g}},
+                                   {"ground", {{"height", -2}}},
+                                   {"bodies",
+                                    {{{"name", "bob"},
+                                      {"shape", {{"type", "sphere"}, {"radius", 0.01}}},
+                                      {"mass", 1},
+                                      {"position", {1, 0, 0}}},
+                                     {{"name", "rest"},
+                                      {"shape", {{"type", "sphere"}, {"radius", 0.1}}},
+                                      {"mass", mass},
+                                      {"position", {5, 0, -2 + 0.1 + 5e-4}}}}},
+                                   {"joints",
+                                    {{{"type", "ball"},
+                                      {"body_a", "bob"},
+                                      {"point_a", {-1, 0, 0}},
+                                      {"body_b", "world"},
+                                      {"point_b", {0, 0, 0}}}}}};
+  Simulation sim(testing::scene_from_json(document).world);
+  int fallbacks = 0;
+  double previous = 0.0;
+  for (int n = 1; n <= 30; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n;
+    double force = 0.0;
+    for (const ContactForce& contact : sim.contact_forces())
+      if (contact.body_a == 1 || contact.body_b == 1) force += contact.normal_force;
+    if (report.euler_fallbacks > 0) {
+      ++fallbacks;
+      if (fallbacks > 2) {
+        EXPECT_NEAR(force, mass * g, 1e-3 * mass * g) << "step " << n;
+      }
+    } else if (n > 2 && fallbacks == 0) {
+      EXPECT_NEAR(0.5 * (force + previous), mass * g, 1e-2 * mass * g) << "step " << n;
+    }
+    previous = force;
+  }
+  EXPECT_GE(fallbacks, 10);
+}
+
 // A step that fails at the deepest split is reported as not converged, and the rest of it is
 // not split again: with one Newton iteration nothing converges, and max_step_splits 3 makes
 // the first attempt, the first part at each depth (h/2, h/4, h/8), and the remaining parts

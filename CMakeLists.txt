@@ -89,10 +89,41 @@ if(TUMBLE_ASSERTIONS)
   target_compile_definitions(tumble PUBLIC $<BUILD_INTERFACE:TUMBLE_ASSERTIONS>)
 endif()
 
+# The page of `tumble view`: src/viewer/viewer.js bundled with three.js by esbuild (both from
+# tools/web/node_modules, which tools/setup fills with `npm ci`), then built into the CLI.
+# bin/esbuild is a node script or, once its install script has run, the native binary itself.
+set(TUMBLE_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tools/web)
+set(TUMBLE_ESBUILD ${TUMBLE_WEB_DIR}/node_modules/esbuild/bin/esbuild)
+if(NOT EXISTS ${TUMBLE_ESBUILD} OR NOT EXISTS ${TUMBLE_WEB_DIR}/node_modules/three/package.json)
+  message(FATAL_ERROR "tools/web/node_modules lacks esbuild or three: run tools/setup "
+                      "(or `npm ci` in tools/web)")
+endif()
+set(TUMBLE_VIEWER_BUNDLE ${CMAKE_CURRENT_BINARY_DIR}/viewer/viewer.bundle.js)
+set(TUMBLE_VIEWER_ASSETS ${CMAKE_CURRENT_BINARY_DIR}/viewer/viewer_assets.cpp)
+add_custom_command(
+  OUTPUT ${TUMBLE_VIEWER_BUNDLE}
+  COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${TUMBLE_WEB_DIR}/node_modules
+          ${TUMBLE_ESBUILD} ${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.js
+          --bundle --format=iife --minify --target=es2020 --log-level=warning
+          --outfile=${TUMBLE_VIEWER_BUNDLE}
+  DEPENDS src/viewer/viewer.js ${TUMBLE_WEB_DIR}/package-lock.json
+  COMMENT "Bundling the viewer's script with three.js (esbuild)")
+add_custom_command(
+  OUTPUT ${TUMBLE_VIEWER_ASSETS}
+  COMMAND ${CMAKE_COMMAND} -DTEMPLATE=${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.html
+          -DSCRIPT=${TUMBLE_VIEWER_BUNDLE} -DOUTPUT=${TUMBLE_VIEWER_ASSETS}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_viewer.cmake
+  DEPENDS src/viewer/viewer.html ${TUMBLE_VIEWER_BUNDLE} cmake/embed_viewer.cmake)
+
+# glTF export (tumble export --gltf): Debian's header-only tinygltf.
+find_package(TinyGLTF REQUIRED)
+
 file(GLOB TUMBLE_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(tumble_cli ${TUMBLE_CLI_SOURCES})
+add_executable(tumble_cli ${TUMBLE_CLI_SOURCES} ${TUMBLE_VIEWER_ASSETS})
 set_target_properties(tumble_cli PROPERTIES OUTPUT_NAME tumble)
-target_link_libraries(tumble_cli PRIVATE tumble tumble_warnings CLI11::CLI11)
+target_include_directories(tumble_cli PRIVATE src/cli)
+target_link_libraries(tumble_cli PRIVATE tumble tumble_warnings CLI11::CLI11 nlohmann_json::nlohmann_json
+                                         TinyGLTF::TinyGLTF)
 
 # Random scenes with fixed seeds for the tests and benchmarks, and the gen_scene tool.
 add_library(tumble_scenegen STATIC tools/scenegen/random_scenes.cpp)

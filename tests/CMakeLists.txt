@@ -8,7 +8,7 @@ list(FILTER TUMBLE_TEST_SOURCES EXCLUDE REGEX "/tests/fuzz/")  # its own binary 
 add_executable(tumble_tests ${TUMBLE_TEST_SOURCES})
 target_link_libraries(tumble_tests PRIVATE tumble tumble_warnings GTest::gtest GTest::gtest_main
                                            CHOLMOD::CHOLMOD tumble_bullet nlohmann_json::nlohmann_json
-                                           tumble_scenegen)
+                                           tumble_scenegen TinyGLTF::TinyGLTF)
 target_compile_definitions(tumble_tests PRIVATE
   TUMBLE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"
@@ -27,6 +27,13 @@ if(TUMBLE_BUILD_PYTHON)
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_GEN_SCENE=$<TARGET_FILE:gen_scene>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
   add_dependencies(tumble_tests tumble_python gen_scene)
 endif()
+
+# `tumble view` and `tumble export --gltf` in Debian's chromium, headless, driven by puppeteer-core
+# from tools/web (tests/viewer/viewer_browser.mjs says what it checks).
+find_program(TUMBLE_NODE node REQUIRED)
+add_test(NAME viewer_browser COMMAND ${TUMBLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_browser.mjs)
+set_tests_properties(viewer_browser PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;TUMBLE_WEB=${PROJECT_SOURCE_DIR}/tools/web;TUMBLE_WORK=${CMAKE_BINARY_DIR}/viewer-test;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
 
 # cmake --install, then a consumer project (examples/cpp) with find_package(tumble).
 add_test(NAME install_and_consume

@@ -28,6 +28,7 @@
 #include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
+#include "view.hpp"
 
 namespace {
 
@@ -279,24 +280,11 @@ int resume(const ResumeOptions& options) {
   namespace fs = std::filesystem;
   const fs::path directory = options.directory;
   const fs::path run_json = directory / "run.json";
-  nlohmann::json run;
-  {
-    std::ifstream in(run_json);
-    if (!in)
-      throw tumble::SceneError(run_json.string() +
-                               ": cannot read (expected the output "
-                               "directory of tumble run)");
-    run = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  }
-  if (!run.is_object() || !run.contains("settings") || !run["scene"].is_string())
-    throw tumble::SceneError(run_json.string() + ": not a run.json written by tumble run");
+  tumble::Scene scene = tumble::load_run_scene(directory);
   if (!fs::exists(directory / "checkpoint"))
     throw tumble::SceneError((directory / "checkpoint").string() +
                              ": no checkpoint (run with --checkpoint-every N or "
                              "output.checkpoint_every)");
-  const std::string scene_path = run["scene"].get<std::string>();
-  tumble::Scene scene =
-      tumble::parse_scene(run["settings"].dump(), scene_path, fs::path(scene_path).parent_path());
   const std::uint64_t hash = tumble::scene_hash(scene);
   tumble::Checkpoint checkpoint;
   try {
@@ -412,6 +400,24 @@ int main(int argc, char** argv) {
   report_command->add_option("dir", report_directory, "Output directory of tumble run")->required();
 
   ResumeOptions resume_options;
+  std::string view_directory;
+  std::optional<std::string> view_output;
+  CLI::App* view_command = app.add_subcommand(
+      "view", "Write DIR/view.html: the run in 3D with its energy plot, one file for any browser");
+  view_command->add_option("dir", view_directory, "Output directory of tumble run")->required();
+  view_command->add_option("-o,--output", view_output, "Page to write (default DIR/view.html)");
+
+  std::string export_directory;
+  std::optional<std::string> export_output;
+  bool export_gltf = false;
+  CLI::App* export_command = app.add_subcommand(
+      "export", "Write the run in another format: --gltf, animated binary glTF 2.0");
+  export_command->add_option("dir", export_directory, "Output directory of tumble run")->required();
+  export_command->add_flag("--gltf", export_gltf, "DIR/trajectory.glb (binary glTF 2.0)")
+      ->required();
+  export_command->add_option("-o,--output", export_output,
+                             "File to write (default DIR/trajectory.glb)");
+
   CLI::App* resume_command = app.add_subcommand(
       "resume", "Continue a run from DIR/checkpoint, in place (byte-identical output)");
   resume_command->add_option("dir", resume_options.directory, "Output directory of tumble run")
@@ -466,11 +472,16 @@ int main(int argc, char** argv) {
     if (report_command->parsed()) return tumble::cli::report(report_directory);
     if (sweep_command->parsed()) return tumble::cli::sweep(sweep_options);
     if (resume_command->parsed()) return resume(resume_options);
+    if (view_command->parsed()) return tumble::cli::view(view_directory, view_output);
+    if (export_command->parsed()) return tumble::cli::export_gltf(export_directory, export_output);
     tumble::SceneOverrides overrides;
     overrides.assignments = check_assignments;
     print_body_table(tumble::load_scene(check_scene, overrides));
     return 0;
   } catch (const tumble::SceneError& e) {
+    std::fprintf(stderr, "tumble: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const tumble::RunOutputError& e) {  // a run's CSV files (view, export)
     std::fprintf(stderr, "tumble: %s\n", e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {

@@ -11,37 +11,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "io/csv_fields.hpp"
+
 namespace tumble {
 
 namespace {
-
-std::vector<std::string_view> split_fields(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t comma = line.find(',', start);
-    fields.push_back(line.substr(start, comma - start));
-    if (comma == std::string_view::npos) return fields;
-    start = comma + 1;
-  }
-}
-
-// The whole field as a number (inf and nan included), or nothing (empty, trailing characters,
-// out of range).
-std::optional<double> parse_number(std::string_view field) {
-  double value = 0.0;
-  const auto [end, error] = std::from_chars(field.data(), field.data() + field.size(), value);
-  if (field.empty() || error != std::errc() || end != field.data() + field.size())
-    return std::nullopt;
-  return value;
-}
-
-std::string quoted(std::string_view text) {
-  constexpr std::size_t kShown = 40;  // keep the message on one readable line
-  std::string shown(text.substr(0, kShown));
-  if (text.size() > kShown) shown += "...";
-  return "'" + shown + "'";
-}
 
 std::string number_text(double value) {
   char text[32];
@@ -102,8 +76,9 @@ EnergyTable EnergyTable::parse(std::string_view text, const std::string& source)
     throw fail(0, "empty; expected the energy.csv header (step,time,kinetic,potential,total,...)");
 
   EnergyTable table;
-  for (const std::string_view name : split_fields(lines.front())) {
-    if (table.has(name)) throw fail(1, "column " + quoted(name) + " appears twice in the header");
+  for (const std::string_view name : csv::split_fields(lines.front())) {
+    if (table.has(name))
+      throw fail(1, "column " + csv::quoted(name) + " appears twice in the header");
     table.names_.emplace_back(name);
   }
   for (const std::string_view required : kRequiredColumns)
@@ -124,21 +99,21 @@ EnergyTable EnergyTable::parse(std::string_view text, const std::string& source)
     const std::string expected_fields =
         "expected " + std::to_string(table.names_.size()) + " fields as in the header";
     if (lines[i].empty()) throw fail(line_number, "empty line; " + expected_fields);
-    const std::vector<std::string_view> fields = split_fields(lines[i]);
+    const std::vector<std::string_view> fields = csv::split_fields(lines[i]);
     if (fields.size() != table.names_.size())
       throw fail(line_number, expected_fields + ", got " + std::to_string(fields.size()));
     for (std::size_t c = 0; c < fields.size(); ++c) {
-      const std::optional<double> value = parse_number(fields[c]);
+      const std::optional<double> value = csv::parse_number(fields[c]);
       if (!value || (must_be_finite[c] && !std::isfinite(*value)))
         throw fail(line_number, "column " + table.names_[c] + ": expected " +
                                     (must_be_finite[c] ? "a finite number" : "a number") +
-                                    ", got " + quoted(fields[c]));
+                                    ", got " + csv::quoted(fields[c]));
       table.columns_[c].push_back(*value);
     }
     ++table.rows_;
     const std::vector<double>& steps = table.columns_[step_index];
     if (table.rows_ > 1 && !(steps[table.rows_ - 1] > steps[table.rows_ - 2]))
-      throw fail(line_number, "step " + quoted(fields[step_index]) + " does not follow step " +
+      throw fail(line_number, "step " + csv::quoted(fields[step_index]) + " does not follow step " +
                                   number_text(steps[table.rows_ - 2]) +
                                   "; expected one row per step, in order");
   }

@@ -1131,4 +1131,22 @@ Scene parse_scene(const std::string& text, const std::string& path,
   return scene;
 }
 
+Scene load_run_scene(const std::filesystem::path& directory) {
+  const std::filesystem::path run_json = directory / "run.json";
+  nlohmann::json run;
+  {
+    std::ifstream in(run_json);
+    if (!in)
+      throw SceneError(run_json.string() +
+                       ": cannot read (expected the output directory of "
+                       "tumble run)");
+    run = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  }
+  if (!run.is_object() || !run.contains("settings") || !run["scene"].is_string())
+    throw SceneError(run_json.string() + ": not a run.json written by tumble run");
+  const std::string scene_path = run["scene"].get<std::string>();
+  return parse_scene(run["settings"].dump(), scene_path,
+                     std::filesystem::path(scene_path).parent_path());
+}
+
 }  // namespace tumble

@@ -50,6 +50,12 @@ Scene load_scene(const std::string& path, const SceneOverrides& overrides = {});
 Scene parse_scene(const std::string& text, const std::string& path,
                   const std::filesystem::path& directory, const SceneOverrides& overrides = {});
 
+// The scene a run directory's run.json records: its `settings`, relative mesh files looked up
+// beside its `scene` path (relative to the directory the run was started in), as `tumble resume`,
+// `tumble view` and `tumble export` build it. Throws SceneError naming run.json when it cannot
+// be read or is not what `tumble run` writes, and as parse_scene for its settings.
+Scene load_run_scene(const std::filesystem::path& directory);
+
 // The number of steps a scene's `duration` gives: duration / time_step rounded up, or the whole
 // number it is within rounding of. Throws std::invalid_argument beyond 0 to 1e15 steps (and for
 // NaN).

@@ -1,0 +1,38 @@
+// `tumble view DIR` and `tumble export DIR --gltf`: a finished (or running) run drawn from its
+// files, run.json's settings for the shapes and trajectory.csv for the motion (docs/viewer.md).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+#include "tumble/body/surface_mesh.hpp"
+#include "tumble/io/energy_report.hpp"
+#include "tumble/io/scene.hpp"
+#include "tumble/io/trajectory_csv.hpp"
+
+namespace tumble::cli {
+
+// What both commands read from DIR. Bodies with equal shapes share one surface (a pile of equal
+// boxes is drawn as one instanced mesh).
+struct RunView {
+  Scene scene;  // from run.json's settings (load_run_scene)
+  Trajectory trajectory;
+  std::vector<SurfaceMesh> surfaces;
+  std::vector<std::size_t> body_surface;  // per body, an index into surfaces
+};
+
+// Throws SceneError (exit code 2) for a run.json that is missing or not tumble's, RunOutputError
+// (exit code 2) for a malformed trajectory.csv, std::runtime_error when a file cannot be read.
+RunView read_run_view(const std::filesystem::path& directory);
+
+// Writes DIR/view.html (or `output`): one self-contained page, replaced atomically. Returns 0.
+int view(const std::filesystem::path& directory,
+         const std::optional<std::filesystem::path>& output);
+
+// Writes DIR/trajectory.glb (or `output`): binary glTF 2.0, a node and mesh per body and one
+// animation sampled at trajectory.csv's output steps. Returns 0.
+int export_gltf(const std::filesystem::path& directory,
+                const std::optional<std::filesystem::path>& output);
+
+}  // namespace tumble::cli

@@ -1,0 +1,240 @@
+// `tumble view` and `tumble export --gltf` through the CLI: the .glb read back with tinygltf
+// (independently of the writer's code) against trajectory.csv, sample by sample; the data
+// view.html carries against trajectory.csv; bad input. The browser side is tests/viewer.
+#include <tiny_gltf.h>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "cli_helpers.hpp"
+#include "random_scenes.hpp"
+
+namespace {
+
+using namespace tumble_cli_test;
+using json = nlohmann::json;
+
+class ViewExport : public TemporaryRootTest {
+ protected:
+  ViewExport() : TemporaryRootTest("tumble_view") {}
+  Result cli(const std::vector<std::string>& args) {
+    Process process = spawn_cli(args, root_, capture_, "cli" + std::to_string(++runs_));
+    return wait_cli(process, std::chrono::seconds(300));
+  }
+  // Runs `scene` into root/name and returns the directory.
+  fs::path run(const std::string& name, const json& scene) {
+    const fs::path file = root_ / (name + ".json");
+    write_text(file, scene.dump(2));
+    const fs::path dir = root_ / name;
+    const Result r = cli({"run", file.string(), "-o", dir.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return dir;
+  }
+  int runs_ = 0;
+};
+
+// A float accessor's values, read through its buffer view (byte stride honoured).
+std::vector<float> floats(const tinygltf::Model& model, int accessor_index) {
+  const tinygltf::Accessor& accessor = model.accessors.at(static_cast<size_t>(accessor_index));
+  EXPECT_EQ(accessor.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+  const tinygltf::BufferView& view = model.bufferViews.at(static_cast<size_t>(accessor.bufferView));
+  const tinygltf::Buffer& buffer = model.buffers.at(static_cast<size_t>(view.buffer));
+  const size_t components =
+      static_cast<size_t>(tinygltf::GetNumComponentsInType(static_cast<uint32_t>(accessor.type)));
+  const size_t stride = view.byteStride ? view.byteStride : components * sizeof(float);
+  std::vector<float> out;
+  for (size_t i = 0; i < accessor.count; ++i)
+    for (size_t c = 0; c < components; ++c) {
+      float value;
+      std::memcpy(&value,
+                  buffer.data.data() + view.byteOffset + accessor.byteOffset + i * stride +
+                      c * sizeof(float),
+                  sizeof value);
+      out.push_back(value);
+    }
+  return out;
+}
+
+// The scenes: a generated mixed pile (every convex shape type, random sizes, orientations and
+// spins, on the ground in a bin of fixed walls), a pile of hulls, and a generated articulation.
+std::vector<std::pair<std::string, json>> scenes() {
+  std::vector<std::pair<std::string, json>> out;
+  for (const std::uint64_t seed : {3, 7}) {
+    tumble::scenegen::PileSettings pile;
+    pile.bodies = 10;
+    pile.seed = seed;
+    pile.duration = 0.5;
+    if (seed == 7) pile.shapes = tumble::scenegen::PileShapes::hulls;
+    out.emplace_back("pile" + std::to_string(seed), tumble::scenegen::random_pile(pile));
+  }
+  tumble::scenegen::ArticulationSettings chain;
+  chain.links = 6;
+  chain.seed = 2;
+  chain.duration = 0.5;
+  out.emplace_back("chain", tumble::scenegen::random_articulation(chain));
+  return out;
+}
+
+TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
+  for (const auto& [name, scene] : scenes()) {
+    SCOPED_TRACE(name);
+    const fs::path dir = run(name, scene);
+    const Result r = cli({"export", dir.string(), "--gltf"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    tinygltf::Model model;
+    tinygltf::TinyGLTF loader;
+    std::string error, warning;
+    ASSERT_TRUE(
+        loader.LoadBinaryFromFile(&model, &error, &warning, (dir / "trajectory.glb").string()))
+        << error;
+    EXPECT_EQ(model.asset.version, "2.0");
+    const Csv trajectory = read_csv(dir / "trajectory.csv");
+    const size_t body_column = column_index(trajectory, "body");
+    std::vector<std::string> bodies;  // scene order: the rows of step 0
+    for (const auto& row : trajectory.rows)
+      if (row[0] == "0") bodies.push_back(row[body_column]);
+    const size_t frames = trajectory.rows.size() / bodies.size();
+    ASSERT_EQ(frames * bodies.size(), trajectory.rows.size());
+    ASSERT_EQ(model.animations.size(), 1u);
+    const tinygltf::Animation& animation = model.animations[0];
+    size_t channels = 0;
+    double worst_translation = 0.0, worst_rotation = 0.0, worst_time = 0.0;
+    for (const tinygltf::AnimationChannel& channel : animation.channels) {
+      const tinygltf::Node& node = model.nodes.at(static_cast<size_t>(channel.target_node));
+      const auto found = std::find(bodies.begin(), bodies.end(), node.name);
+      ASSERT_NE(found, bodies.end()) << "an animated node not in trajectory.csv: " << node.name;
+      const size_t b = static_cast<size_t>(found - bodies.begin());
+      const tinygltf::AnimationSampler& sampler =
+          animation.samplers.at(static_cast<size_t>(channel.sampler));
+      EXPECT_EQ(sampler.interpolation, "LINEAR");
+      const std::vector<float> times = floats(model, sampler.input);
+      const std::vector<float> values = floats(model, sampler.output);
+      ASSERT_EQ(times.size(), frames);
+      ASSERT_TRUE(node.mesh >= 0) << node.name << " has no mesh";
+      for (size_t f = 0; f < frames; ++f) {
+        const auto& row = trajectory.rows[f * bodies.size() + b];
+        auto column = [&](const char* c) { return std::stod(row[column_index(trajectory, c)]); };
+        worst_time = std::max(worst_time, std::abs(times[f] - column("time")));
+        if (channel.target_path == "translation") {
+          const Eigen::Vector3d expected(column("x"), column("y"), column("z"));
+          const Eigen::Vector3d got(values[3 * f], values[3 * f + 1], values[3 * f + 2]);
+          worst_translation = std::max(worst_translation, (got - expected).norm());
+        } else {
+          ASSERT_EQ(channel.target_path, "rotation");
+          const Eigen::Quaterniond expected(column("qw"), column("qx"), column("qy"), column("qz"));
+          const Eigen::Quaterniond got(values[4 * f + 3], values[4 * f], values[4 * f + 1],
+                                       values[4 * f + 2]);
+          worst_rotation = std::max(worst_rotation, expected.angularDistance(got));
+          if (f > 0) {  // consecutive samples on one side: interpolation the short way
+            const Eigen::Vector4d previous(values[4 * f - 4], values[4 * f - 3], values[4 * f - 2],
+                                           values[4 * f - 1]);
+            EXPECT_GE(previous.dot(got.coeffs()), 0.0) << node.name << " sample " << f;
+          }
+        }
+      }
+      ++channels;
+    }
+    EXPECT_EQ(channels, 2 * bodies.size());
+    // float32 rounding: positions within a few metres, unit quaternions, times of a few seconds.
+    EXPECT_LT(worst_translation, 1e-6);
+    EXPECT_LT(worst_rotation, 1e-6);
+    EXPECT_LT(worst_time, 1e-6);
+    std::printf(
+        "  %s: %zu bodies x %zu samples; largest error: translation %.2e m, rotation "
+        "%.2e rad, time %.2e s\n",
+        name.c_str(), bodies.size(), frames, worst_translation, worst_rotation, worst_time);
+  }
+}
+
+TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
+  const auto [name, scene] = scenes().front();
+  const fs::path dir = run(name, scene);
+  const Result r = cli({"view", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string page = read_text(dir / "view.html");
+  auto element = [&](const std::string& id) {
+    const std::string open = "<script id=\"" + id + "\"";
+    const size_t start = page.find('>', page.find(open)) + 1;
+    return page.substr(start, page.find("</script>", start) - start);
+  };
+  const json data = json::parse(element("tumble-run"));
+  const Csv trajectory = read_csv(dir / "trajectory.csv");
+  const size_t bodies = data["bodies"].size();
+  ASSERT_EQ(bodies, scene["bodies"].size());
+  const size_t frames = data["times"].size();
+  ASSERT_EQ(frames * bodies, trajectory.rows.size());
+  // The states, base64 float32, against every number of every row.
+  const std::string text = element("tumble-states");
+  std::string bytes;
+  int bits = 0, buffer = 0;
+  for (const char c : text) {
+    const char* alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const char* at = std::strchr(alphabet, c);
+    if (c == '=' || at == nullptr) continue;
+    buffer = (buffer << 6) | static_cast<int>(at - alphabet);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      bytes += static_cast<char>((buffer >> bits) & 0xff);
+    }
+  }
+  ASSERT_EQ(bytes.size(), frames * bodies * 13 * sizeof(float));
+  double worst = 0.0;
+  for (size_t row = 0; row < trajectory.rows.size(); ++row)
+    for (size_t k = 0; k < 13; ++k) {
+      float value;
+      std::memcpy(&value, bytes.data() + (row * 13 + k) * sizeof(float), sizeof value);
+      const double expected = std::stod(trajectory.rows[row][3 + k]);
+      worst = std::max(worst, std::abs(value - expected) / std::max(1.0, std::abs(expected)));
+    }
+  EXPECT_LT(worst, 1e-6);
+  for (size_t f = 0; f < frames; ++f)
+    EXPECT_EQ(data["times"][f].get<double>(), std::stod(trajectory.rows[f * bodies][1]));
+  EXPECT_EQ(data["ground"]["normal"], json::array({0.0, 0.0, 1.0}));
+  // Every body of the pile is drawn; the bin's walls of equal size share a surface.
+  EXPECT_LT(data["geometries"].size(), bodies);
+}
+
+TEST_F(ViewExport, BadRunDirectoriesAreExitCode2AndKeepWhatWasThere) {
+  const auto [name, scene] = scenes().back();
+  const fs::path dir = run(name, scene);
+  ASSERT_EQ(cli({"view", dir.string()}).exit_code, 0);
+  const std::string page = read_text(dir / "view.html");
+
+  Result r = cli({"view", (root_ / "nowhere").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("nowhere/run.json: cannot read"), std::string::npos) << r.err;
+  r = cli({"export", (root_ / "nowhere").string(), "--gltf"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("run.json"), std::string::npos) << r.err;
+  r = cli({"export", dir.string()});  // no format
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--gltf"), std::string::npos) << r.err;
+
+  // A trajectory.csv missing a body's row, then one with a bad number: named with its line.
+  const std::string trajectory = read_text(dir / "trajectory.csv");
+  std::vector<std::string> lines = split_lines(trajectory);
+  std::vector<std::string> cut = lines;
+  cut.erase(cut.begin() + 3);
+  std::string text;
+  for (const std::string& line : cut) text += line + "\n";
+  write_text(dir / "trajectory.csv", text);
+  r = cli({"view", dir.string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("trajectory.csv: line 4: body"), std::string::npos) << r.err;
+  lines[5].replace(lines[5].rfind(','), std::string::npos, ",x");
+  text.clear();
+  for (const std::string& line : lines) text += line + "\n";
+  write_text(dir / "trajectory.csv", text);
+  r = cli({"export", dir.string(), "--gltf"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("trajectory.csv: line 6: column wz: expected a finite number, got 'x'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir / "trajectory.glb"));
+  EXPECT_EQ(read_text(dir / "view.html"), page) << "a failed view replaced the page";
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().string().find(".tmp"), std::string::npos) << entry.path();
+}
+
+}  // namespace

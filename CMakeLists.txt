@@ -115,15 +115,16 @@ add_custom_command(
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_viewer.cmake
   DEPENDS src/viewer/viewer.html ${TUMBLE_VIEWER_BUNDLE} cmake/embed_viewer.cmake)
 
-# glTF export (tumble export --gltf): Debian's header-only tinygltf.
+# glTF export (tumble export --gltf): Debian's tinygltf; the page's trajectory is deflated (zlib).
 find_package(TinyGLTF REQUIRED)
+find_package(ZLIB REQUIRED)
 
 file(GLOB TUMBLE_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(tumble_cli ${TUMBLE_CLI_SOURCES} ${TUMBLE_VIEWER_ASSETS})
 set_target_properties(tumble_cli PROPERTIES OUTPUT_NAME tumble)
 target_include_directories(tumble_cli PRIVATE src/cli)
 target_link_libraries(tumble_cli PRIVATE tumble tumble_warnings CLI11::CLI11 nlohmann_json::nlohmann_json
-                                         TinyGLTF::TinyGLTF)
+                                         TinyGLTF::TinyGLTF ZLIB::ZLIB)
 
 # Random scenes with fixed seeds for the tests and benchmarks, and the gen_scene tool.
 add_library(tumble_scenegen STATIC tools/scenegen/random_scenes.cpp)

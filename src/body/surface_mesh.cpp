@@ -45,22 +45,22 @@ TriangleMesh revolved(const std::vector<Eigen::Vector2d>& profile, int segments)
 }
 
 // A sphere of `radius` whose upper half is raised by `half_length` and lower half lowered by it
-// (a capsule; 0: a sphere), kRoundSegments / 2 latitude steps from pole to pole.
-TriangleMesh rounded(double radius, double half_length) {
-  constexpr int kLatitudes = kRoundSegments / 2;
+// (a capsule; 0: a sphere), `segments` around and segments / 2 latitude steps from pole to pole.
+TriangleMesh rounded(double radius, double half_length, int segments) {
+  const int latitudes = segments / 2;
   std::vector<Eigen::Vector2d> profile;
-  for (int i = 0; i <= kLatitudes; ++i) {
-    const double polar = std::numbers::pi * i / kLatitudes;  // from the +z pole
+  for (int i = 0; i <= latitudes; ++i) {
+    const double polar = std::numbers::pi * i / latitudes;  // from the +z pole
     const double z = radius * std::cos(polar);
-    const double r = i == 0 || i == kLatitudes ? 0.0 : radius * std::sin(polar);
-    if (2 * i == kLatitudes) {  // the equator: the two ends of the capsule's straight part
+    const double r = i == 0 || i == latitudes ? 0.0 : radius * std::sin(polar);
+    if (2 * i == latitudes) {  // the equator: the two ends of the capsule's straight part
       profile.emplace_back(r, half_length);
       if (half_length > 0.0) profile.emplace_back(r, -half_length);
       continue;
     }
-    profile.emplace_back(r, z + (2 * i < kLatitudes ? half_length : -half_length));
+    profile.emplace_back(r, z + (2 * i < latitudes ? half_length : -half_length));
   }
-  return revolved(profile, kRoundSegments);
+  return revolved(profile, segments);
 }
 
 Eigen::Vector3d face_normal(const TriangleMesh& mesh, const std::array<int, 3>& t) {
@@ -71,11 +71,14 @@ Eigen::Vector3d face_normal(const TriangleMesh& mesh, const std::array<int, 3>& 
 
 }  // namespace
 
-TriangleMesh shape_triangles(const Shape& shape) {
+TriangleMesh shape_triangles(const Shape& shape, int round_segments) {
+  TUMBLE_ASSERT(round_segments >= 4 && round_segments % 4 == 0,
+                "a multiple of 4 (an equator between two halves)");
   struct Visitor {
-    TriangleMesh operator()(const SphereShape& s) const { return rounded(s.radius, 0.0); }
+    int segments;
+    TriangleMesh operator()(const SphereShape& s) const { return rounded(s.radius, 0.0, segments); }
     TriangleMesh operator()(const CapsuleShape& s) const {
-      return rounded(s.radius, 0.5 * s.length);
+      return rounded(s.radius, 0.5 * s.length, segments);
     }
     TriangleMesh operator()(const CylinderShape& s) const {
       const double r = s.radius, z = 0.5 * s.height;
@@ -92,7 +95,7 @@ TriangleMesh shape_triangles(const Shape& shape) {
     TriangleMesh operator()(const ConvexHullShape& s) const { return s.hull; }
     TriangleMesh operator()(const MeshShape& s) const { return s.mesh; }
   };
-  return std::visit(Visitor{}, shape);
+  return std::visit(Visitor{round_segments}, shape);
 }
 
 SurfaceMesh with_crease_normals(const TriangleMesh& mesh, double crease_angle) {

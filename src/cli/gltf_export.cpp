@@ -120,8 +120,12 @@ int export_gltf(const fs::path& directory, const std::optional<fs::path>& output
   struct SurfaceAccessors {
     int positions, normals, indices;
   };
+  SurfaceSet shapes;
+  std::vector<std::size_t> body_surface;
+  for (const RigidBody& body : world.bodies)
+    body_surface.push_back(shapes.add(surface_mesh(body.shape)));
   std::vector<SurfaceAccessors> surfaces;
-  for (const SurfaceMesh& surface : run.surfaces) {
+  for (const SurfaceMesh& surface : shapes.surfaces()) {
     std::vector<std::uint32_t> indices;
     for (const auto& t : surface.triangles) indices.insert(indices.end(), t.begin(), t.end());
     surfaces.push_back(
@@ -148,7 +152,7 @@ int export_gltf(const fs::path& directory, const std::optional<fs::path>& output
     material.pbrMetallicRoughness.roughnessFactor = 0.7;
     model.materials.push_back(material);
     tinygltf::Primitive primitive;
-    const SurfaceAccessors& surface = surfaces[run.body_surface[b]];
+    const SurfaceAccessors& surface = surfaces[body_surface[b]];
     primitive.attributes = {{"POSITION", surface.positions}, {"NORMAL", surface.normals}};
     primitive.indices = surface.indices;
     primitive.material = static_cast<int>(model.materials.size()) - 1;

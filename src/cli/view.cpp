@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include <zlib.h>
+
 #include "report.hpp"
 #include "viewer_assets.hpp"
 
@@ -79,23 +81,109 @@ nlohmann::json vector_json(const Eigen::Vector3d& v) {
   return {v.x(), v.y(), v.z()};
 }
 
+// Above this many bodies the page draws spheres and capsules with kLightRoundSegments instead of
+// kRoundSegments and without multisampling (see view()).
+constexpr std::size_t kDetailedBodies = 200;
+constexpr int kLightRoundSegments = 16;
+
+// How the page draws a shape: instances of shared surfaces, each scaled and offset in the shape
+// frame, so that a pile of spheres, boxes, cylinders and capsules of random sizes is three
+// instanced meshes (three draw calls) rather than one mesh per body (1000 draw calls and 88 MB
+// for view_load's 1000 bodies before). Spheres, boxes and cylinders are the unit shape scaled
+// (scales along the shape axes keep the flat and radial normals of these three exact); a capsule
+// is a cylinder of its radius and length between two spheres of its radius (the cylinder's caps
+// lie inside the spheres; its rim and the spheres' equators are the same 32 points). Hulls and
+// meshes are their own surfaces, shared by bodies whose shape is equal.
+struct DrawnPart {
+  std::size_t surface;
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+};
+
+class DrawnSurfaces {
+ public:
+  explicit DrawnSurfaces(int round_segments) : round_segments_(round_segments) {}
+  std::vector<DrawnPart> parts(const Shape& shape) {
+    struct Visitor {
+      DrawnSurfaces& self;
+      std::vector<DrawnPart> operator()(const SphereShape& s) const {
+        return {{self.add(SphereShape{1.0}), Eigen::Vector3d::Constant(s.radius)}};
+      }
+      std::vector<DrawnPart> operator()(const BoxShape& s) const {
+        return {{self.add(BoxShape{Eigen::Vector3d::Ones()}), s.size}};
+      }
+      std::vector<DrawnPart> operator()(const CylinderShape& s) const {
+        return {{self.add(CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.height}}};
+      }
+      std::vector<DrawnPart> operator()(const CapsuleShape& s) const {
+        const std::size_t ball = self.add(SphereShape{1.0});
+        const Eigen::Vector3d end(0.0, 0.0, 0.5 * s.length);
+        return {{self.add(CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.length}},
+                {ball, Eigen::Vector3d::Constant(s.radius), end},
+                {ball, Eigen::Vector3d::Constant(s.radius), -end}};
+      }
+      std::vector<DrawnPart> operator()(const ConvexHullShape& s) const { return {{self.add(s)}}; }
+      std::vector<DrawnPart> operator()(const MeshShape& s) const { return {{self.add(s)}}; }
+    };
+    return std::visit(Visitor{*this}, shape);
+  }
+  const std::vector<SurfaceMesh>& surfaces() const { return set_.surfaces(); }
+
+ private:
+  std::size_t add(const Shape& shape) { return set_.add(surface_mesh(shape, round_segments_)); }
+  int round_segments_;
+  SurfaceSet set_;
+};
+
+// The trajectory as the page reads it (viewer.js, unpackStates): float32 values ordered by body,
+// then column (Trajectory::kStateColumns), then frame, so that each run of values is one
+// quantity of one body over time; the floats' bytes split into four planes (every float's first
+// byte, then every second byte, ...: the high bytes of a slowly changing value repeat); the
+// whole deflated (zlib format, RFC 1950; the browser's DecompressionStream("deflate") inflates
+// it). On view_load's 1000 tumbling bodies over 1000 frames this is 17.1 MB instead of 52 MB of
+// float32 in frame order (32.1 MB deflated without the reordering), and the page loads in about
+// a third of the time: reading the file dominates its load.
+std::string packed_states(const Trajectory& trajectory) {
+  const std::size_t frames = trajectory.frames(), bodies = trajectory.bodies.size();
+  constexpr std::size_t kColumns = Trajectory::kStateSize;
+  const std::size_t count = frames * bodies * kColumns;
+  std::string planes(count * sizeof(float), '\0');
+  std::size_t i = 0;
+  for (std::size_t b = 0; b < bodies; ++b)
+    for (std::size_t k = 0; k < kColumns; ++k)
+      for (std::size_t f = 0; f < frames; ++f, ++i) {
+        const float value = static_cast<float>(trajectory.state(f, b)[k]);
+        unsigned char bytes[sizeof(float)];
+        std::memcpy(bytes, &value, sizeof value);
+        for (std::size_t plane = 0; plane < sizeof(float); ++plane)
+          planes[plane * count + i] = static_cast<char>(bytes[plane]);
+      }
+  uLongf size = compressBound(static_cast<uLong>(planes.size()));
+  std::string deflated(size, '\0');
+  if (compress2(reinterpret_cast<Bytef*>(deflated.data()), &size,
+                reinterpret_cast<const Bytef*>(planes.data()), static_cast<uLong>(planes.size()),
+                Z_DEFAULT_COMPRESSION) != Z_OK)
+    throw std::runtime_error("cannot deflate the trajectory for the page");
+  deflated.resize(size);
+  return deflated;
+}
+
 }  // namespace
 
+std::size_t SurfaceSet::add(SurfaceMesh surface) {
+  std::string key(bytes_of(surface.positions));
+  key += bytes_of(surface.normals);
+  key += bytes_of(surface.triangles);
+  const auto [it, inserted] = index_of_.try_emplace(std::move(key), surfaces_.size());
+  if (inserted) surfaces_.push_back(std::move(surface));
+  return it->second;
+}
+
 RunView read_run_view(const fs::path& directory) {
-  RunView view{load_run_scene(directory), {}, {}, {}};
+  RunView view{load_run_scene(directory), {}};
   std::vector<std::string> names;
   for (const RigidBody& body : view.scene.world.bodies) names.push_back(body.name);
   view.trajectory = read_trajectory_csv(directory / "trajectory.csv", names);
-  std::map<std::string, std::size_t> index_of;  // a surface's bytes -> its index
-  for (const RigidBody& body : view.scene.world.bodies) {
-    SurfaceMesh surface = surface_mesh(body.shape);
-    std::string key(bytes_of(surface.positions));
-    key += bytes_of(surface.normals);
-    key += bytes_of(surface.triangles);
-    const auto [it, inserted] = index_of.try_emplace(key, view.surfaces.size());
-    if (inserted) view.surfaces.push_back(std::move(surface));
-    view.body_surface.push_back(it->second);
-  }
   return view;
 }
 
@@ -114,12 +202,22 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
     data["ground"] = {{"normal", vector_json(world.ground->normal)},
                       {"height", world.ground->height}};
   data["bodies"] = nlohmann::json::array();
-  for (std::size_t b = 0; b < world.bodies.size(); ++b)
-    data["bodies"].push_back({{"name", world.bodies[b].name},
-                              {"fixed", world.bodies[b].fixed},
-                              {"geometry", run.body_surface[b]}});
+  // Large runs are drawn lighter: the page rasterises every triangle each frame, in software
+  // where there is no GPU (headless chromium's SwiftShader: 240 ms per frame for view_load's
+  // 1000 bodies at 32 segments with 4x multisampling).
+  const bool detailed = world.bodies.size() <= kDetailedBodies;
+  data["antialias"] = detailed;
+  DrawnSurfaces drawn(detailed ? kRoundSegments : kLightRoundSegments);
+  for (const RigidBody& body : world.bodies) {
+    nlohmann::json parts = nlohmann::json::array();
+    for (const DrawnPart& part : drawn.parts(body.shape))
+      parts.push_back({{"geometry", part.surface},
+                       {"scale", vector_json(part.scale)},
+                       {"offset", vector_json(part.offset)}});
+    data["bodies"].push_back({{"name", body.name}, {"fixed", body.fixed}, {"parts", parts}});
+  }
   data["geometries"] = nlohmann::json::array();
-  for (const SurfaceMesh& surface : run.surfaces)
+  for (const SurfaceMesh& surface : drawn.surfaces())
     data["geometries"].push_back({{"positions", base64(bytes_of(surface.positions))},
                                   {"normals", base64(bytes_of(surface.normals))},
                                   {"indices", base64(bytes_of(surface.triangles))}});
@@ -132,10 +230,10 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
   for (const double time : facts.failure_times) data["failures"].push_back({{"time", time}});
   data["nonconverged_steps"] = facts.nonconverged_steps.value_or(0);
 
-  std::vector<float> states(run.trajectory.states.begin(), run.trajectory.states.end());
+  const std::string states = packed_states(run.trajectory);
   const std::string title = html_escaped(data["title"].get<std::string>());
   const std::string run_json = script_safe(data.dump());
-  const std::string states_text = base64(bytes_of(states));
+  const std::string states_text = base64(states);
 
   // The template's placeholders, each replaced once, in order.
   std::string page;

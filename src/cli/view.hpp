@@ -3,7 +3,9 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "tumble/body/surface_mesh.hpp"
@@ -13,13 +15,22 @@
 
 namespace tumble::cli {
 
-// What both commands read from DIR. Bodies with equal shapes share one surface (a pile of equal
-// boxes is drawn as one instanced mesh).
+// What both commands read from DIR.
 struct RunView {
   Scene scene;  // from run.json's settings (load_run_scene)
   Trajectory trajectory;
-  std::vector<SurfaceMesh> surfaces;
-  std::vector<std::size_t> body_surface;  // per body, an index into surfaces
+};
+
+// Distinct surfaces: add() returns the index of a bit-identical surface added before, or appends
+// this one (bodies of equal shapes share one mesh in the page and one set of accessors in glTF).
+class SurfaceSet {
+ public:
+  std::size_t add(SurfaceMesh surface);
+  const std::vector<SurfaceMesh>& surfaces() const { return surfaces_; }
+
+ private:
+  std::vector<SurfaceMesh> surfaces_;
+  std::map<std::string, std::size_t> index_of_;  // a surface's bytes -> its index
 };
 
 // Throws SceneError (exit code 2) for a run.json that is missing or not tumble's, RunOutputError

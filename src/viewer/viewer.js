@@ -3,11 +3,13 @@
 // the CLI inlines into view.html, so the page needs no network and no server.
 //
 // The CLI writes two data elements before this script:
-//   #tumble-run     JSON: bodies (name, fixed, geometry index), geometries (base64 float32
+//   #tumble-run     JSON: bodies (name, fixed, parts: geometry index, scale and offset in the
+//                   shape frame), geometries (base64 float32
 //                   positions and normals, uint32 indices, shape frame), ground, up axis, the
 //                   output steps and times, energy columns, failures.
-//   #tumble-states  base64 float32, frame-major: per frame, per body x y z qw qx qy qz vx vy vz
-//                   wx wy wz (trajectory.csv's columns).
+//   #tumble-states  base64 of the deflated trajectory: float32 values of x y z qw qx qy qz vx vy
+//                   vz wx wy wz (trajectory.csv's columns) ordered by body, column, frame, their
+//                   bytes split into four planes (view.cpp, packed_states).
 // window.tumbleViewer exposes the state the browser tests check against trajectory.csv.
 import * as THREE from "three";
 
@@ -23,6 +25,18 @@ function decodeBase64(text) {
   return bytes;
 }
 const floats = (text) => new Float32Array(decodeBase64(text).buffer);
+
+// The inverse of view.cpp's packed_states: inflate, then put each float's four bytes together.
+async function unpackStates(text) {
+  const stream = new Blob([decodeBase64(text)]).stream().pipeThrough(new DecompressionStream("deflate"));
+  const planes = new Uint8Array(await new Response(stream).arrayBuffer());
+  const count = planes.length / 4, bytes = new Uint8Array(planes.length);
+  for (let plane = 0; plane < 4; ++plane) {
+    const offset = plane * count;
+    for (let i = 0; i < count; ++i) bytes[4 * i + plane] = planes[offset + i];
+  }
+  return new Float32Array(bytes.buffer);
+}
 const uints = (text) => new Uint32Array(decodeBase64(text).buffer);
 
 // Distinct saturated colours (golden-ratio hues); fixed bodies are grey. sRGB components in [0, 1].
@@ -185,16 +199,18 @@ class EnergyPlot {
   }
 }
 
-function main() {
+async function main() {
   const started = performance.now();
   const run = JSON.parse(document.getElementById("tumble-run").textContent);
-  const states = floats(document.getElementById("tumble-states").textContent);
+  const states = await unpackStates(document.getElementById("tumble-states").textContent);
   const bodies = run.bodies, frames = run.times.length;
+  // Column k of body b at frame f (packed_states' order).
+  const at = (b, k) => (b * kStateSize + k) * frames;
   const element = (id) => document.getElementById(id);
   element("title").textContent = run.title;
 
   const viewport = element("view");
-  const renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
+  const renderer = new THREE.WebGLRenderer({antialias: run.antialias});
   renderer.setPixelRatio(window.devicePixelRatio || 1);
   viewport.appendChild(renderer.domElement);
   const scene = new THREE.Scene();
@@ -205,7 +221,8 @@ function main() {
   const sun = new THREE.DirectionalLight(0xffffff, 1.6);
   scene.add(sun);
 
-  // One InstancedMesh per geometry: equal shapes (a pile of equal boxes) are one draw call.
+  // One InstancedMesh per geometry, an instance per body part (view.cpp, DrawnSurfaces): a pile
+  // of spheres, boxes, capsules and cylinders of any sizes is three draw calls.
   const geometries = run.geometries.map((g) => {
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute("position", new THREE.BufferAttribute(floats(g.positions), 3));
@@ -214,16 +231,25 @@ function main() {
     geometry.computeBoundingSphere();
     return geometry;
   });
-  const users = geometries.map(() => []);
-  bodies.forEach((body, i) => users[body.geometry].push(i));
-  const slot = new Array(bodies.length);  // body -> [mesh, instance]
+  const users = geometries.map(() => []);  // per geometry: the body of each instance
+  const instances = bodies.map(() => []);  // per body: [geometry, instance, part matrix]
+  const radius = new Float64Array(bodies.length);  // of a sphere about the body's origin
+  bodies.forEach((body, b) => {
+    for (const part of body.parts) {
+      const local = new THREE.Matrix4().compose(new THREE.Vector3(...part.offset),
+          new THREE.Quaternion(), new THREE.Vector3(...part.scale));
+      instances[b].push([part.geometry, users[part.geometry].length, local]);
+      users[part.geometry].push(b);
+      const bound = geometries[part.geometry].boundingSphere;
+      radius[b] = Math.max(radius[b], Math.hypot(...part.offset) +
+          (bound.center.length() + bound.radius) * Math.max(...part.scale.map(Math.abs)));
+    }
+  });
   const meshes = geometries.map((geometry, g) => {
-    const mesh = new THREE.InstancedMesh(geometry, new THREE.MeshStandardMaterial({roughness: 0.7, metalness: 0.0}), users[g].length);
+    const mesh = new THREE.InstancedMesh(geometry, new THREE.MeshLambertMaterial(), users[g].length);
     mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
-    users[g].forEach((body, k) => {
-      slot[body] = [mesh, k];
-      mesh.setColorAt(k, new THREE.Color().setRGB(...bodyColor(body, bodies[body].fixed), THREE.SRGBColorSpace));
-    });
+    users[g].forEach((body, k) =>
+      mesh.setColorAt(k, new THREE.Color().setRGB(...bodyColor(body, bodies[body].fixed), THREE.SRGBColorSpace)));
     mesh.frustumCulled = false;
     mesh.userData.bodies = users[g];
     scene.add(mesh);
@@ -231,14 +257,14 @@ function main() {
   });
 
   // The extent of the motion: every body's positions over the run, widened by its size.
-  const box = new THREE.Box3();
-  for (let f = 0; f < frames; ++f)
-    for (let b = 0; b < bodies.length; ++b) {
-      const s = (f * bodies.length + b) * kStateSize;
-      const r = geometries[bodies[b].geometry].boundingSphere;
-      box.expandByPoint(new THREE.Vector3(states[s], states[s + 1], states[s + 2]).addScalar(r.radius + r.center.length()));
-      box.expandByPoint(new THREE.Vector3(states[s], states[s + 1], states[s + 2]).addScalar(-r.radius - r.center.length()));
-    }
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (let b = 0; b < bodies.length; ++b)
+    for (let k = 0; k < 3; ++k)
+      for (let f = 0, s = at(b, k); f < frames; ++f) {
+        lo[k] = Math.min(lo[k], states[s + f] - radius[b]);
+        hi[k] = Math.max(hi[k], states[s + f] + radius[b]);
+      }
+  const box = new THREE.Box3(new THREE.Vector3(...lo), new THREE.Vector3(...hi));
   const sphere = box.getBoundingSphere(new THREE.Sphere());
   if (run.ground) {
     // The ground: a disc-sized square on the plane normal·p = height, under the motion.
@@ -266,8 +292,8 @@ function main() {
   for (const s of kSpeeds) speedSelect.add(new Option(s + "×", String(s), s === 1, s === 1));
   speedSelect.onchange = () => (speed = Number(speedSelect.value));
 
-  const position = new THREE.Vector3(), quaternion = new THREE.Quaternion(), q1 = new THREE.Quaternion();
-  const matrix = new THREE.Matrix4(), unit = new THREE.Vector3(1, 1, 1);
+  const position = new THREE.Vector3(), p1 = new THREE.Vector3(), quaternion = new THREE.Quaternion(), q1 = new THREE.Quaternion();
+  const matrix = new THREE.Matrix4(), part = new THREE.Matrix4(), unit = new THREE.Vector3(1, 1, 1);
   // The pose of every body at `time`: linear between the two output steps around it (slerp for
   // the orientation), exact at an output step.
   function pose() {
@@ -277,28 +303,27 @@ function main() {
     frame = f;
     const g = f + 1 < frames ? f + 1 : f;
     const u = g > f ? Math.min(1, Math.max(0, (time - run.times[f]) / (run.times[g] - run.times[f]))) : 0;
+    const v = (b, k, frame) => states[at(b, k) + frame];
     for (let b = 0; b < bodies.length; ++b) {
-      const s = (f * bodies.length + b) * kStateSize, e = (g * bodies.length + b) * kStateSize;
-      position.set(states[s], states[s + 1], states[s + 2]);
-      quaternion.set(states[s + 4], states[s + 5], states[s + 6], states[s + 3]);
+      position.set(v(b, 0, f), v(b, 1, f), v(b, 2, f));
+      quaternion.set(v(b, 4, f), v(b, 5, f), v(b, 6, f), v(b, 3, f));
       if (u > 0) {
-        position.lerp(new THREE.Vector3(states[e], states[e + 1], states[e + 2]), u);
-        q1.set(states[e + 4], states[e + 5], states[e + 6], states[e + 3]);
+        position.lerp(p1.set(v(b, 0, g), v(b, 1, g), v(b, 2, g)), u);
+        q1.set(v(b, 4, g), v(b, 5, g), v(b, 6, g), v(b, 3, g));
         quaternion.slerp(q1, u);
       }
-      const [mesh, k] = slot[b];
-      mesh.setMatrixAt(k, matrix.compose(position, quaternion, unit));
+      matrix.compose(position, quaternion, unit);
+      for (const [geometry, k, local] of instances[b]) meshes[geometry].setMatrixAt(k, part.multiplyMatrices(matrix, local));
     }
     for (const mesh of meshes) {
       mesh.instanceMatrix.needsUpdate = true;
-      mesh.computeBoundingSphere();
+      mesh.boundingSphere = null;  // recomputed by the raycaster when a click picks
     }
   }
   function showPicked() {
     const info = element("picked");
     if (picked < 0) { info.textContent = "Click a body to see its state."; return; }
-    const s = (frame * bodies.length + picked) * kStateSize;
-    const v = Array.from(states.subarray(s, s + kStateSize));
+    const v = Array.from({length: kStateSize}, (_, k) => states[at(picked, k) + frame]);
     info.textContent = `${bodies[picked].name}${bodies[picked].fixed ? " (fixed)" : ""} at step ${run.steps[frame]}\n` +
         `x ${formatVector(v.slice(0, 3))} m\nq ${formatVector(v.slice(3, 7))}\n` +
         `v ${formatVector(v.slice(7, 10))} m/s\nω ${formatVector(v.slice(10, 13))} rad/s`;
@@ -340,6 +365,7 @@ function main() {
     const ndc = new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
         -((event.clientY - rect.top) / rect.height) * 2 + 1);
     raycaster.setFromCamera(ndc, camera);
+    for (const mesh of meshes) mesh.computeBoundingSphere();
     const hit = raycaster.intersectObjects(meshes, false)[0];
     picked = hit ? hit.object.userData.bodies[hit.instanceId] : -1;
     dirty = true;
@@ -399,4 +425,7 @@ function main() {
   };
 }
 
-main();
+main().catch((error) => {
+  console.error(error);
+  document.getElementById("title").textContent = "tumble view could not show this run: " + error;
+});

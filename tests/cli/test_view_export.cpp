@@ -2,6 +2,7 @@
 // (independently of the writer's code) against trajectory.csv, sample by sample; the data
 // view.html carries against trajectory.csv; bad input. The browser side is tests/viewer.
 #include <tiny_gltf.h>
+#include <zlib.h>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -178,15 +179,28 @@ TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
       bytes += static_cast<char>((buffer >> bits) & 0xff);
     }
   }
-  ASSERT_EQ(bytes.size(), frames * bodies * 13 * sizeof(float));
+  // Deflated (zlib), four byte planes, then float32 by body, column, frame (docs/viewer.md).
+  std::string planes(frames * bodies * 13 * sizeof(float), '\0');
+  uLongf size = static_cast<uLongf>(planes.size());
+  ASSERT_EQ(
+      uncompress(reinterpret_cast<Bytef*>(planes.data()), &size,
+                 reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uLong>(bytes.size())),
+      Z_OK);
+  ASSERT_EQ(size, planes.size());
+  const size_t count = planes.size() / sizeof(float);
   double worst = 0.0;
-  for (size_t row = 0; row < trajectory.rows.size(); ++row)
-    for (size_t k = 0; k < 13; ++k) {
-      float value;
-      std::memcpy(&value, bytes.data() + (row * 13 + k) * sizeof(float), sizeof value);
-      const double expected = std::stod(trajectory.rows[row][3 + k]);
-      worst = std::max(worst, std::abs(value - expected) / std::max(1.0, std::abs(expected)));
-    }
+  for (size_t b = 0; b < bodies; ++b)
+    for (size_t k = 0; k < 13; ++k)
+      for (size_t f = 0; f < frames; ++f) {
+        const size_t i = (b * 13 + k) * frames + f;
+        unsigned char raw[sizeof(float)];
+        for (size_t plane = 0; plane < sizeof(float); ++plane)
+          raw[plane] = static_cast<unsigned char>(planes[plane * count + i]);
+        float value;
+        std::memcpy(&value, raw, sizeof value);
+        const double expected = std::stod(trajectory.rows[f * bodies + b][3 + k]);
+        worst = std::max(worst, std::abs(value - expected) / std::max(1.0, std::abs(expected)));
+      }
   EXPECT_LT(worst, 1e-6);
   for (size_t f = 0; f < frames; ++f)
     EXPECT_EQ(data["times"][f].get<double>(), std::stod(trajectory.rows[f * bodies][1]));

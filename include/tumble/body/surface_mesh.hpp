@@ -34,16 +34,17 @@ struct SurfaceMesh {
   std::vector<std::array<std::uint32_t, 3>> triangles;  // outward CCW winding
 };
 
-// The shape's surface as a closed, outward mesh in the shape frame.
-TriangleMesh shape_triangles(const Shape& shape);
+// The shape's surface as a closed, outward mesh in the shape frame; spheres and capsules with
+// `round_segments` around (a multiple of 4).
+TriangleMesh shape_triangles(const Shape& shape, int round_segments = kRoundSegments);
 
 // Vertices with normals: each triangle corner gets the area-weighted mean of the normals of the
 // faces around its vertex that lie within `crease_angle` of its own face's; corners with the same
 // vertex and normal are one vertex.
 SurfaceMesh with_crease_normals(const TriangleMesh& mesh, double crease_angle = kCreaseAngle);
 
-inline SurfaceMesh surface_mesh(const Shape& shape) {
-  return with_crease_normals(shape_triangles(shape));
+inline SurfaceMesh surface_mesh(const Shape& shape, int round_segments = kRoundSegments) {
+  return with_crease_normals(shape_triangles(shape, round_segments));
 }
 
 }  // namespace tumble

@@ -14,7 +14,7 @@ target_compile_definitions(tumble_tests PRIVATE
   TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"
   TUMBLE_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs"
   TUMBLE_CLI_PATH="$<TARGET_FILE:tumble_cli>")
-add_dependencies(tumble_tests tumble_cli)
+add_dependencies(tumble_tests tumble_cli gen_scene)
 gtest_discover_tests(tumble_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
 
@@ -33,7 +33,7 @@ endif()
 find_program(TUMBLE_NODE node REQUIRED)
 add_test(NAME viewer_browser COMMAND ${TUMBLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_browser.mjs)
 set_tests_properties(viewer_browser PROPERTIES TIMEOUT 300 ENVIRONMENT
-  "TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;TUMBLE_WEB=${PROJECT_SOURCE_DIR}/tools/web;TUMBLE_WORK=${CMAKE_BINARY_DIR}/viewer-test;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+  "TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_GEN_SCENE=$<TARGET_FILE:gen_scene>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;TUMBLE_WEB=${PROJECT_SOURCE_DIR}/tools/web;TUMBLE_WORK=${CMAKE_BINARY_DIR}/viewer-test;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
 
 # cmake --install, then a consumer project (examples/cpp) with find_package(tumble).
 add_test(NAME install_and_consume

@@ -183,7 +183,11 @@ RunView read_run_view(const fs::path& directory) {
   RunView view{load_run_scene(directory), {}};
   std::vector<std::string> names;
   for (const RigidBody& body : view.scene.world.bodies) names.push_back(body.name);
-  view.trajectory = read_trajectory_csv(directory / "trajectory.csv", names);
+  // A run still going may be writing its last step's rows.
+  const bool running = read_run_json(directory / "run.json").status == "running";
+  view.trajectory =
+      read_trajectory_csv(directory / "trajectory.csv", names,
+                          running ? TrajectoryEnd::drop_partial_step : TrajectoryEnd::complete);
   return view;
 }
 

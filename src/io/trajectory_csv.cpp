@@ -11,7 +11,7 @@
 namespace tumble {
 
 Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::string>& bodies,
-                                const std::string& source) {
+                                const std::string& source, TrajectoryEnd end_rule) {
   auto fail = [&](std::size_t line, const std::string& what) {
     return RunOutputError(source + ": " + (line > 0 ? "line " + std::to_string(line) + ": " : "") +
                           what);
@@ -21,6 +21,8 @@ Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::st
   Trajectory trajectory;
   trajectory.bodies = bodies;
   if (bodies.empty()) throw fail(0, "the run has no bodies");
+  if (end_rule == TrajectoryEnd::drop_partial_step && !text.empty() && text.back() != '\n')
+    text = text.substr(0, text.rfind('\n') + 1);  // a row still being written
   std::size_t line_number = 0;
   std::size_t body = 0;  // the body the next row must hold
   for (std::size_t start = 0; start < text.size();) {
@@ -75,6 +77,13 @@ Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::st
   }
   if (line_number == 0) throw fail(0, "empty; expected the trajectory.csv header");
   if (trajectory.steps.empty()) throw fail(0, "no rows after the header");
+  if (body != 0 && end_rule == TrajectoryEnd::drop_partial_step) {
+    trajectory.states.resize(trajectory.states.size() - body * Trajectory::kStateSize);
+    trajectory.steps.pop_back();
+    trajectory.times.pop_back();
+    body = 0;
+    if (trajectory.steps.empty()) throw fail(0, "no complete step after the header");
+  }
   if (body != 0)
     throw fail(0, "the last step (" + std::to_string(trajectory.steps.back()) + ") has " +
                       std::to_string(body) + " of " + std::to_string(bodies.size()) + " body rows");
@@ -82,12 +91,12 @@ Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::st
 }
 
 Trajectory read_trajectory_csv(const std::filesystem::path& path,
-                               const std::vector<std::string>& bodies) {
+                               const std::vector<std::string>& bodies, TrajectoryEnd end_rule) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path.string() + ": cannot read");
   std::stringstream text;
   text << in.rdbuf();
-  return parse_trajectory_csv(text.str(), bodies, path.string());
+  return parse_trajectory_csv(text.str(), bodies, path.string(), end_rule);
 }
 
 }  // namespace tumble

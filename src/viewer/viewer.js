@@ -217,7 +217,7 @@ async function main() {
   scene.background = new THREE.Color(0.82, 0.82, 0.82);
   const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
   const up = new THREE.Vector3(...run.up);
-  scene.add(new THREE.HemisphereLight(0xffffff, 0x666666, 1.6));
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x8a8a8a, 1.8));
   const sun = new THREE.DirectionalLight(0xffffff, 1.6);
   scene.add(sun);
 

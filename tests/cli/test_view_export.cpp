@@ -9,6 +9,8 @@
 
 #include "cli_helpers.hpp"
 #include "random_scenes.hpp"
+#include "tumble/body/surface_mesh.hpp"
+#include "tumble/io/scene.hpp"
 
 namespace {
 
@@ -68,6 +70,29 @@ std::vector<std::pair<std::string, json>> scenes() {
     if (seed == 7) pile.shapes = tumble::scenegen::PileShapes::hulls;
     out.emplace_back("pile" + std::to_string(seed), tumble::scenegen::random_pile(pile));
   }
+  // Moving meshes and hulls (the piles have no meshes) beside a fixed box, on the ground.
+  const std::string prism = std::string(TUMBLE_TEST_DATA_DIR) + "/meshes/hexagonal_prism.obj";
+  json meshes = {{"time_step", 0.01},
+                 {"duration", 0.3},
+                 {"ground", json::object()},
+                 {"bodies", json::array()}};
+  for (int i = 0; i < 3; ++i)
+    meshes["bodies"].push_back({{"name", "prism" + std::to_string(i)},
+                                {"shape", {{"type", "mesh"}, {"file", prism}}},
+                                {"position", {2.5 * i, 0.0, 2.5 + 0.5 * i}},
+                                {"orientation", {{"axis", {1, i, 0}}, {"angle", 0.4 * i}}},
+                                {"angular_velocity", {0.0, 1.0 * i, 0.5}}});
+  meshes["bodies"].push_back(
+      {{"name", "hull"},
+       {"shape",
+        {{"type", "convex_hull"},
+         {"points", {{0, 0, 0}, {0.2, 0, 0}, {0, 0.15, 0}, {0, 0, 0.1}, {0.1, 0.1, 0.1}}}}},
+       {"position", {-2.0, 0.0, 0.3}}});
+  meshes["bodies"].push_back({{"name", "post"},
+                              {"shape", {{"type", "box"}, {"size", {0.1, 0.1, 0.4}}}},
+                              {"fixed", true},
+                              {"position", {1.0, 3.0, 0.2}}});
+  out.emplace_back("meshes", meshes);
   tumble::scenegen::ArticulationSettings chain;
   chain.links = 6;
   chain.seed = 2;
@@ -136,6 +161,22 @@ TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
       ++channels;
     }
     EXPECT_EQ(channels, 2 * bodies.size());
+    // Each body's mesh is its shape's surface (tumble/body/surface_mesh.hpp).
+    const tumble::Scene loaded = tumble::load_scene((root_ / (name + ".json")).string());
+    for (const tumble::RigidBody& body : loaded.world.bodies) {
+      const auto node = std::find_if(model.nodes.begin(), model.nodes.end(),
+                                     [&](const tinygltf::Node& n) { return n.name == body.name; });
+      ASSERT_NE(node, model.nodes.end()) << body.name;
+      const tinygltf::Primitive& primitive =
+          model.meshes.at(static_cast<size_t>(node->mesh)).primitives.at(0);
+      const tumble::SurfaceMesh surface = tumble::surface_mesh(body.shape);
+      EXPECT_EQ(model.accessors.at(static_cast<size_t>(primitive.indices)).count,
+                3 * surface.triangles.size())
+          << body.name;
+      EXPECT_EQ(model.accessors.at(static_cast<size_t>(primitive.attributes.at("POSITION"))).count,
+                surface.positions.size())
+          << body.name;
+    }
     // float32 rounding: positions within a few metres, unit quaternions, times of a few seconds.
     EXPECT_LT(worst_translation, 1e-6);
     EXPECT_LT(worst_rotation, 1e-6);
@@ -207,6 +248,28 @@ TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
   EXPECT_EQ(data["ground"]["normal"], json::array({0.0, 0.0, 1.0}));
   // Every body of the pile is drawn; the bin's walls of equal size share a surface.
   EXPECT_LT(data["geometries"].size(), bodies);
+}
+
+TEST_F(ViewExport, ARunStillBeingWrittenIsShownUpToItsLastCompleteStep) {
+  const auto [name, scene] = scenes().front();
+  const fs::path dir = run(name, scene);
+  const Csv trajectory = read_csv(dir / "trajectory.csv");
+  const size_t bodies = scene["bodies"].size();
+  const size_t frames = trajectory.rows.size() / bodies;
+  // The last step's rows cut in the middle of a row, as a reader may see a run being written.
+  std::string text = read_text(dir / "trajectory.csv");
+  text.resize(text.rfind('\n', text.size() - 2) - 7);
+  write_text(dir / "trajectory.csv", text);
+  Result r = cli({"view", dir.string()});
+  EXPECT_EQ(r.exit_code, 2) << "a completed run's file must be whole";
+  json run_json = json::parse(read_text(dir / "run.json"));
+  run_json["status"] = "running";
+  write_text(dir / "run.json", run_json.dump());
+  r = cli({"view", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find(std::to_string(frames - 1) + " frames"), std::string::npos) << r.out;
+  r = cli({"export", dir.string(), "--gltf"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
 }
 
 TEST_F(ViewExport, BadRunDirectoriesAreExitCode2AndKeepWhatWasThere) {

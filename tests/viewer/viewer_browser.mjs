@@ -7,9 +7,11 @@
 //     position projects to through the page's camera, and not at the other frame's pixel (the
 //     slider and frame buttons change the view);
 //   - a click on that pixel names the body in the state panel;
+//   - a generated mixed pile (every shape type, fixed walls) whose Newton solves are capped so that
+//     steps fail loads without error and reports run.json's count of failed steps;
 //   - trajectory.glb, loaded by three.js's GLTFLoader in the same browser, puts every body node
 //     where trajectory.csv does at three sample times (1e-6).
-// Environment: TUMBLE_CLI, TUMBLE_SCENES, TUMBLE_WEB (tools/web), TUMBLE_WORK (a scratch
+// Environment: TUMBLE_CLI, TUMBLE_GEN_SCENE, TUMBLE_SCENES, TUMBLE_WEB (tools/web), TUMBLE_WORK (a scratch
 // folder), CHROMIUM (default /usr/bin/chromium). Exit code 0 when every check passes.
 import {execFileSync} from "node:child_process";
 import fs from "node:fs";
@@ -24,6 +26,7 @@ const env = (name, fallback) => {
   return value;
 };
 const cli = env("TUMBLE_CLI");
+const genScene = env("TUMBLE_GEN_SCENE");
 const scenes = env("TUMBLE_SCENES");
 const web = env("TUMBLE_WEB");
 const work = env("TUMBLE_WORK");
@@ -150,6 +153,27 @@ async function checkView(browser, decoder, name, dir, body) {
   await page.close();
 }
 
+async function checkPile(browser, dir) {
+  const page = await browser.newPage();
+  const errors = [];
+  page.on("console", (message) => message.type() === "error" && errors.push(message.text()));
+  page.on("pageerror", (error) => errors.push(String(error)));
+  await page.goto(pathToFileURL(path.join(dir, "view.html")).href, {waitUntil: "load"});
+  await page.waitForFunction(() => window.tumbleViewer !== undefined, {timeout: 30000});
+  const run = JSON.parse(fs.readFileSync(path.join(dir, "run.json"), "utf8"));
+  const failed = run.totals.nonconverged_steps;
+  const text = await page.evaluate(() => document.getElementById("failures").textContent);
+  check(failed > 0 && text.startsWith(`${failed} step`),
+        `pile: the page reports run.json's ${failed} steps that did not converge: ${JSON.stringify(text)}`);
+  const bodies = await page.evaluate(() => window.tumbleViewer.bodies.length);
+  check(bodies === run.settings.bodies.length, `pile: all ${bodies} bodies are in the page`);
+  await page.evaluate(() => window.tumbleViewer.play());
+  await new Promise((done) => setTimeout(done, 500));
+  check(await page.evaluate(() => window.tumbleViewer.time()) > 0, "pile: playing moves the time on");
+  check(errors.length === 0, `pile: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
+  await page.close();
+}
+
 // Serves three.js and the run directories on loopback for the GLTFLoader page (the viewer itself
 // needs no server).
 function serve(roots) {
@@ -244,6 +268,13 @@ for (const run of runs) {
   execFileSync(cli, ["view", run.dir], {stdio: "inherit"});
   execFileSync(cli, ["export", run.dir, "--gltf"], {stdio: "inherit"});
 }
+const pileScene = path.join(work, "pile.json");
+fs.writeFileSync(pileScene, execFileSync(genScene, ["pile", "--bodies", "12", "--seed", "5", "--duration", "0.5"]));
+const pileDir = path.join(work, "pile");
+execFileSync(cli, ["run", pileScene, "-o", pileDir, "--set", "solver.max_iterations=3",
+                   "--set", "solver.max_step_splits=0", "--set", "solver.on_failure=continue"],
+             {stdio: ["ignore", "inherit", "ignore"]});
+execFileSync(cli, ["view", pileDir], {stdio: "inherit"});
 const browser = await puppeteer.launch({
   executablePath: chromium,
   headless: true,
@@ -253,6 +284,7 @@ const server = await serve({"/three/": path.join(web, "node_modules", "three"), 
 try {
   const decoder = await browser.newPage();
   for (const run of runs) await checkView(browser, decoder, run.name, run.dir, run.body);
+  await checkPile(browser, pileDir);
   for (const run of runs) await checkGltf(browser, run.name, run.dir, server.address().port);
 } finally {
   server.close();

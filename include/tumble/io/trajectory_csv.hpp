@@ -31,17 +31,23 @@ struct Trajectory {
   }
 };
 
+// What to do with a last step that lacks rows (or a last line without its '\n'): an error, or,
+// for the file of a run still being written, the output steps before it.
+enum class TrajectoryEnd { complete, drop_partial_step };
+
 // Parses trajectory.csv text: the header `step,time,body,x,...,wz` (extra columns after these are
 // ignored), then for each output step one row per body of `bodies`, in that order, with finite
 // numbers; at least one step. `source` names the text in the RunOutputError
 // (energy_report.hpp) thrown for anything else ("out/trajectory.csv: line 7: column qw: expected
 // a finite number, got 'x'").
 Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::string>& bodies,
-                                const std::string& source);
+                                const std::string& source,
+                                TrajectoryEnd end_rule = TrajectoryEnd::complete);
 
 // Reads and parses the file. Throws std::runtime_error when it cannot be read and RunOutputError
 // when it is malformed.
 Trajectory read_trajectory_csv(const std::filesystem::path& path,
-                               const std::vector<std::string>& bodies);
+                               const std::vector<std::string>& bodies,
+                               TrajectoryEnd end_rule = TrajectoryEnd::complete);
 
 }  // namespace tumble

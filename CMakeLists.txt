@@ -13,6 +13,7 @@ option(TUMBLE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(TUMBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUMBLE_BUILD_BENCHMARKS "Build the Google Benchmark tools" ON)
 option(TUMBLE_BUILD_PYTHON "Build the Python bindings (pybind11) into build/python/tumble" ON)
+option(TUMBLE_BUILD_VIEWER "Build the page of tumble view (needs tools/web/node_modules: tools/setup) and its browser test" ON)
 option(TUMBLE_SANITIZE "Build everything with AddressSanitizer and UBSan (tools/test --sanitize)" OFF)
 option(TUMBLE_ASSERTIONS "TUMBLE_ASSERT invariant checks (include/tumble/assert.hpp); default: on with the tests" ${TUMBLE_BUILD_TESTS})
 option(TUMBLE_FUZZ "Build the scene-reader fuzz target with libFuzzer, ASan and UBSan (clang; tools/fuzz)" OFF)
@@ -92,28 +93,35 @@ endif()
 # The page of `tumble view`: src/viewer/viewer.js bundled with three.js by esbuild (both from
 # tools/web/node_modules, which tools/setup fills with `npm ci`), then built into the CLI.
 # bin/esbuild is a node script or, once its install script has run, the native binary itself.
-set(TUMBLE_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tools/web)
-set(TUMBLE_ESBUILD ${TUMBLE_WEB_DIR}/node_modules/esbuild/bin/esbuild)
-if(NOT EXISTS ${TUMBLE_ESBUILD} OR NOT EXISTS ${TUMBLE_WEB_DIR}/node_modules/three/package.json)
-  message(FATAL_ERROR "tools/web/node_modules lacks esbuild or three: run tools/setup "
-                      "(or `npm ci` in tools/web)")
-endif()
-set(TUMBLE_VIEWER_BUNDLE ${CMAKE_CURRENT_BINARY_DIR}/viewer/viewer.bundle.js)
 set(TUMBLE_VIEWER_ASSETS ${CMAKE_CURRENT_BINARY_DIR}/viewer/viewer_assets.cpp)
-add_custom_command(
-  OUTPUT ${TUMBLE_VIEWER_BUNDLE}
-  COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${TUMBLE_WEB_DIR}/node_modules
-          ${TUMBLE_ESBUILD} ${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.js
-          --bundle --format=iife --minify --target=es2020 --log-level=warning
-          --outfile=${TUMBLE_VIEWER_BUNDLE}
-  DEPENDS src/viewer/viewer.js ${TUMBLE_WEB_DIR}/package-lock.json
-  COMMENT "Bundling the viewer's script with three.js (esbuild)")
-add_custom_command(
-  OUTPUT ${TUMBLE_VIEWER_ASSETS}
-  COMMAND ${CMAKE_COMMAND} -DTEMPLATE=${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.html
-          -DSCRIPT=${TUMBLE_VIEWER_BUNDLE} -DOUTPUT=${TUMBLE_VIEWER_ASSETS}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_viewer.cmake
-  DEPENDS src/viewer/viewer.html ${TUMBLE_VIEWER_BUNDLE} cmake/embed_viewer.cmake)
+if(TUMBLE_BUILD_VIEWER)
+  set(TUMBLE_WEB_DIR ${CMAKE_CURRENT_SOURCE_DIR}/tools/web)
+  set(TUMBLE_ESBUILD ${TUMBLE_WEB_DIR}/node_modules/esbuild/bin/esbuild)
+  if(NOT EXISTS ${TUMBLE_ESBUILD} OR NOT EXISTS ${TUMBLE_WEB_DIR}/node_modules/three/package.json)
+    message(FATAL_ERROR "tools/web/node_modules lacks esbuild or three: run tools/setup "
+                        "(or `npm ci` in tools/web)")
+  endif()
+  set(TUMBLE_VIEWER_BUNDLE ${CMAKE_CURRENT_BINARY_DIR}/viewer/viewer.bundle.js)
+  add_custom_command(
+    OUTPUT ${TUMBLE_VIEWER_BUNDLE}
+    COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${TUMBLE_WEB_DIR}/node_modules
+            ${TUMBLE_ESBUILD} ${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.js
+            --bundle --format=iife --minify --target=es2020 --log-level=warning
+            --outfile=${TUMBLE_VIEWER_BUNDLE}
+    DEPENDS src/viewer/viewer.js ${TUMBLE_WEB_DIR}/package-lock.json
+    COMMENT "Bundling the viewer's script with three.js (esbuild)")
+  add_custom_command(
+    OUTPUT ${TUMBLE_VIEWER_ASSETS}
+    COMMAND ${CMAKE_COMMAND} -DTEMPLATE=${CMAKE_CURRENT_SOURCE_DIR}/src/viewer/viewer.html
+            -DSCRIPT=${TUMBLE_VIEWER_BUNDLE} -DOUTPUT=${TUMBLE_VIEWER_ASSETS}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_viewer.cmake
+    DEPENDS src/viewer/viewer.html ${TUMBLE_VIEWER_BUNDLE} cmake/embed_viewer.cmake)
+else()
+  # Without the page `tumble view` says so (exit code 1); `tumble export --gltf` still works.
+  file(WRITE ${TUMBLE_VIEWER_ASSETS}
+       "#include \"viewer_assets.hpp\"\nnamespace tumble::cli {\n"
+       "const std::string_view kViewerTemplate;\nconst std::string_view kViewerScript;\n}\n")
+endif()
 
 # glTF export (tumble export --gltf): Debian's tinygltf; the page's trajectory is deflated (zlib).
 find_package(TinyGLTF REQUIRED)

@@ -30,10 +30,12 @@ endif()
 
 # `tumble view` and `tumble export --gltf` in Debian's chromium, headless, driven by puppeteer-core
 # from tools/web (tests/viewer/viewer_browser.mjs says what it checks).
-find_program(TUMBLE_NODE node REQUIRED)
-add_test(NAME viewer_browser COMMAND ${TUMBLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_browser.mjs)
-set_tests_properties(viewer_browser PROPERTIES TIMEOUT 300 ENVIRONMENT
-  "TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_GEN_SCENE=$<TARGET_FILE:gen_scene>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;TUMBLE_WEB=${PROJECT_SOURCE_DIR}/tools/web;TUMBLE_WORK=${CMAKE_BINARY_DIR}/viewer-test;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+if(TUMBLE_BUILD_VIEWER)
+  find_program(TUMBLE_NODE node REQUIRED)
+  add_test(NAME viewer_browser COMMAND ${TUMBLE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_browser.mjs)
+  set_tests_properties(viewer_browser PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "TUMBLE_CLI=$<TARGET_FILE:tumble_cli>;TUMBLE_GEN_SCENE=$<TARGET_FILE:gen_scene>;TUMBLE_SCENES=${PROJECT_SOURCE_DIR}/scenes;TUMBLE_WEB=${PROJECT_SOURCE_DIR}/tools/web;TUMBLE_WORK=${CMAKE_BINARY_DIR}/viewer-test;OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+endif()
 
 # cmake --install, then a consumer project (examples/cpp) with find_package(tumble).
 add_test(NAME install_and_consume

@@ -137,6 +137,13 @@ int export_gltf(const fs::path& directory, const std::optional<fs::path>& output
                     TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER, false)});
   }
   std::vector<float> times(trajectory.times.begin(), trajectory.times.end());
+  for (std::size_t f = 1; f < times.size(); ++f)
+    if (!(times[f] > times[f - 1]))  // glTF's sample times are float32 and strictly increasing
+      throw RunOutputError((directory / "trajectory.csv").string() + ": output times " +
+                           std::to_string(trajectory.times[f - 1]) + " and " +
+                           std::to_string(trajectory.times[f]) +
+                           " s are one float32 (glTF's time type): write fewer output steps "
+                           "(output.every)");
   const int input = buffer.add(times, TINYGLTF_TYPE_SCALAR, TINYGLTF_COMPONENT_TYPE_FLOAT, 0, true);
 
   tinygltf::Scene scene;

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -62,12 +63,18 @@ std::string html_escaped(std::string_view text) {
   return out;
 }
 
-// JSON inside <script type="application/json">: "</" would end the element ("<\/" is the same
-// JSON string).
-std::string script_safe(std::string json) {
-  for (std::size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 2))
-    json.replace(at, 2, "<\\/");
-  return json;
+// JSON inside <script type="application/json">: every '<' as the JSON escape \u003c (the same
+// string), so that no "</script" or "<!--" in a description or name can end or alter the element.
+std::string script_safe(const std::string& json) {
+  std::string out;
+  out.reserve(json.size());
+  for (const char c : json) {
+    if (c == '<')
+      out += "\\u003c";
+    else
+      out += c;
+  }
+  return out;
 }
 
 // The page's up axis: against gravity, else the ground's normal, else +z.
@@ -92,7 +99,8 @@ constexpr int kLightRoundSegments = 16;
 // for view_load's 1000 bodies before). Spheres, boxes and cylinders are the unit shape scaled
 // (scales along the shape axes keep the flat and radial normals of these three exact); a capsule
 // is a cylinder of its radius and length between two spheres of its radius (the cylinder's caps
-// lie inside the spheres; its rim and the spheres' equators are the same 32 points). Hulls and
+// lie inside the spheres; its rim and the spheres' equators are the same 32 points, or, above
+// kDetailedBodies, the spheres' 16 are every other one of the rim's). Hulls and
 // meshes are their own surfaces, shared by bodies whose shape is equal.
 struct DrawnPart {
   std::size_t surface;
@@ -107,20 +115,22 @@ class DrawnSurfaces {
     struct Visitor {
       DrawnSurfaces& self;
       std::vector<DrawnPart> operator()(const SphereShape& s) const {
-        return {{self.add(SphereShape{1.0}), Eigen::Vector3d::Constant(s.radius)}};
+        return {{self.unit(self.sphere_, SphereShape{1.0}), Eigen::Vector3d::Constant(s.radius)}};
       }
       std::vector<DrawnPart> operator()(const BoxShape& s) const {
-        return {{self.add(BoxShape{Eigen::Vector3d::Ones()}), s.size}};
+        return {{self.unit(self.box_, BoxShape{Eigen::Vector3d::Ones()}), s.size}};
       }
       std::vector<DrawnPart> operator()(const CylinderShape& s) const {
-        return {{self.add(CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.height}}};
+        return {
+            {self.unit(self.cylinder_, CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.height}}};
       }
       std::vector<DrawnPart> operator()(const CapsuleShape& s) const {
-        const std::size_t ball = self.add(SphereShape{1.0});
+        const std::size_t ball = self.unit(self.sphere_, SphereShape{1.0});
         const Eigen::Vector3d end(0.0, 0.0, 0.5 * s.length);
-        return {{self.add(CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.length}},
-                {ball, Eigen::Vector3d::Constant(s.radius), end},
-                {ball, Eigen::Vector3d::Constant(s.radius), -end}};
+        return {
+            {self.unit(self.cylinder_, CylinderShape{1.0, 1.0}), {s.radius, s.radius, s.length}},
+            {ball, Eigen::Vector3d::Constant(s.radius), end},
+            {ball, Eigen::Vector3d::Constant(s.radius), -end}};
       }
       std::vector<DrawnPart> operator()(const ConvexHullShape& s) const { return {{self.add(s)}}; }
       std::vector<DrawnPart> operator()(const MeshShape& s) const { return {{self.add(s)}}; }
@@ -131,8 +141,14 @@ class DrawnSurfaces {
 
  private:
   std::size_t add(const Shape& shape) { return set_.add(surface_mesh(shape, round_segments_)); }
+  // The unit surfaces, made once (a pile of 1000 spheres needs the unit sphere once).
+  std::size_t unit(std::optional<std::size_t>& index, const Shape& shape) {
+    if (!index) index = add(shape);
+    return *index;
+  }
   int round_segments_;
   SurfaceSet set_;
+  std::optional<std::size_t> sphere_, box_, cylinder_;
 };
 
 // The trajectory as the page reads it (viewer.js, unpackStates): float32 values ordered by body,
@@ -180,11 +196,11 @@ std::size_t SurfaceSet::add(SurfaceMesh surface) {
 }
 
 RunView read_run_view(const fs::path& directory) {
-  RunView view{load_run_scene(directory), {}};
+  RunView view{load_run_scene(directory), read_run_json(directory / "run.json"), {}};
   std::vector<std::string> names;
   for (const RigidBody& body : view.scene.world.bodies) names.push_back(body.name);
   // A run still going may be writing its last step's rows.
-  const bool running = read_run_json(directory / "run.json").status == "running";
+  const bool running = view.facts.status == "running";
   view.trajectory =
       read_trajectory_csv(directory / "trajectory.csv", names,
                           running ? TrajectoryEnd::drop_partial_step : TrajectoryEnd::complete);
@@ -194,12 +210,11 @@ RunView read_run_view(const fs::path& directory) {
 int view(const fs::path& directory, const std::optional<fs::path>& output) {
   const RunView run = read_run_view(directory);
   const World& world = run.scene.world;
-  const EnergyTable energy = read_energy_csv(directory / "energy.csv");
-  const RunFacts facts = read_run_json(directory / "run.json");
+  const EnergyTable energy = read_energy_csv(directory / "energy.csv", /*min_rows=*/1);
+  const RunFacts& facts = run.facts;
 
   nlohmann::json data;
   data["title"] = run.scene.description.empty() ? run.scene.path : run.scene.description;
-  data["scene"] = run.scene.path;
   data["up"] = vector_json(up_axis(world));
   data["ground"] = nullptr;
   if (world.ground)
@@ -229,10 +244,11 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
   data["times"] = run.trajectory.times;
   nlohmann::json& columns = data["energy"];
   for (const char* name : {"time", "kinetic", "potential", "total"})
-    if (energy.has(name)) columns[name] = energy.column(name);  // inf and nan become null
+    columns[name] = energy.column(name);  // required columns; inf and nan become null
   data["failures"] = nlohmann::json::array();
   for (const double time : facts.failure_times) data["failures"].push_back({{"time", time}});
   data["nonconverged_steps"] = facts.nonconverged_steps.value_or(0);
+  data["running"] = facts.status == "running";  // run.json's totals come at the end
 
   const std::string states = packed_states(run.trajectory);
   const std::string title = html_escaped(data["title"].get<std::string>());
@@ -242,7 +258,8 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
   // The template's placeholders, each replaced once, in order.
   std::string page;
   std::string_view rest = kViewerTemplate;
-  if (rest.empty()) throw std::runtime_error("this tumble was built without its viewer page");
+  if (rest.empty())
+    throw std::runtime_error("this tumble was built without its viewer (TUMBLE_BUILD_VIEWER=OFF)");
   for (const auto& [placeholder, text] :
        std::initializer_list<std::pair<std::string_view, std::string_view>>{
            {"@TITLE@", title},

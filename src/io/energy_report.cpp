@@ -58,7 +58,8 @@ void append_line(std::string& out, const char* key, double value) {
 
 }  // namespace
 
-EnergyTable EnergyTable::parse(std::string_view text, const std::string& source) {
+EnergyTable EnergyTable::parse(std::string_view text, const std::string& source,
+                               std::size_t min_rows) {
   auto fail = [&](std::size_t line, const std::string& what) -> RunOutputError {
     return RunOutputError(source + ": " + (line > 0 ? "line " + std::to_string(line) + ": " : "") +
                           what);
@@ -117,9 +118,12 @@ EnergyTable EnergyTable::parse(std::string_view text, const std::string& source)
                                   number_text(steps[table.rows_ - 2]) +
                                   "; expected one row per step, in order");
   }
-  if (table.rows_ < 2)
-    throw fail(0, "expected at least two rows (step 0 and one step) after the header, got " +
-                      std::to_string(table.rows_));
+  if (table.rows_ < min_rows)
+    throw fail(0, min_rows == 2 ? "expected at least two rows (step 0 and one step) after the "
+                                  "header, got " +
+                                      std::to_string(table.rows_)
+                                : "expected at least " + std::to_string(min_rows) +
+                                      " rows after the header, got " + std::to_string(table.rows_));
   return table;
 }
 
@@ -134,13 +138,13 @@ const std::vector<double>& EnergyTable::column(std::string_view name) const {
   return columns_[static_cast<std::size_t>(found - names_.begin())];
 }
 
-EnergyTable read_energy_csv(const std::filesystem::path& path) {
+EnergyTable read_energy_csv(const std::filesystem::path& path, std::size_t min_rows) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path.string() + ": cannot read (" + std::strerror(errno) + ")");
   std::stringstream buffer;
   buffer << in.rdbuf();
   if (in.bad()) throw std::runtime_error(path.string() + ": cannot read");
-  return EnergyTable::parse(buffer.str(), path.string());
+  return EnergyTable::parse(buffer.str(), path.string(), min_rows);
 }
 
 EnergySummary summarize_energy(const EnergyTable& energy, const RunFacts& run) {

@@ -20,7 +20,7 @@ Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::st
   const std::size_t columns = kLeading + Trajectory::kStateSize;
   Trajectory trajectory;
   trajectory.bodies = bodies;
-  if (bodies.empty()) throw fail(0, "the run has no bodies");
+  if (bodies.empty()) throw fail(0, "the run has no bodies to show");
   if (end_rule == TrajectoryEnd::drop_partial_step && !text.empty() && text.back() != '\n')
     text = text.substr(0, text.rfind('\n') + 1);  // a row still being written
   std::size_t line_number = 0;
@@ -60,10 +60,12 @@ Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::st
       throw fail(line_number, "body " + csv::quoted(fields[2]) + ": expected '" + bodies[body] +
                                   "' (one row per body of run.json's settings, in their order)");
     if (body == 0) {
-      if (step != std::floor(step) ||
+      constexpr double kMaximumStep = 1e15;  // steps_for_duration's bound (scene.hpp)
+      if (step != std::floor(step) || step < 0.0 || step > kMaximumStep ||
           (!trajectory.steps.empty() && !(step > static_cast<double>(trajectory.steps.back()))))
-        throw fail(line_number, "step " + csv::quoted(fields[0]) +
-                                    ": expected a whole number after the previous step");
+        throw fail(line_number,
+                   "step " + csv::quoted(fields[0]) +
+                       ": expected a whole number from 0 to 1e15 after the previous step");
       trajectory.steps.push_back(static_cast<long>(step));
       trajectory.times.push_back(time);
     } else if (step != static_cast<double>(trajectory.steps.back())) {

@@ -131,6 +131,7 @@ class EnergyPlot {
     for (const [name] of this.series)
       for (const v of energy[name])
         if (Number.isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+    if (!Number.isFinite(lo)) { lo = -1; hi = 1; }  // nothing finite to draw
     if (!(hi > lo)) { lo -= 1; hi += 1; }
     const pad = 0.05 * (hi - lo);
     this.lo = lo - pad;
@@ -352,8 +353,9 @@ async function main() {
   });
 
   const plot = new EnergyPlot(element("energy"), run.energy, run.failures, (t) => { setPlaying(false); setTime(t); });
-  element("failures").textContent = run.nonconverged_steps > 0
-      ? `${run.nonconverged_steps} step(s) did not converge (red lines)` : "every step converged";
+  element("failures").textContent = run.running ? "the run is still going (run.json's totals come at its end)"
+      : run.nonconverged_steps > 0 ? `${run.nonconverged_steps} step(s) did not converge (red lines)`
+      : "every step converged";
 
   // Picking: a click (not a drag) on a body shows its name and state.
   const raycaster = new THREE.Raycaster();

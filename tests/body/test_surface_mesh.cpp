@@ -7,10 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "collision/collision_shape.hpp"
 
@@ -78,6 +81,26 @@ TEST(SurfaceMesh, EveryShapeIsClosedOnItsSurfaceAndEnclosesItsVolume) {
       }
     }
   }
+}
+
+TEST(SurfaceMesh, HullsAndMeshesAreTheirOwnTriangles) {
+  // A hull's vertices are the points it was made of; a mesh file's solid keeps its volume (the
+  // regular hexagonal prism of tests/data: circumradius 1, height 2, volume 3√3).
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> coordinate(-1.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 30; ++i)
+    points.emplace_back(coordinate(rng), coordinate(rng), coordinate(rng));
+  const TriangleMesh hull = shape_triangles(ConvexHullShape{convex_hull(points)});
+  EXPECT_NO_THROW(check_closed(hull));
+  for (const Eigen::Vector3d& v : hull.vertices)
+    EXPECT_NE(std::find(points.begin(), points.end(), v), points.end());
+  const std::string file = std::string(TUMBLE_TEST_DATA_DIR) + "/meshes/hexagonal_prism.obj";
+  const TriangleMesh prism = shape_triangles(MeshShape{file, load_obj(file)});
+  EXPECT_NO_THROW(check_closed(prism));
+  EXPECT_NEAR(signed_volume(prism), 3.0 * std::sqrt(3.0), 1e-12);
+  const SurfaceMesh surface = with_crease_normals(prism);
+  EXPECT_EQ(surface.positions.size(), 2u * 6 + 4u * 6);  // hexagons flat, sides split at 60°
 }
 
 TEST(SurfaceMesh, NormalsAreUnitOutwardFlatOnABoxAndSmoothOnASphere) {

@@ -5,6 +5,7 @@
 #include <zlib.h>
 
 #include <Eigen/Geometry>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "cli_helpers.hpp"
@@ -88,6 +89,14 @@ std::vector<std::pair<std::string, json>> scenes() {
         {{"type", "convex_hull"},
          {"points", {{0, 0, 0}, {0.2, 0, 0}, {0, 0.15, 0}, {0, 0, 0.1}, {0.1, 0.1, 0.1}}}}},
        {"position", {-2.0, 0.0, 0.3}}});
+  // A wedge resting on its base at 0.1 mm, its centre of mass off its origin (a vertex): placed
+  // right, its base stays on the ground.
+  meshes["bodies"].push_back(
+      {{"name", "wedge"},
+       {"shape",
+        {{"type", "convex_hull"},
+         {"points", {{0, 0, 0}, {0.3, 0, 0}, {0, 0.2, 0}, {0, 0, 0.15}, {0.3, 0.2, 0.1}}}}},
+       {"position", {-1.0, -2.0, 1e-4}}});
   meshes["bodies"].push_back({{"name", "post"},
                               {"shape", {{"type", "box"}, {"size", {0.1, 0.1, 0.4}}}},
                               {"fixed", true},
@@ -161,7 +170,8 @@ TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
       ++channels;
     }
     EXPECT_EQ(channels, 2 * bodies.size());
-    // Each body's mesh is its shape's surface (tumble/body/surface_mesh.hpp).
+    // Each body's mesh is its shape's surface (tumble/body/surface_mesh.hpp), placed by its node:
+    // at the last sample no vertex is below the ground, and the resting wedge's base is on it.
     const tumble::Scene loaded = tumble::load_scene((root_ / (name + ".json")).string());
     for (const tumble::RigidBody& body : loaded.world.bodies) {
       const auto node = std::find_if(model.nodes.begin(), model.nodes.end(),
@@ -173,9 +183,38 @@ TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
       EXPECT_EQ(model.accessors.at(static_cast<size_t>(primitive.indices)).count,
                 3 * surface.triangles.size())
           << body.name;
-      EXPECT_EQ(model.accessors.at(static_cast<size_t>(primitive.attributes.at("POSITION"))).count,
-                surface.positions.size())
+      const int positions = primitive.attributes.at("POSITION");
+      EXPECT_EQ(model.accessors.at(static_cast<size_t>(positions)).count, surface.positions.size())
           << body.name;
+      if (!loaded.world.ground) continue;
+      Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+      Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+      for (const tinygltf::AnimationChannel& channel : animation.channels) {
+        if (model.nodes.at(static_cast<size_t>(channel.target_node)).name != body.name) continue;
+        const std::vector<float> values =
+            floats(model, animation.samplers.at(static_cast<size_t>(channel.sampler)).output);
+        if (channel.target_path == "translation")
+          translation = Eigen::Vector3f(values[3 * frames - 3], values[3 * frames - 2],
+                                        values[3 * frames - 1])
+                            .cast<double>();
+        else
+          rotation = Eigen::Quaternionf(values[4 * frames - 1], values[4 * frames - 4],
+                                        values[4 * frames - 3], values[4 * frames - 2])
+                         .cast<double>()
+                         .normalized();
+      }
+      double lowest = std::numeric_limits<double>::infinity();
+      const std::vector<float> vertex = floats(model, positions);
+      for (size_t v = 0; v + 2 < vertex.size(); v += 3)
+        lowest = std::min(
+            lowest,
+            (translation +
+             rotation * Eigen::Vector3f(vertex[v], vertex[v + 1], vertex[v + 2]).cast<double>())
+                .z());
+      EXPECT_GT(lowest, -1e-6) << body.name << " is drawn below the ground";
+      if (body.name == "wedge") {
+        EXPECT_LT(lowest, 1e-3) << "the resting wedge is drawn off the ground";
+      }
     }
     // float32 rounding: positions within a few metres, unit quaternions, times of a few seconds.
     EXPECT_LT(worst_translation, 1e-6);
@@ -192,6 +231,8 @@ TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
   const auto [name, scene] = scenes().front();
   const fs::path dir = run(name, scene);
   const Result r = cli({"view", dir.string()});
+  if (r.err.find("TUMBLE_BUILD_VIEWER=OFF") != std::string::npos)
+    GTEST_SKIP() << "built without the viewer";
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string page = read_text(dir / "view.html");
   auto element = [&](const std::string& id) {

@@ -2,7 +2,7 @@
 // cylinders of random sizes with random spins, on a jittered grid, no gravity) for F output
 // frames (default 1000), written by `tumble run`, turned into view.html, then opened in Debian's
 // chromium (headless, software WebGL) R times (default 5): the median time from navigation to
-// the first drawn frame, the playback rate over 3 s at 10x, and the file size per body-frame.
+// the first drawn frame, the playback rate over 3 s, and the file size per body-frame.
 //
 //   node tools/bench/view_load.mjs [--bodies N] [--frames F] [--repeats R]
 //
@@ -79,11 +79,10 @@ for (let r = 0; r < repeats; ++r) {
   await page.goto(pathToFileURL(path.join(dir, "view.html")).href);
   await page.waitForFunction(() => window.tumbleViewer !== undefined, {timeout: 120000, polling: 10});
   loads.push(Date.now() - begin);
-  // Playback: frames drawn per second of wall time while playing at 10x.
+  // Playback: frames drawn per second of wall time while playing at 1x (16.7 s of simulated
+  // time: it plays throughout the 3 s measured).
   rates.push(await page.evaluate(() => new Promise((done) => {
     const viewer = window.tumbleViewer;
-    document.getElementById("speed").value = "10";
-    document.getElementById("speed").dispatchEvent(new Event("change"));
     viewer.play();
     let drawn = 0, last = viewer.time();
     const start = performance.now();
@@ -101,5 +100,5 @@ const median = (values) => [...values].sort((a, b) => a - b)[Math.floor(values.l
 console.log(`bodies ${bodies}, frames ${frames}: tumble view ${viewSeconds.toFixed(2)} s, ` +
             `view.html ${(bytes / 1e6).toFixed(1)} MB (${(bytes / (bodies * frames)).toFixed(1)} bytes per body-frame)`);
 console.log(`load to first frame: median ${median(loads)} ms of ${repeats} (${loads.join(", ")})`);
-console.log(`playback at 10x: median ${median(rates).toFixed(1)} frames/s (${rates.map((r) => r.toFixed(1)).join(", ")})`);
+console.log(`playback: median ${median(rates).toFixed(1)} frames/s (${rates.map((r) => r.toFixed(1)).join(", ")})`);
 fs.rmSync(work, {recursive: true, force: true});

@@ -32,13 +32,15 @@ class EnergyTable {
   static constexpr std::array<std::string_view, 5> kRequiredColumns = {"step", "time", "kinetic",
                                                                        "potential", "total"};
 
-  // Parses CSV text: a header of distinct names including kRequiredColumns, then at least two
-  // rows (step 0 and one step) with one number per header name and strictly increasing steps.
+  // Parses CSV text: a header of distinct names including kRequiredColumns, then at least
+  // `min_rows` rows (the report's default, 2: step 0 and one step; `tumble view` draws a run from
+  // its first row) with one number per header name and strictly increasing steps.
   // Numbers are in C syntax; "inf" and "nan" (either sign) are allowed except in step and time:
   // a run that went wrong must still be reported (EnergySummary lists its non-finite rows). A
   // trailing '\r' per line is ignored. `source` names the text in the RunOutputError thrown for
   // anything else.
-  static EnergyTable parse(std::string_view text, const std::string& source);
+  static EnergyTable parse(std::string_view text, const std::string& source,
+                           std::size_t min_rows = 2);
 
   std::size_t rows() const { return rows_; }
   const std::vector<std::string>& names() const { return names_; }
@@ -54,7 +56,7 @@ class EnergyTable {
 
 // Reads and parses energy.csv at `path`. Throws std::runtime_error when the file cannot be read
 // and RunOutputError when it is malformed.
-EnergyTable read_energy_csv(const std::filesystem::path& path);
+EnergyTable read_energy_csv(const std::filesystem::path& path, std::size_t min_rows = 2);
 
 // The drift of a conserved magnitude (|L| or |p|) relative to its largest value over the run:
 // for a conserved quantity that is its initial value, and unlike the initial value it is not zero

@@ -36,8 +36,10 @@ struct Trajectory {
 enum class TrajectoryEnd { complete, drop_partial_step };
 
 // Parses trajectory.csv text: the header `step,time,body,x,...,wz` (extra columns after these are
-// ignored), then for each output step one row per body of `bodies`, in that order, with finite
-// numbers; at least one step. `source` names the text in the RunOutputError
+// ignored), then for each output step one row per body of `bodies` (at least one body), in that
+// order, with finite numbers and whole steps from 0 to 1e15; at least one step. A last line
+// without its '\n' is read as any other under TrajectoryEnd::complete (a cut number in it may
+// still parse), dropped under drop_partial_step. `source` names the text in the RunOutputError
 // (energy_report.hpp) thrown for anything else ("out/trajectory.csv: line 7: column qw: expected
 // a finite number, got 'x'").
 Trajectory parse_trajectory_csv(std::string_view text, const std::vector<std::string>& bodies,

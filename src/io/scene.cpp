@@ -16,6 +16,7 @@
 #include "collision/collision_shape.hpp"
 #include "tumble/body/mass_properties.hpp"
 #include "tumble/collision/collision_world.hpp"
+#include "tumble/sim/world_builder.hpp"
 #include "tumble/so3.hpp"
 
 namespace tumble {
@@ -274,13 +275,8 @@ Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const s
       reader.vector3(node["rotation_vector"], child_path(path, "rotation_vector"), "rad"));
 }
 
-struct ShapeMass {
-  Shape shape;
-  MassProperties unit;  // at density 1
-};
-
-ShapeMass read_shape(const Reader& reader, const json& node, const std::string& path,
-                     const std::filesystem::path& scene_directory) {
+Shape read_shape(const Reader& reader, const json& node, const std::string& path,
+                 const std::filesystem::path& scene_directory) {
   reader.expect_object(node, path);
   if (!node.contains("type"))
     reader.fail(child_path(path, "type"), "missing (expected the shape type)");
@@ -295,9 +291,9 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   // Lengths each within range can still be too unequal for a solid polytope core (a box of
   // 10 x 1e-6 x 1e-6 m: its hull's volume is below kDegenerateVolumeRatio L³), which the collision
   // geometry would refuse with its own message; found by tools/fuzz.
-  auto solid = [&](ShapeMass shape, const std::string& lengths_path) {
+  auto solid = [&](Shape shape, const std::string& lengths_path) {
     try {
-      (void)make_convex_collision_shape(shape.shape);
+      (void)make_convex_collision_shape(shape);
     } catch (const std::exception& e) {
       reader.fail(lengths_path, std::string("expected lengths that span a solid: ") + e.what());
     }
@@ -306,24 +302,24 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
   if (type == "sphere") {
     reader.check_keys(node, path, {"type", "radius"});
     const double r = reader.length(required("radius"), child_path(path, "radius"));
-    return {SphereShape{r}, sphere_mass_properties(r, 1.0)};
+    return SphereShape{r};
   }
   if (type == "box") {
     reader.check_keys(node, path, {"type", "size"});
     const Eigen::Vector3d size = reader.lengths(required("size"), child_path(path, "size"));
-    return solid({BoxShape{size}, box_mass_properties(size, 1.0)}, child_path(path, "size"));
+    return solid(BoxShape{size}, child_path(path, "size"));
   }
   if (type == "capsule") {
     reader.check_keys(node, path, {"type", "radius", "length"});
     const double r = reader.length(required("radius"), child_path(path, "radius"));
     const double l = reader.length(required("length"), child_path(path, "length"));
-    return {CapsuleShape{r, l}, capsule_mass_properties(r, l, 1.0)};
+    return CapsuleShape{r, l};
   }
   if (type == "cylinder") {
     reader.check_keys(node, path, {"type", "radius", "height"});
     const double r = reader.length(required("radius"), child_path(path, "radius"));
     const double h = reader.length(required("height"), child_path(path, "height"));
-    return solid({CylinderShape{r, h}, cylinder_mass_properties(r, h, 1.0)}, path);
+    return solid(CylinderShape{r, h}, path);
   }
   if (type == "convex_hull") {
     reader.check_keys(node, path, {"type", "points"});
@@ -338,9 +334,7 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
                                                 " m, got " + describe(points_node[i]));
     }
     try {
-      TriangleMesh hull = convex_hull(points);
-      MassProperties unit = mesh_mass_properties(hull, 1.0);
-      return {ConvexHullShape{std::move(hull)}, unit};
+      return ConvexHullShape{convex_hull(points)};
     } catch (const MeshError& e) {
       reader.fail(ppath, std::string("expected at least 4 points spanning a volume: ") + e.what());
     }
@@ -352,9 +346,7 @@ ShapeMass read_shape(const Reader& reader, const json& node, const std::string& 
                                              ? std::filesystem::path(file)
                                              : scene_directory / file;
   try {
-    TriangleMesh mesh = load_obj(resolved.string());
-    MassProperties unit = mesh_mass_properties(mesh, 1.0);
-    return {MeshShape{file, std::move(mesh)}, unit};
+    return MeshShape{file, load_obj(resolved.string())};
   } catch (const MeshError& e) {
     reader.fail(fpath, std::string("expected a closed triangle mesh (OBJ): ") + e.what());
   }
@@ -401,103 +393,61 @@ Materials read_materials(const Reader& reader, json& root) {
   return materials;
 }
 
-RigidBody read_body(const Reader& reader, json& node, const std::string& path,
-                    const std::filesystem::path& scene_directory, const Materials& materials) {
+// The body's keys as BodySettings (the JSON checks: types, units, defaults recorded); the
+// invariants are the builder's (sim/world_builder.hpp), its errors reported at the key's path.
+int read_body(const Reader& reader, json& node, const std::string& path,
+              const std::filesystem::path& scene_directory, const Materials& materials,
+              WorldBuilder& builder) {
   reader.check_keys(node, path,
                     {"name", "shape", "density", "mass", "position", "orientation", "velocity",
                      "angular_velocity", "fixed", "material", "inertia"});
-  RigidBody body;
+  BodySettings body;
   if (!node.contains("name"))
     reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
   body.name = reader.string(node["name"], child_path(path, "name"));
-  if (body.name.empty() || body.name == "world")
-    reader.fail(child_path(path, "name"),
-                "expected a non-empty name other than \"world\" (reserved)");
-  // The name is a field of trajectory.csv: no separators, quotes or control characters.
-  if (std::any_of(body.name.begin(), body.name.end(), [](char c) {
-        return c == ',' || c == '"' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
-      }))
-    reader.fail(child_path(path, "name"),
-                "expected a name without commas, double quotes or control characters, got " +
-                    in_quotes(body.name));
   if (!node.contains("shape"))
     reader.fail(child_path(path, "shape"), "missing (expected a shape object)");
-  ShapeMass shape = read_shape(reader, node["shape"], child_path(path, "shape"), scene_directory);
-  body.shape = std::move(shape.shape);
-
+  body.shape = read_shape(reader, node["shape"], child_path(path, "shape"), scene_directory);
   if (node.contains("density") && node.contains("mass"))
     reader.fail(path, "expected either \"density\" or \"mass\", not both");
-  const std::string mass_path = child_path(path, node.contains("mass") ? "mass" : "density");
-  const double mass =
-      node.contains("mass")
-          ? reader.positive(node["mass"], mass_path, "kg")
-          : reader.positive(with_default(node, "density", kDefaultDensity), mass_path, "kg/m^3") *
-                shape.unit.mass;
-  // A huge density or mass overflows the mass or the inertia (a size of 1e308 m gave "with_mass:
-  // mass must be positive and finite, got inf"); a tiny one underflows them.
-  const auto mass_failure = [&](const std::string& what) {
-    reader.fail(mass_path,
-                "expected a value giving a finite, positive mass and inertia with "
-                "this shape, got " +
-                    what);
-  };
-  if (!(std::isfinite(mass) && mass > 0.0)) {
-    char text[48];
-    std::snprintf(text, sizeof text, "a mass of %g kg", mass);
-    mass_failure(text);
-  }
-  const MassProperties props = with_mass(shape.unit, mass);
-  const Eigen::Vector3d principal = props.principal_moments;
-  if (!node.contains("inertia") && !(props.inertia.allFinite() && principal.minCoeff() > 0.0))
-    mass_failure("principal moments " + describe(vector_json(principal)) +
-                 " kg m^2 (a shape too thin for its length loses its small moments)");
+  if (node.contains("mass"))
+    body.mass = reader.positive(node["mass"], child_path(path, "mass"), "kg");
+  else
+    body.density = reader.positive(with_default(node, "density", kDefaultDensity),
+                                   child_path(path, "density"), "kg/m^3");
   body.fixed = reader.boolean(with_default(node, "fixed", false), child_path(path, "fixed"));
   const Material& material = read_material(reader, node, "material", path, materials);
   body.friction = material.friction;
   body.restitution = material.restitution;
-  body.mass = props.mass;
-  body.center_of_mass = props.center_of_mass;
-  body.second_moment = props.second_moment;
-  body.inertia = props.inertia;
-  if (node.contains("inertia")) {
-    // Principal moments along the shape axes replace the shape's inertia (a measured body, or a
-    // reference case such as the torque-free tumbling test). A rigid mass distribution has
-    // J = ½ tr(I) 1 - I ⪰ 0, which is the triangle inequality I_i ≤ I_j + I_k.
-    const std::string inertia_path = child_path(path, "inertia");
-    const Eigen::Vector3d moments =
-        reader.positive_vector3(node["inertia"], inertia_path, "kg m^2");
-    const Eigen::Vector3d second_moments = Eigen::Vector3d::Constant(0.5 * moments.sum()) - moments;
-    if (second_moments.minCoeff() < -1e-12 * moments.sum())
-      reader.fail(inertia_path,
-                  "expected principal moments with each at most the sum of the other two "
-                  "(triangle inequality of a rigid body), got " +
-                      describe(node["inertia"]));
-    body.inertia = moments.asDiagonal();
-    body.second_moment = second_moments.cwiseMax(0.0).asDiagonal();
-  }
-
-  const Eigen::Vector3d origin = reader.vector3(
-      with_default(node, "position", json::array({0, 0, 0})), child_path(path, "position"), "m");
-  body.R0 =
+  if (node.contains("inertia"))
+    body.inertia = reader.positive_vector3(node["inertia"], child_path(path, "inertia"), "kg m^2");
+  body.position = reader.vector3(with_default(node, "position", json::array({0, 0, 0})),
+                                 child_path(path, "position"), "m");
+  body.orientation =
       read_orientation(reader, with_default(node, "orientation", {{"rotation_vector", {0, 0, 0}}}),
                        child_path(path, "orientation"));
-  const Eigen::Vector3d origin_velocity = reader.vector3(
-      with_default(node, "velocity", json::array({0, 0, 0})), child_path(path, "velocity"), "m/s");
+  body.velocity = reader.vector3(with_default(node, "velocity", json::array({0, 0, 0})),
+                                 child_path(path, "velocity"), "m/s");
   body.angular_velocity =
       reader.vector3(with_default(node, "angular_velocity", json::array({0, 0, 0})),
                      child_path(path, "angular_velocity"), "rad/s");
-  if (body.fixed && (!origin_velocity.isZero(0.0) || !body.angular_velocity.isZero(0.0)))
-    reader.fail(path, "a fixed body cannot have a velocity or angular_velocity");
-  // The scene gives the shape origin and its velocity; the state is the centre of mass.
-  const Eigen::Vector3d com_offset = body.R0 * body.center_of_mass;
-  body.position = origin + com_offset;
-  body.velocity = origin_velocity + body.angular_velocity.cross(com_offset);
-  return body;
+  try {
+    return builder.add_body(body);
+  } catch (const BuildError& e) {
+    // make_body's messages name no value; the file's is shown where it helps.
+    std::string message = e.what();
+    if (e.field() == "name" && message.find("without commas") != std::string::npos)
+      message += ", got " + in_quotes(body.name);
+    if (e.field() == "name" && message.find("duplicate") != std::string::npos)
+      message = "duplicate body name " + in_quotes(body.name);
+    reader.fail(e.field().empty() ? path : child_path(path, e.field()), message);
+  }
 }
 
 PointAttachment read_attachment(const Reader& reader, json& node, const std::string& body_key,
                                 const std::string& point_key, const std::string& path,
-                                const World& world, bool body_required) {
+                                const WorldBuilder& builder, bool body_required) {
+  const World& world = builder.world();
   std::string name = "world";
   if (body_required && !node.contains(body_key))
     reader.fail(child_path(path, body_key), "missing (expected a body name)");
@@ -510,12 +460,7 @@ PointAttachment read_attachment(const Reader& reader, json& node, const std::str
   const Eigen::Vector3d point = reader.vector3(
       with_default(node, point_key, json::array({0, 0, 0})), child_path(path, point_key), "m");
   // Body points are given in the body frame from the shape origin; stored from the centre of mass.
-  attachment.point =
-      attachment.body == kWorld
-          ? point
-          : Eigen::Vector3d(point -
-                            world.bodies[static_cast<size_t>(attachment.body)].center_of_mass);
-  return attachment;
+  return builder.attachment(attachment.body, point);
 }
 
 bool moves(const World& world, int body) {
@@ -523,13 +468,14 @@ bool moves(const World& world, int body) {
 }
 
 SpringTerm read_spring(const Reader& reader, json& node, const std::string& path,
-                       const World& world) {
+                       const WorldBuilder& builder) {
+  const World& world = builder.world();
   reader.check_keys(
       node, path,
       {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
   SpringTerm spring;
-  spring.a = read_attachment(reader, node, "body_a", "point_a", path, world, true);
-  spring.b = read_attachment(reader, node, "body_b", "point_b", path, world, false);
+  spring.a = read_attachment(reader, node, "body_a", "point_a", path, builder, true);
+  spring.b = read_attachment(reader, node, "body_b", "point_b", path, builder, false);
   if (spring.a.body == spring.b.body)
     reader.fail(path, "expected a spring between two different bodies (or a body and \"world\")");
   if (!moves(world, spring.a.body) && !moves(world, spring.b.body))
@@ -546,7 +492,8 @@ SpringTerm read_spring(const Reader& reader, json& node, const std::string& path
 }
 
 ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
-                     const World& world) {
+                     const WorldBuilder& builder) {
+  const World& world = builder.world();
   reader.check_keys(node, path, {"body", "force", "point", "torque"});
   if (!node.contains("body"))
     reader.fail(child_path(path, "body"), "missing (expected a body name)");
@@ -566,28 +513,8 @@ ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
   const Eigen::Vector3d point =
       reader.vector3(with_default(node, "point", vector_json(body.center_of_mass)),
                      child_path(path, "point"), "m");
-  force.point = point - body.center_of_mass;
+  force.point = builder.attachment(force.body, point).point;
   return force;
-}
-
-// The contact barrier is infinite at zero gap: a scene whose bodies touch or interpenetrate at
-// the start has no finite energy, so it is rejected here rather than failing in the first step.
-void check_initial_separation(const Reader& reader, const World& world) {
-  const CollisionWorld collision(world.bodies, world.ground, jointed_body_pairs(world));
-  for (const Contact& contact :
-       collision.contacts(current_poses(world), world.contact.activation_distance)) {
-    if (contact.gap > 0.0) continue;
-    auto describe_side = [&](int body) {
-      return body == kWorld ? std::string("the ground")
-                            : element_path("bodies", static_cast<size_t>(body)) + " (" +
-                                  in_quotes(world.bodies[static_cast<size_t>(body)].name) + ")";
-    };
-    char gap[32];
-    std::snprintf(gap, sizeof gap, "%.3g", contact.gap);
-    reader.fail(element_path("bodies", static_cast<size_t>(contact.body_a)),
-                "expected bodies apart at the start, but it overlaps " +
-                    describe_side(contact.body_b) + " (gap " + gap + " m)");
-  }
 }
 
 // One side of a joint: the anchor point (shape frame from the shape origin, or world) and the
@@ -830,7 +757,8 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
        "materials", "ground", "contact", "bodies", "springs", "forces", "joints"});
   Scene scene;
   scene.description = reader.string(with_default(root, "description", ""), "description");
-  World& world = scene.world;
+  WorldBuilder builder;
+  World& world = builder.world();
   IntegrationSettings& settings = world.settings;
   settings.time_step = reader.positive(
       with_default(root, "time_step", IntegrationSettings{}.time_step), "time_step", "s");
@@ -931,39 +859,33 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
 
   json& bodies = with_default(root, "bodies", json::array());
   reader.array(bodies, "bodies");
-  std::set<std::string> names;
-  for (size_t i = 0; i < bodies.size(); ++i) {
-    const std::string path = element_path("bodies", i);
-    RigidBody body = read_body(reader, bodies[i], path, scene_directory, materials);
-    if (!names.insert(body.name).second)
-      reader.fail(child_path(path, "name"), "duplicate body name " + in_quotes(body.name));
-    world.bodies.push_back(std::move(body));
-  }
+  for (size_t i = 0; i < bodies.size(); ++i)
+    read_body(reader, bodies[i], element_path("bodies", i), scene_directory, materials, builder);
 
   json& springs = with_default(root, "springs", json::array());
   reader.array(springs, "springs");
   for (size_t i = 0; i < springs.size(); ++i)
     world.terms.springs.push_back(
-        read_spring(reader, springs[i], element_path("springs", i), world));
+        read_spring(reader, springs[i], element_path("springs", i), builder));
   json& forces = with_default(root, "forces", json::array());
   reader.array(forces, "forces");
   for (size_t i = 0; i < forces.size(); ++i)
-    world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), world));
+    world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), builder));
   json& joints = with_default(root, "joints", json::array());
   reader.array(joints, "joints");
   std::vector<JointPlacement> placements;
   for (size_t i = 0; i < joints.size(); ++i)
     read_joint(reader, joints[i], element_path("joints", i), world, placements);
   place_joints(reader, world, placements);
-  add_gravity_terms(world);
 
-  double length_scale = 0.0;
-  for (const RigidBody& body : world.bodies)
-    if (!body.fixed) length_scale = std::max(length_scale, bounding_radius(body));
-  if (length_scale == 0.0) length_scale = 1.0;
-  newton.length_scale = reader.positive(with_default(solver, "length_scale", length_scale),
-                                        "solver.length_scale", "m");
-  check_initial_separation(reader, world);
+  const double length_scale =
+      reader.positive(with_default(solver, "length_scale", builder.default_length_scale()),
+                      "solver.length_scale", "m");
+  try {
+    scene.world = builder.build(length_scale);
+  } catch (const BuildError& e) {
+    reader.fail(e.field(), e.what());
+  }
   return scene;
 }
 

@@ -43,6 +43,14 @@ run(${WORK}/app/drop_and_print ${SOURCE}/scenes/free_fall.json)
 message(STATUS "${output}")
 string(REGEX MATCH "[^\n]+\n$" last "${output}")
 string(STRIP "${last}" last)
+run(${WORK}/app/build_in_code)
+# The box built in code rests on the ground: its centre at its half size (0.1 m) plus the
+# barrier's resting gap (below 1 mm, the activation distance).
+string(REGEX MATCH "box z = ([0-9.]+) m" matched "${output}")
+if(NOT matched OR CMAKE_MATCH_1 LESS 0.1 OR CMAKE_MATCH_1 GREATER 0.101)
+  message(FATAL_ERROR "build_in_code: expected the box resting at 0.1-0.101 m, got: ${output}")
+endif()
+message(STATUS "build_in_code: ${output}")
 run(${WORK}/prefix/bin/tumble check ${SOURCE}/scenes/free_fall.json)
 # The installed Python package, and the program's last line against free fall's closed form
 # (implicit Euler: v_n = v_0 + n h g exactly, so the kinetic energy is ½ m |v_n|²).

@@ -1,0 +1,219 @@
+// WorldBuilder and make_body (sim/world_builder.hpp): a world built in code is the world its scene
+// file gives, bit for bit, on generated piles; the builder's invariants checked against
+// independent formulas (mass properties of the shape, the state at the centre of mass).
+#include "tumble/sim/world_builder.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "random_scenes.hpp"
+#include "scene_fixture.hpp"
+#include "tumble/body/mass_properties.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace tumble {
+namespace {
+
+Eigen::Vector3d vec(const nlohmann::json& v) {
+  return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+}
+
+// The generated pile's bodies as BodySettings, mapped here key by key (docs/scenes.md), not by
+// the scene reader.
+WorldBuilder builder_for(const nlohmann::json& scene) {
+  WorldBuilder builder;
+  World& world = builder.world();
+  world.settings.time_step = scene["time_step"].get<double>();
+  world.settings.on_failure = FailurePolicy::continue_;
+  world.ground = GroundPlane{};
+  const nlohmann::json& materials = scene["materials"];
+  world.ground_friction =
+      materials[scene["ground"]["material"].get<std::string>()]["friction"].get<double>();
+  for (const nlohmann::json& b : scene["bodies"]) {
+    BodySettings body;
+    body.name = b["name"].get<std::string>();
+    const nlohmann::json& shape = b["shape"];
+    const std::string type = shape["type"].get<std::string>();
+    if (type == "sphere") body.shape = SphereShape{shape["radius"].get<double>()};
+    if (type == "box") body.shape = BoxShape{vec(shape["size"])};
+    if (type == "capsule")
+      body.shape = CapsuleShape{shape["radius"].get<double>(), shape["length"].get<double>()};
+    if (type == "cylinder")
+      body.shape = CylinderShape{shape["radius"].get<double>(), shape["height"].get<double>()};
+    if (type == "convex_hull") {
+      std::vector<Eigen::Vector3d> points;
+      for (const nlohmann::json& p : shape["points"]) points.push_back(vec(p));
+      body.shape = ConvexHullShape{convex_hull(points)};
+    }
+    if (b.contains("density")) body.density = b["density"].get<double>();
+    if (b.contains("position")) body.position = vec(b["position"]);
+    if (b.contains("orientation")) {
+      const nlohmann::json& q = b["orientation"]["quaternion"];
+      // Normalised as docs/scenes.md says, with the reader's rounding (stableNormalize), since
+      // the comparison below is bit for bit.
+      Eigen::Vector4d wxyz(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
+                           q[3].get<double>());
+      wxyz.stableNormalize();
+      body.orientation = Eigen::Quaterniond(wxyz[0], wxyz[1], wxyz[2], wxyz[3]).toRotationMatrix();
+    }
+    if (b.contains("velocity")) body.velocity = vec(b["velocity"]);
+    if (b.contains("angular_velocity")) body.angular_velocity = vec(b["angular_velocity"]);
+    body.fixed = b.value("fixed", false);
+    body.friction = materials[b["material"].get<std::string>()]["friction"].get<double>();
+    builder.add_body(body);
+  }
+  return builder;
+}
+
+TEST(WorldBuilder, AGeneratedPileBuiltInCodeStepsBitForBitAsItsSceneFile) {
+  for (const std::uint64_t seed : {1, 2, 3}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    scenegen::PileSettings pile;
+    pile.bodies = 10;
+    pile.seed = seed;
+    const nlohmann::json document = scenegen::random_pile(pile);
+    Scene scene = testing::scene_from_json(document);
+    World built = builder_for(document).build();
+    ASSERT_EQ(built.bodies.size(), scene.world.bodies.size());
+    for (size_t i = 0; i < built.bodies.size(); ++i) {
+      const RigidBody& a = scene.world.bodies[i];
+      const RigidBody& b = built.bodies[i];
+      EXPECT_EQ(a.mass, b.mass) << a.name;
+      EXPECT_EQ(a.inertia, b.inertia) << a.name;
+      EXPECT_EQ(a.position, b.position) << a.name;
+      EXPECT_EQ(a.velocity, b.velocity) << a.name;
+      EXPECT_EQ(a.friction, b.friction) << a.name;
+    }
+    EXPECT_EQ(built.terms.gravity.size(), scene.world.terms.gravity.size());
+    EXPECT_EQ(built.settings.newton.length_scale, scene.world.settings.newton.length_scale);
+    Simulation from_file(std::move(scene.world));
+    Simulation in_code(std::move(built));
+    for (int step = 0; step < 20; ++step) {
+      from_file.step();
+      in_code.step();
+    }
+    const std::vector<BodyState> a = from_file.body_states(), b = in_code.body_states();
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].position, b[i].position) << i;
+      EXPECT_EQ(a[i].rotation, b[i].rotation) << i;
+      EXPECT_EQ(a[i].velocity, b[i].velocity) << i;
+    }
+  }
+}
+
+TEST(WorldBuilder, MakeBodyPutsItsStateAtTheCentreOfMass) {
+  // A hull whose centre of mass is far from its origin, turned, moving and spinning.
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 12; ++i) points.emplace_back(0.5 + 0.2 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
+  const TriangleMesh hull = convex_hull(points);
+  BodySettings settings;
+  settings.name = "hull";
+  settings.shape = ConvexHullShape{hull};
+  settings.density = 700.0;
+  settings.position = {1.0, -2.0, 3.0};
+  settings.orientation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+  settings.velocity = {0.3, 0.0, -1.0};
+  settings.angular_velocity = {2.0, -1.0, 0.5};
+  const RigidBody body = make_body(settings);
+  const MassProperties unit = mesh_mass_properties(hull, 1.0);
+  EXPECT_NEAR(body.mass, 700.0 * signed_volume(hull), 1e-12 * body.mass);
+  const Eigen::Vector3d arm = settings.orientation * unit.center_of_mass;
+  EXPECT_GT(arm.norm(), 0.4);
+  EXPECT_TRUE(body.position.isApprox(settings.position + arm, 1e-15));
+  EXPECT_TRUE(
+      body.velocity.isApprox(settings.velocity + settings.angular_velocity.cross(arm), 1e-15));
+  // The builder's attachment of the shape origin is the centre of mass's offset, reversed.
+  WorldBuilder builder;
+  const int index = builder.add_body(settings);
+  EXPECT_TRUE(
+      builder.attachment(index, Eigen::Vector3d::Zero()).point.isApprox(-unit.center_of_mass));
+  EXPECT_EQ(builder.attachment(kWorld, Eigen::Vector3d(1, 2, 3)).point, Eigen::Vector3d(1, 2, 3));
+}
+
+TEST(WorldBuilder, MassInertiaAndNameRulesAreTheScenesRules) {
+  BodySettings box;
+  box.name = "box";
+  box.shape = BoxShape{Eigen::Vector3d(1, 2, 3)};
+  EXPECT_DOUBLE_EQ(make_body(box).mass, kDefaultDensity * 6.0);
+  box.mass = 3.0;
+  const RigidBody scaled = make_body(box);
+  EXPECT_DOUBLE_EQ(scaled.mass, 3.0);
+  EXPECT_NEAR(scaled.inertia(0, 0), 3.0 * (4.0 + 9.0) / 12.0, 1e-12);  // m (b² + c²) / 12
+  box.inertia = Eigen::Vector3d(1, 2, 2.5);
+  EXPECT_EQ(make_body(box).inertia, Eigen::Vector3d(1, 2, 2.5).asDiagonal().toDenseMatrix());
+  auto field_of = [](const BodySettings& settings) {
+    try {
+      make_body(settings);
+    } catch (const BuildError& e) {
+      return e.field();
+    }
+    return std::string("(accepted)");
+  };
+  BodySettings bad = box;
+  bad.inertia = Eigen::Vector3d(1, 2, 4);  // 4 > 1 + 2
+  EXPECT_EQ(field_of(bad), "inertia");
+  bad = box;
+  bad.density = 500.0;  // and mass
+  EXPECT_EQ(field_of(bad), "");
+  bad = box;
+  bad.fixed = true;
+  bad.velocity = {1, 0, 0};
+  EXPECT_EQ(field_of(bad), "");
+  bad = box;
+  bad.name = "world";
+  EXPECT_EQ(field_of(bad), "name");
+  bad.name = "a,b";
+  EXPECT_EQ(field_of(bad), "name");
+  bad = box;
+  bad.mass = -1.0;
+  EXPECT_EQ(field_of(bad), "mass");
+  WorldBuilder builder;
+  builder.add_body(box);
+  EXPECT_THROW(builder.add_body(box), BuildError);  // duplicate name
+}
+
+TEST(WorldBuilder, BuildAddsGravityAndTheLengthScaleAndRefusesOverlaps) {
+  WorldBuilder builder;
+  builder.world().ground = GroundPlane{};
+  BodySettings ball;
+  ball.name = "ball";
+  ball.shape = SphereShape{0.25};
+  ball.position = {0, 0, 1};
+  builder.add_body(ball);
+  BodySettings post;
+  post.name = "post";
+  post.shape = BoxShape{Eigen::Vector3d(0.1, 0.1, 2.0)};
+  post.position = {2, 0, 1.001};
+  post.fixed = true;
+  builder.add_body(post);
+  World world = builder.build();
+  ASSERT_EQ(world.terms.gravity.size(), 1u);  // the moving ball only
+  EXPECT_EQ(world.terms.gravity[0].body, 0);
+  EXPECT_EQ(world.terms.gravity[0].gravity, kDefaultGravity);
+  EXPECT_EQ(world.settings.newton.length_scale, 0.25);  // the moving ball's radius
+  EXPECT_TRUE(builder.world().bodies.empty()) << "the builder is empty after build()";
+
+  // The ball dropped onto the ground in code falls as the scene file's does.
+  Simulation simulation(std::move(world));
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(simulation.step().newton.converged);
+  EXPECT_LT(simulation.body_states()[0].velocity.z(), -0.9);
+
+  WorldBuilder overlapping;
+  ball.position = {0, 0, 0.2};  // into the ground
+  overlapping.world().ground = GroundPlane{};
+  overlapping.add_body(ball);
+  try {
+    overlapping.build();
+    ADD_FAILURE() << "an overlap was accepted";
+  } catch (const BuildError& e) {
+    EXPECT_EQ(e.field(), "bodies[0]");
+    EXPECT_NE(std::string(e.what()).find("overlaps the ground"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tumble

@@ -12,6 +12,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "collision/collision_shape.hpp"
 #include "tumble/body/mass_properties.hpp"
@@ -444,77 +445,78 @@ int read_body(const Reader& reader, json& node, const std::string& path,
   }
 }
 
-PointAttachment read_attachment(const Reader& reader, json& node, const std::string& body_key,
-                                const std::string& point_key, const std::string& path,
-                                const WorldBuilder& builder, bool body_required) {
-  const World& world = builder.world();
-  std::string name = "world";
+// A spring end: its body (kWorld for "world") and its point, as the file gives it (shape frame
+// from the shape origin, or world coordinates).
+std::pair<int, Eigen::Vector3d> read_spring_end(const Reader& reader, json& node,
+                                                const std::string& body_key,
+                                                const std::string& point_key,
+                                                const std::string& path, const World& world,
+                                                bool body_required) {
   if (body_required && !node.contains(body_key))
     reader.fail(child_path(path, body_key), "missing (expected a body name)");
-  name = reader.string(with_default(node, body_key, "world"), child_path(path, body_key));
-  PointAttachment attachment;
-  attachment.body = name == "world" ? kWorld : world.body_index(name);
-  if (name != "world" && attachment.body == kWorld)
+  const std::string name =
+      reader.string(with_default(node, body_key, "world"), child_path(path, body_key));
+  const int body = name == "world" ? kWorld : world.body_index(name);
+  if (name != "world" && body == kWorld)
     reader.fail(child_path(path, body_key),
                 "expected the name of a body or \"world\", got " + in_quotes(name));
   const Eigen::Vector3d point = reader.vector3(
       with_default(node, point_key, json::array({0, 0, 0})), child_path(path, point_key), "m");
-  // Body points are given in the body frame from the shape origin; stored from the centre of mass.
-  return builder.attachment(attachment.body, point);
+  return {body, point};
 }
 
 bool moves(const World& world, int body) {
   return body != kWorld && !world.bodies[static_cast<size_t>(body)].fixed;
 }
 
-SpringTerm read_spring(const Reader& reader, json& node, const std::string& path,
-                       const WorldBuilder& builder) {
-  const World& world = builder.world();
+void read_spring(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
   reader.check_keys(
       node, path,
       {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
-  SpringTerm spring;
-  spring.a = read_attachment(reader, node, "body_a", "point_a", path, builder, true);
-  spring.b = read_attachment(reader, node, "body_b", "point_b", path, builder, false);
-  if (spring.a.body == spring.b.body)
+  SpringSettings spring;
+  std::tie(spring.body_a, spring.point_a) =
+      read_spring_end(reader, node, "body_a", "point_a", path, builder.world(), true);
+  std::tie(spring.body_b, spring.point_b) =
+      read_spring_end(reader, node, "body_b", "point_b", path, builder.world(), false);
+  if (spring.body_a == spring.body_b)  // before the rest length, which needs two ends
     reader.fail(path, "expected a spring between two different bodies (or a body and \"world\")");
-  if (!moves(world, spring.a.body) && !moves(world, spring.b.body))
-    reader.fail(path, "expected at least one non-fixed body");
   if (!node.contains("stiffness"))
     reader.fail(child_path(path, "stiffness"), "missing (expected N/m)");
   spring.stiffness = reader.positive(node["stiffness"], child_path(path, "stiffness"), "N/m");
-  const Poses poses = current_poses(world);
-  spring.rest_length = reader.non_negative(with_default(node, "rest_length", spring.length(poses)),
-                                           child_path(path, "rest_length"), "m");
+  spring.rest_length =
+      reader.non_negative(with_default(node, "rest_length", builder.initial_length(spring)),
+                          child_path(path, "rest_length"), "m");
   spring.damping =
       reader.non_negative(with_default(node, "damping", 0.0), child_path(path, "damping"), "N s/m");
-  return spring;
+  try {
+    builder.add_spring(spring);
+  } catch (const BuildError& e) {
+    reader.fail(e.field().empty() ? path : child_path(path, e.field()), e.what());
+  }
 }
 
-ForceTerm read_force(const Reader& reader, json& node, const std::string& path,
-                     const WorldBuilder& builder) {
+void read_force(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
   const World& world = builder.world();
   reader.check_keys(node, path, {"body", "force", "point", "torque"});
   if (!node.contains("body"))
     reader.fail(child_path(path, "body"), "missing (expected a body name)");
   const std::string name = reader.string(node["body"], child_path(path, "body"));
-  ForceTerm force;
+  ForceSettings force;
   force.body = world.body_index(name);
   if (force.body == kWorld)
     reader.fail(child_path(path, "body"), "expected the name of a body, got " + in_quotes(name));
   const RigidBody& body = world.bodies[static_cast<size_t>(force.body)];
-  if (body.fixed)
-    reader.fail(child_path(path, "body"),
-                "expected a non-fixed body, " + in_quotes(name) + " is fixed");
   force.force = reader.vector3(with_default(node, "force", json::array({0, 0, 0})),
                                child_path(path, "force"), "N");
   force.torque = reader.vector3(with_default(node, "torque", json::array({0, 0, 0})),
                                 child_path(path, "torque"), "N m");
-  const Eigen::Vector3d point =
-      reader.vector3(with_default(node, "point", vector_json(body.center_of_mass)),
-                     child_path(path, "point"), "m");
-  force.point = builder.attachment(force.body, point).point;
-  return force;
+  force.point = reader.vector3(with_default(node, "point", vector_json(body.center_of_mass)),
+                               child_path(path, "point"), "m");
+  try {
+    builder.add_force(force);
+  } catch (const BuildError& e) {
+    reader.fail(child_path(path, e.field()), e.what());
+  }
 }
 
 // One side of a joint: the anchor point (shape frame from the shape origin, or world) and the
@@ -865,12 +867,11 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
   json& springs = with_default(root, "springs", json::array());
   reader.array(springs, "springs");
   for (size_t i = 0; i < springs.size(); ++i)
-    world.terms.springs.push_back(
-        read_spring(reader, springs[i], element_path("springs", i), builder));
+    read_spring(reader, springs[i], element_path("springs", i), builder);
   json& forces = with_default(root, "forces", json::array());
   reader.array(forces, "forces");
   for (size_t i = 0; i < forces.size(); ++i)
-    world.terms.forces.push_back(read_force(reader, forces[i], element_path("forces", i), builder));
+    read_force(reader, forces[i], element_path("forces", i), builder);
   json& joints = with_default(root, "joints", json::array());
   reader.array(joints, "joints");
   std::vector<JointPlacement> placements;

@@ -138,6 +138,60 @@ PointAttachment WorldBuilder::attachment(int body, const Eigen::Vector3d& point)
   return {body, point - world_.bodies.at(static_cast<size_t>(body)).center_of_mass};
 }
 
+namespace {
+
+SpringTerm spring_term(const WorldBuilder& builder, const SpringSettings& settings) {
+  SpringTerm spring;
+  spring.a = builder.attachment(settings.body_a, settings.point_a);
+  spring.b = builder.attachment(settings.body_b, settings.point_b);
+  return spring;
+}
+
+bool moves(const World& world, int body) {
+  return body != kWorld && !world.bodies.at(static_cast<size_t>(body)).fixed;
+}
+
+}  // namespace
+
+double WorldBuilder::initial_length(const SpringSettings& settings) const {
+  return spring_term(*this, settings).length(current_poses(world_));
+}
+
+void WorldBuilder::add_spring(const SpringSettings& settings) {
+  if (settings.body_a == settings.body_b)
+    throw BuildError("",
+                     "expected a spring between two different bodies (or a body and \"world\")");
+  if (!moves(world_, settings.body_a) && !moves(world_, settings.body_b))
+    throw BuildError("", "expected at least one non-fixed body");
+  if (!(settings.stiffness > 0.0) || !std::isfinite(settings.stiffness))
+    throw BuildError("stiffness", "expected a positive number (N/m)");
+  SpringTerm spring = spring_term(*this, settings);
+  spring.stiffness = settings.stiffness;
+  spring.rest_length = settings.rest_length ? *settings.rest_length : initial_length(settings);
+  if (!(spring.rest_length >= 0.0) || !std::isfinite(spring.rest_length))
+    throw BuildError("rest_length", "expected a non-negative number (m)");
+  spring.damping = settings.damping;
+  if (!(spring.damping >= 0.0) || !std::isfinite(spring.damping))
+    throw BuildError("damping", "expected a non-negative number (N s/m)");
+  world_.terms.springs.push_back(spring);
+}
+
+void WorldBuilder::add_force(const ForceSettings& settings) {
+  if (settings.body == kWorld || settings.body < 0 ||
+      static_cast<size_t>(settings.body) >= world_.bodies.size())
+    throw BuildError("body", "expected the index of a body");
+  const RigidBody& body = world_.bodies[static_cast<size_t>(settings.body)];
+  if (body.fixed)
+    throw BuildError("body", "expected a non-fixed body, \"" + body.name + "\" is fixed");
+  ForceTerm force;
+  force.body = settings.body;
+  force.force = settings.force;
+  force.torque = settings.torque;
+  force.point =
+      settings.point ? attachment(settings.body, *settings.point).point : Eigen::Vector3d::Zero();
+  world_.terms.forces.push_back(force);
+}
+
 double WorldBuilder::default_length_scale() const {
   double length_scale = 0.0;
   for (const RigidBody& body : world_.bodies)

@@ -215,5 +215,56 @@ TEST(WorldBuilder, BuildAddsGravityAndTheLengthScaleAndRefusesOverlaps) {
   }
 }
 
+TEST(WorldBuilder, SpringsAndForcesAttachAtShapeFramePoints) {
+  // A hull with its centre of mass off its origin, hung from the world by a spring at a vertex.
+  WorldBuilder builder;
+  BodySettings hull;
+  hull.name = "hull";
+  hull.shape = ConvexHullShape{convex_hull({{0, 0, 0}, {0.4, 0, 0}, {0, 0.3, 0}, {0, 0, 0.2}})};
+  hull.position = {1, 2, 3};
+  hull.orientation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).matrix();
+  const int body = builder.add_body(hull);
+  SpringSettings spring;
+  spring.body_a = body;
+  spring.point_a = {0.4, 0, 0};  // a vertex, shape frame from the origin
+  spring.point_b = {1, 2, 5};    // world
+  spring.stiffness = 100.0;
+  builder.add_spring(spring);
+  const Eigen::Vector3d vertex = hull.position + hull.orientation * spring.point_a;
+  EXPECT_NEAR(builder.world().terms.springs[0].rest_length, (vertex - spring.point_b).norm(),
+              1e-14);
+  EXPECT_NEAR(builder.world().terms.springs[0].length(current_poses(builder.world())),
+              (vertex - spring.point_b).norm(), 1e-14);
+  ForceSettings push;
+  push.body = body;
+  push.force = {0, 0, 10};
+  push.point = Eigen::Vector3d(0.4, 0, 0);
+  builder.add_force(push);
+  const RigidBody& rb = builder.world().bodies[0];
+  EXPECT_TRUE(builder.world().terms.forces[0].point.isApprox(*push.point - rb.center_of_mass));
+  push.point.reset();  // at the centre of mass
+  builder.add_force(push);
+  EXPECT_EQ(builder.world().terms.forces[1].point, Eigen::Vector3d::Zero());
+
+  BodySettings post;
+  post.name = "post";
+  post.shape = BoxShape{Eigen::Vector3d::Constant(0.1)};
+  post.position = {-3, 0, 0};
+  post.fixed = true;
+  const int fixed = builder.add_body(post);
+  SpringSettings between_fixed;
+  between_fixed.body_a = fixed;
+  between_fixed.stiffness = 1.0;
+  EXPECT_THROW(builder.add_spring(between_fixed), BuildError);  // no moving end
+  ForceSettings on_fixed;
+  on_fixed.body = fixed;
+  try {
+    builder.add_force(on_fixed);
+    ADD_FAILURE() << "a force on a fixed body was accepted";
+  } catch (const BuildError& e) {
+    EXPECT_EQ(e.field(), "body");
+  }
+}
+
 }  // namespace
 }  // namespace tumble

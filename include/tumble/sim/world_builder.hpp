@@ -48,8 +48,29 @@ struct BodySettings {
   double restitution = kDefaultRestitution;  // of its material, in [0, 1]
 };
 
+// A spring between two body points (docs/scenes.md, "Springs"): E = ½ k (l - L)², damping c.
+struct SpringSettings {
+  int body_a = kWorld;  // body indices (WorldBuilder::add_body) or kWorld
+  Eigen::Vector3d point_a = Eigen::Vector3d::Zero();  // shape frame from the shape origin (m)
+  int body_b = kWorld;
+  Eigen::Vector3d point_b = Eigen::Vector3d::Zero();
+  double stiffness = 0.0;             // k, N/m (> 0)
+  std::optional<double> rest_length;  // L, m; the initial distance of the points when absent
+  double damping = 0.0;               // c, N s/m
+};
+
+// A constant world-frame force at a body point and a constant world-frame torque (docs/scenes.md,
+// "Forces").
+struct ForceSettings {
+  int body = kWorld;                                 // a non-fixed body
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // N
+  Eigen::Vector3d torque = Eigen::Vector3d::Zero();  // N m
+  std::optional<Eigen::Vector3d> point;  // shape frame from the origin (m); the centre of mass
+};
+
 // A setting the builder refuses. field() names it: a BodySettings member ("name", "mass",
-// "density", "inertia"; "" for the body as a whole) or, from build(), "bodies[i]".
+// "density", "inertia"; "" for the body as a whole), a SpringSettings or ForceSettings member
+// ("stiffness", "body"; "" for the term as a whole) or, from build(), "bodies[i]".
 class BuildError : public std::invalid_argument {
  public:
   BuildError(std::string field, const std::string& message)
@@ -83,6 +104,15 @@ class WorldBuilder {
   // A point given in body's shape frame from its shape origin (world coordinates for kWorld), as
   // the terms store it: from the centre of mass.
   PointAttachment attachment(int body, const Eigen::Vector3d& point) const;
+
+  // Adds the spring's term (its points from the centre of mass). Throws BuildError: two ends on
+  // one body, no moving end, k not positive, L or c negative.
+  void add_spring(const SpringSettings& settings);
+  // The distance between the spring's points in the current configuration: its rest length when
+  // none is given.
+  double initial_length(const SpringSettings& settings) const;
+  // Adds the force's term. Throws BuildError ("body") unless it acts on a moving body.
+  void add_force(const ForceSettings& settings);
 
   // The Newton length scale when none is given: the largest bounding radius of a moving body
   // (1 m without one), so that the joint tolerance and the convergence test are relative to the

@@ -17,8 +17,8 @@ namespace tumble::cli {
 
 // What both commands read from DIR.
 struct RunView {
-  Scene scene;      // from run.json's settings (load_run_scene)
-  RunFacts facts;   // run.json's status, failures, totals
+  Scene scene;     // from run.json's settings (load_run_scene)
+  RunFacts facts;  // run.json's status, failures, totals
   Trajectory trajectory;
 };
 

@@ -406,6 +406,14 @@ int read_body(const Reader& reader, json& node, const std::string& path,
   if (!node.contains("name"))
     reader.fail(child_path(path, "name"), "missing (every body needs a unique name)");
   body.name = reader.string(node["name"], child_path(path, "name"));
+  try {
+    check_body_name(body.name);
+  } catch (const BuildError& e) {
+    reader.fail(child_path(path, "name"),
+                e.what() + std::string(body.name.empty() || body.name == "world"
+                                           ? ""
+                                           : ", got " + in_quotes(body.name)));
+  }
   if (!node.contains("shape"))
     reader.fail(child_path(path, "shape"), "missing (expected a shape object)");
   body.shape = read_shape(reader, node["shape"], child_path(path, "shape"), scene_directory);
@@ -435,13 +443,7 @@ int read_body(const Reader& reader, json& node, const std::string& path,
   try {
     return builder.add_body(body);
   } catch (const BuildError& e) {
-    // make_body's messages name no value; the file's is shown where it helps.
-    std::string message = e.what();
-    if (e.field() == "name" && message.find("without commas") != std::string::npos)
-      message += ", got " + in_quotes(body.name);
-    if (e.field() == "name" && message.find("duplicate") != std::string::npos)
-      message = "duplicate body name " + in_quotes(body.name);
-    reader.fail(e.field().empty() ? path : child_path(path, e.field()), message);
+    reader.fail(e.field().empty() ? path : child_path(path, e.field()), e.what());
   }
 }
 
@@ -463,10 +465,6 @@ std::pair<int, Eigen::Vector3d> read_spring_end(const Reader& reader, json& node
   const Eigen::Vector3d point = reader.vector3(
       with_default(node, point_key, json::array({0, 0, 0})), child_path(path, point_key), "m");
   return {body, point};
-}
-
-bool moves(const World& world, int body) {
-  return body != kWorld && !world.bodies[static_cast<size_t>(body)].fixed;
 }
 
 void read_spring(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
@@ -515,21 +513,10 @@ void read_force(const Reader& reader, json& node, const std::string& path, World
   try {
     builder.add_force(force);
   } catch (const BuildError& e) {
-    reader.fail(child_path(path, e.field()), e.what());
+    reader.fail(e.field().empty() ? path : child_path(path, e.field()), e.what());
   }
 }
 
-// One side of a joint: the anchor point (shape frame from the shape origin, or world) and the
-// anchor frame (an orientation, shape frame -> anchor frame axes; world for "world").
-Eigen::Vector3d anchor_world_point(const World& world, int body, const Eigen::Vector3d& point) {
-  if (body == kWorld) return point;
-  const RigidBody& rb = world.bodies[static_cast<size_t>(body)];
-  return rb.position + rb.R0 * (point - rb.center_of_mass);
-}
-Eigen::Matrix3d anchor_world_frame(const World& world, int body, const Eigen::Matrix3d& frame) {
-  return body == kWorld ? frame
-                        : Eigen::Matrix3d(world.bodies[static_cast<size_t>(body)].R0 * frame);
-}
 json quaternion_json(const Eigen::Matrix3d& R) {
   Eigen::Quaterniond q(R);
   q.normalize();
@@ -549,18 +536,10 @@ int read_joint_body(const Reader& reader, json& node, const std::string& key,
   return body;
 }
 
-// A joint's `initial` coordinate, applied once every joint is read (the bodies beyond it are
-// only known then).
-struct JointPlacement {
-  size_t joint = 0;
-  double change = 0.0;  // initial - the coordinate as placed, rad or m
-  std::string path;     // of the `initial` key
-};
-
-// Appends the joint's terms: the constraint, and for a hinge or slider its optional limit,
-// motor, drive and damping (stiffness and motor smoothing are set by Simulation).
-void read_joint(const Reader& reader, json& node, const std::string& path, World& world,
-                std::vector<JointPlacement>& placements) {
+// The joint's keys as JointSettings (JSON checks, defaults recorded: side b's anchor as side a's
+// at the initial configuration); the builder appends its terms and places `initial`.
+void read_joint(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
+  const World& world = builder.world();
   reader.check_keys(node, path,
                     {"type", "body_a", "point_a", "frame_a", "axis", "body_b", "point_b", "frame_b",
                      "initial", "limit", "motor", "drive", "damping"});
@@ -568,25 +547,22 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     reader.fail(child_path(path, "type"), "missing (expected the joint type)");
   const std::string type_name =
       reader.choice(node["type"], child_path(path, "type"), {"ball", "hinge", "slider", "fixed"});
-  const JointType type = type_name == "ball"     ? JointType::ball
-                         : type_name == "hinge"  ? JointType::hinge
-                         : type_name == "slider" ? JointType::slider
-                                                 : JointType::fixed;
-  JointConstraintTerm joint;
-  joint.type = type;
-  joint.a.body = read_joint_body(reader, node, "body_a", path, world, true);
-  joint.b.body = read_joint_body(reader, node, "body_b", path, world, false);
-  if (joint.a.body == joint.b.body)
+  JointSettings joint;
+  joint.type = type_name == "ball"     ? JointType::ball
+               : type_name == "hinge"  ? JointType::hinge
+               : type_name == "slider" ? JointType::slider
+                                       : JointType::fixed;
+  const JointType type = joint.type;
+  joint.body_a = read_joint_body(reader, node, "body_a", path, world, true);
+  joint.body_b = read_joint_body(reader, node, "body_b", path, world, false);
+  if (joint.body_a == joint.body_b)  // before side b's default, which needs two sides
     reader.fail(path, "expected a joint between two different bodies (or a body and \"world\")");
-  if (!moves(world, joint.a.body) && !moves(world, joint.b.body))
-    reader.fail(path, "expected at least one non-fixed body");
-  const Eigen::Vector3d point_a = reader.vector3(
-      with_default(node, "point_a", json::array({0, 0, 0})), child_path(path, "point_a"), "m");
+  joint.point_a = reader.vector3(with_default(node, "point_a", json::array({0, 0, 0})),
+                                 child_path(path, "point_a"), "m");
   // With `axis`, no frame_a default is filled in, so that run.json's settings load again.
   const bool has_frame_a = node.contains("frame_a");
-  Eigen::Matrix3d frame_a = Eigen::Matrix3d::Identity();
   if (!node.contains("axis"))
-    frame_a = read_orientation(
+    joint.frame_a = read_orientation(
         reader, with_default(node, "frame_a", json{{"rotation_vector", json::array({0, 0, 0})}}),
         child_path(path, "frame_a"));
   // `axis`: the joint axis A_z in side a's frame, shorthand for the frame_a of the smallest
@@ -598,72 +574,37 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     if (has_frame_a) reader.fail(axis_path, "expected either axis or frame_a, not both");
     const Eigen::Vector3d axis = reader.vector3(node["axis"], axis_path, "");
     if (!(axis.norm() > 0.0)) reader.fail(axis_path, "expected a non-zero direction");
-    frame_a = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+    joint.frame_a =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
   }
-  // Side b defaults to side a's anchor at the initial configuration, so the joint starts closed.
-  const Eigen::Vector3d world_point = anchor_world_point(world, joint.a.body, point_a);
-  const Eigen::Matrix3d world_frame = anchor_world_frame(world, joint.a.body, frame_a);
-  Eigen::Vector3d default_b = world_point;
-  Eigen::Matrix3d default_frame_b = world_frame;
-  if (joint.b.body != kWorld) {
-    const RigidBody& rb = world.bodies[static_cast<size_t>(joint.b.body)];
-    default_b = rb.R0.transpose() * (world_point - rb.position) + rb.center_of_mass;
-    default_frame_b = rb.R0.transpose() * world_frame;
-  }
-  const Eigen::Vector3d point_b = reader.vector3(
-      with_default(node, "point_b", vector_json(default_b)), child_path(path, "point_b"), "m");
-  const Eigen::Matrix3d frame_b =
+  const auto [default_b, default_frame_b] = builder.default_side_b(joint);
+  joint.point_b = reader.vector3(with_default(node, "point_b", vector_json(default_b)),
+                                 child_path(path, "point_b"), "m");
+  joint.frame_b =
       read_orientation(reader, with_default(node, "frame_b", quaternion_json(default_frame_b)),
                        child_path(path, "frame_b"));
-  auto from_com = [&](int body, const Eigen::Vector3d& point) {
-    return body == kWorld
-               ? point
-               : Eigen::Vector3d(point - world.bodies[static_cast<size_t>(body)].center_of_mass);
-  };
-  joint.a.point = from_com(joint.a.body, point_a);
-  joint.a.frame = frame_a;
-  joint.b.point = from_com(joint.b.body, point_b);
-  joint.b.frame = frame_b;
-  world.terms.joints.push_back(joint);
 
   const bool has_coordinate = type == JointType::hinge || type == JointType::slider;
   for (const char* key : {"initial", "limit", "motor", "drive", "damping"})
     if (!has_coordinate && node.contains(key))
       reader.fail(child_path(path, key), std::string("only a hinge or a slider has ") +
                                              (key[0] == 'i' ? "an " : "a ") + key);
-  if (!has_coordinate) return;
   const bool hinge = type == JointType::hinge;
   const std::string unit = hinge ? "rad" : "m";
-  JointCoordinate coordinate{type, joint.a, joint.b, 0.0,
-                             static_cast<int>(world.terms.joints.size()) - 1};
-  coordinate.reference = coordinate.value(current_poses(world));
-  if (node.contains("initial")) {
-    const std::string ipath = child_path(path, "initial");
-    if (!moves(world, joint.b.body))
-      reader.fail(ipath, "expected body_b to be a non-fixed body (initial moves it)");
-    const double initial = reader.number(node["initial"], ipath, unit);
-    placements.push_back({world.terms.joints.size() - 1, initial - coordinate.reference, ipath});
-    coordinate.reference = initial;  // the coordinate at the start, once placed
-  }
-  if (node.contains("limit")) {
+  if (has_coordinate && node.contains("initial"))
+    joint.initial = reader.number(node["initial"], child_path(path, "initial"), unit);
+  if (has_coordinate && node.contains("limit")) {
     json& limit_node = node["limit"];
     const std::string lpath = child_path(path, "limit");
     reader.check_keys(limit_node, lpath, {"lower", "upper"});
     for (const char* key : {"lower", "upper"})
       if (!limit_node.contains(key))
         reader.fail(child_path(lpath, key), "missing (expected " + unit + ")");
-    JointLimitTerm limit;
-    limit.coordinate = coordinate;
-    limit.lower = reader.number(limit_node["lower"], child_path(lpath, "lower"), unit);
-    limit.upper = reader.number(limit_node["upper"], child_path(lpath, "upper"), unit);
-    if (!(limit.lower <= limit.upper)) reader.fail(lpath, "expected lower <= upper");
-    if (coordinate.reference < limit.lower || coordinate.reference > limit.upper)
-      reader.fail(lpath, "expected the initial joint " + std::string(hinge ? "angle" : "position") +
-                             " (" + std::to_string(coordinate.reference) + " " + unit +
-                             ") within the limit");
-    world.terms.joint_limits.push_back(limit);
+    joint.limit =
+        JointSettings::Limit{reader.number(limit_node["lower"], child_path(lpath, "lower"), unit),
+                             reader.number(limit_node["upper"], child_path(lpath, "upper"), unit)};
   }
-  if (node.contains("motor")) {
+  if (has_coordinate && node.contains("motor")) {
     json& motor_node = node["motor"];
     const std::string mpath = child_path(path, "motor");
     const std::string effort_key = hinge ? "max_torque" : "max_force";
@@ -671,84 +612,31 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
     if (!motor_node.contains(effort_key))
       reader.fail(child_path(mpath, effort_key),
                   std::string("missing (expected ") + (hinge ? "N m" : "N") + ")");
-    JointMotorTerm motor;
-    motor.coordinate = coordinate;
-    motor.speed = reader.number(with_default(motor_node, "speed", 0.0), child_path(mpath, "speed"),
-                                hinge ? "rad/s" : "m/s");
-    motor.max_effort =
-        reader.positive(motor_node[effort_key], child_path(mpath, effort_key), hinge ? "N m" : "N");
-    world.terms.joint_motors.push_back(motor);
+    joint.motor =
+        JointSettings::Motor{reader.number(with_default(motor_node, "speed", 0.0),
+                                           child_path(mpath, "speed"), hinge ? "rad/s" : "m/s"),
+                             reader.positive(motor_node[effort_key], child_path(mpath, effort_key),
+                                             hinge ? "N m" : "N")};
   }
-  JointSpringTerm spring;
-  spring.coordinate = coordinate;
-  if (node.contains("drive")) {
+  if (has_coordinate && node.contains("drive")) {
     json& drive_node = node["drive"];
     const std::string dpath = child_path(path, "drive");
     reader.check_keys(drive_node, dpath, {"target", "stiffness"});
     if (!drive_node.contains("stiffness"))
       reader.fail(child_path(dpath, "stiffness"),
                   std::string("missing (expected ") + (hinge ? "N m/rad" : "N/m") + ")");
-    spring.target =
-        reader.number(with_default(drive_node, "target", 0.0), child_path(dpath, "target"), unit);
-    spring.stiffness = reader.positive(drive_node["stiffness"], child_path(dpath, "stiffness"),
-                                       hinge ? "N m/rad" : "N/m");
+    joint.drive = JointSettings::Drive{
+        reader.number(with_default(drive_node, "target", 0.0), child_path(dpath, "target"), unit),
+        reader.positive(drive_node["stiffness"], child_path(dpath, "stiffness"),
+                        hinge ? "N m/rad" : "N/m")};
   }
-  spring.damping = reader.non_negative(with_default(node, "damping", 0.0),
-                                       child_path(path, "damping"), hinge ? "N m s/rad" : "N s/m");
-  if (spring.stiffness > 0.0 || spring.damping > 0.0) world.terms.joint_springs.push_back(spring);
-}
-
-// Places each joint with an `initial` coordinate, in file order: body_b and every body beyond it
-// (reachable from body_b through the other joints, not through body_a) turn about the hinge axis
-// through side a's anchor, or move along the slider axis, by the change of coordinate. Joints
-// within the moved bodies move rigidly with them, so they stay closed; velocities stay as given.
-void place_joints(const Reader& reader, World& world,
-                  const std::vector<JointPlacement>& placements) {
-  const std::vector<JointConstraintTerm>& joints = world.terms.joints;
-  for (const JointPlacement& placement : placements) {
-    const JointConstraintTerm& joint = joints[placement.joint];
-    std::vector<char> beyond(world.bodies.size(), 0);
-    std::vector<int> open{joint.b.body};
-    beyond[static_cast<size_t>(joint.b.body)] = 1;
-    while (!open.empty()) {
-      const int body = open.back();
-      open.pop_back();
-      for (size_t k = 0; k < joints.size(); ++k) {
-        if (k == placement.joint) continue;
-        const int next = joints[k].a.body == body   ? joints[k].b.body
-                         : joints[k].b.body == body ? joints[k].a.body
-                                                    : body;
-        if (next == body || (next != kWorld && beyond[static_cast<size_t>(next)] != 0)) continue;
-        if (next == joint.a.body || next == kWorld || world.bodies[static_cast<size_t>(next)].fixed)
-          reader.fail(placement.path,
-                      "expected the bodies beyond body_b to be free of body_a, the world and "
-                      "fixed bodies, but " +
-                          element_path("joints", k) +
-                          " joins them (a closed loop cannot be placed by one coordinate)");
-        beyond[static_cast<size_t>(next)] = 1;
-        open.push_back(next);
-      }
-    }
-    Eigen::Vector3d anchor = joint.a.point;
-    Eigen::Vector3d axis = joint.a.frame.col(2);
-    if (joint.a.body != kWorld) {
-      const RigidBody& a = world.bodies[static_cast<size_t>(joint.a.body)];
-      anchor = a.position + a.R0 * joint.a.point;
-      axis = a.R0 * joint.a.frame.col(2);
-    }
-    const Eigen::Matrix3d turn =
-        joint.type == JointType::hinge
-            ? Eigen::Matrix3d(Eigen::AngleAxisd(placement.change, axis.normalized()))
-            : Eigen::Matrix3d::Identity();
-    const Eigen::Vector3d shift = joint.type == JointType::slider
-                                      ? Eigen::Vector3d(placement.change * axis.normalized())
-                                      : Eigen::Vector3d::Zero();
-    for (size_t i = 0; i < world.bodies.size(); ++i) {
-      if (beyond[i] == 0) continue;
-      RigidBody& body = world.bodies[i];
-      body.position = anchor + turn * (body.position - anchor) + shift;
-      body.R0 = turn * body.R0;
-    }
+  if (has_coordinate)
+    joint.damping = reader.non_negative(with_default(node, "damping", 0.0),
+                                        child_path(path, "damping"), hinge ? "N m s/rad" : "N s/m");
+  try {
+    builder.add_joint(joint);
+  } catch (const BuildError& e) {
+    reader.fail(e.field().empty() ? path : child_path(path, e.field()), e.what());
   }
 }
 
@@ -874,10 +762,8 @@ Scene build_scene(const Reader& reader, json& root, const std::filesystem::path&
     read_force(reader, forces[i], element_path("forces", i), builder);
   json& joints = with_default(root, "joints", json::array());
   reader.array(joints, "joints");
-  std::vector<JointPlacement> placements;
   for (size_t i = 0; i < joints.size(); ++i)
-    read_joint(reader, joints[i], element_path("joints", i), world, placements);
-  place_joints(reader, world, placements);
+    read_joint(reader, joints[i], element_path("joints", i), builder);
 
   const double length_scale =
       reader.positive(with_default(solver, "length_scale", builder.default_length_scale()),

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/Geometry>
+
 #include "tumble/collision/collision_world.hpp"
 
 namespace tumble {
@@ -47,16 +49,20 @@ MassProperties unit_mass_properties(const Shape& shape) {
   return std::visit(Visitor{}, shape);
 }
 
-RigidBody make_body(const BodySettings& settings) {
-  RigidBody body;
-  body.name = settings.name;
-  if (body.name.empty() || body.name == "world")
+void check_body_name(const std::string& name) {
+  if (name.empty() || name == "world")
     throw BuildError("name", "expected a non-empty name other than \"world\" (reserved)");
   // The name is a field of trajectory.csv: no separators, quotes or control characters.
-  if (std::any_of(body.name.begin(), body.name.end(), [](char c) {
+  if (std::any_of(name.begin(), name.end(), [](char c) {
         return c == ',' || c == '"' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
       }))
     throw BuildError("name", "expected a name without commas, double quotes or control characters");
+}
+
+RigidBody make_body(const BodySettings& settings) {
+  RigidBody body;
+  body.name = settings.name;
+  check_body_name(body.name);
   if (settings.density && settings.mass)
     throw BuildError("", "expected either \"density\" or \"mass\", not both");
   body.shape = settings.shape;
@@ -133,7 +139,13 @@ int WorldBuilder::add_body(const BodySettings& settings) {
   return static_cast<int>(world_.bodies.size()) - 1;
 }
 
+void WorldBuilder::check_body(int body, const char* field) const {
+  if (body != kWorld && (body < 0 || static_cast<size_t>(body) >= world_.bodies.size()))
+    throw BuildError(field, "expected the index of a body or kWorld, got " + std::to_string(body));
+}
+
 PointAttachment WorldBuilder::attachment(int body, const Eigen::Vector3d& point) const {
+  check_body(body, "body");
   if (body == kWorld) return {kWorld, point};
   return {body, point - world_.bodies.at(static_cast<size_t>(body)).center_of_mass};
 }
@@ -154,10 +166,14 @@ bool moves(const World& world, int body) {
 }  // namespace
 
 double WorldBuilder::initial_length(const SpringSettings& settings) const {
+  check_body(settings.body_a, "body_a");
+  check_body(settings.body_b, "body_b");
   return spring_term(*this, settings).length(current_poses(world_));
 }
 
 void WorldBuilder::add_spring(const SpringSettings& settings) {
+  check_body(settings.body_a, "body_a");
+  check_body(settings.body_b, "body_b");
   if (settings.body_a == settings.body_b)
     throw BuildError("",
                      "expected a spring between two different bodies (or a body and \"world\")");
@@ -192,6 +208,167 @@ void WorldBuilder::add_force(const ForceSettings& settings) {
   world_.terms.forces.push_back(force);
 }
 
+namespace {
+
+// A joint side's anchor in the world: its point (shape frame from the shape origin, or world) and
+// its frame (shape frame -> anchor axes, or world).
+Eigen::Vector3d anchor_world_point(const World& world, int body, const Eigen::Vector3d& point) {
+  if (body == kWorld) return point;
+  const RigidBody& rb = world.bodies.at(static_cast<size_t>(body));
+  return rb.position + rb.R0 * (point - rb.center_of_mass);
+}
+Eigen::Matrix3d anchor_world_frame(const World& world, int body, const Eigen::Matrix3d& frame) {
+  return body == kWorld ? frame
+                        : Eigen::Matrix3d(world.bodies.at(static_cast<size_t>(body)).R0 * frame);
+}
+
+}  // namespace
+
+std::pair<Eigen::Vector3d, Eigen::Matrix3d> WorldBuilder::default_side_b(
+    const JointSettings& settings) const {
+  check_body(settings.body_a, "body_a");
+  check_body(settings.body_b, "body_b");
+  const Eigen::Vector3d world_point = anchor_world_point(world_, settings.body_a, settings.point_a);
+  const Eigen::Matrix3d world_frame = anchor_world_frame(world_, settings.body_a, settings.frame_a);
+  if (settings.body_b == kWorld) return {world_point, world_frame};
+  const RigidBody& rb = world_.bodies.at(static_cast<size_t>(settings.body_b));
+  return {rb.R0.transpose() * (world_point - rb.position) + rb.center_of_mass,
+          rb.R0.transpose() * world_frame};
+}
+
+void WorldBuilder::add_joint(const JointSettings& settings) {
+  check_body(settings.body_a, "body_a");
+  check_body(settings.body_b, "body_b");
+  if (settings.body_a == settings.body_b)
+    throw BuildError("", "expected a joint between two different bodies (or a body and \"world\")");
+  if (!moves(world_, settings.body_a) && !moves(world_, settings.body_b))
+    throw BuildError("", "expected at least one non-fixed body");
+  const JointType type = settings.type;
+  const bool has_coordinate = type == JointType::hinge || type == JointType::slider;
+  if (!has_coordinate) {
+    if (settings.initial) throw BuildError("initial", "only a hinge or a slider has an initial");
+    if (settings.limit) throw BuildError("limit", "only a hinge or a slider has a limit");
+    if (settings.motor) throw BuildError("motor", "only a hinge or a slider has a motor");
+    if (settings.drive) throw BuildError("drive", "only a hinge or a slider has a drive");
+    if (settings.damping != 0.0)
+      throw BuildError("damping", "only a hinge or a slider has a damping");
+  }
+  const auto [default_point_b, default_frame_b] = default_side_b(settings);
+  JointConstraintTerm joint;
+  joint.type = type;
+  joint.a = {settings.body_a, attachment(settings.body_a, settings.point_a).point,
+             settings.frame_a};
+  joint.b = {settings.body_b,
+             attachment(settings.body_b, settings.point_b.value_or(default_point_b)).point,
+             settings.frame_b.value_or(default_frame_b)};
+  world_.terms.joints.push_back(joint);
+  if (!has_coordinate) return;
+
+  const bool hinge = type == JointType::hinge;
+  const std::string unit = hinge ? "rad" : "m";
+  JointCoordinate coordinate{type, joint.a, joint.b, 0.0,
+                             static_cast<int>(world_.terms.joints.size()) - 1};
+  coordinate.reference = coordinate.value(current_poses(world_));
+  if (settings.initial) {
+    if (!moves(world_, joint.b.body))
+      throw BuildError("initial", "expected body_b to be a non-fixed body (initial moves it)");
+    placements_.push_back(
+        {world_.terms.joints.size() - 1, *settings.initial - coordinate.reference});
+    coordinate.reference = *settings.initial;  // the coordinate at the start, once placed
+  }
+  if (settings.limit) {
+    JointLimitTerm limit;
+    limit.coordinate = coordinate;
+    limit.lower = settings.limit->lower;
+    limit.upper = settings.limit->upper;
+    if (!(limit.lower <= limit.upper)) throw BuildError("limit", "expected lower <= upper");
+    if (coordinate.reference < limit.lower || coordinate.reference > limit.upper)
+      throw BuildError("limit", "expected the initial joint " +
+                                    std::string(hinge ? "angle" : "position") + " (" +
+                                    std::to_string(coordinate.reference) + " " + unit +
+                                    ") within the limit");
+    world_.terms.joint_limits.push_back(limit);
+  }
+  if (settings.motor) {
+    if (!(settings.motor->max_effort > 0.0))
+      throw BuildError(hinge ? "motor.max_torque" : "motor.max_force",
+                       std::string("expected a positive number (") + (hinge ? "N m" : "N") + ")");
+    JointMotorTerm motor;
+    motor.coordinate = coordinate;
+    motor.speed = settings.motor->speed;
+    motor.max_effort = settings.motor->max_effort;
+    world_.terms.joint_motors.push_back(motor);
+  }
+  JointSpringTerm spring;
+  spring.coordinate = coordinate;
+  if (settings.drive) {
+    if (!(settings.drive->stiffness > 0.0))
+      throw BuildError("drive.stiffness", std::string("expected a positive number (") +
+                                              (hinge ? "N m/rad" : "N/m") + ")");
+    spring.target = settings.drive->target;
+    spring.stiffness = settings.drive->stiffness;
+  }
+  if (!(settings.damping >= 0.0))
+    throw BuildError("damping", std::string("expected a non-negative number (") +
+                                    (hinge ? "N m s/rad" : "N s/m") + ")");
+  spring.damping = settings.damping;
+  if (spring.stiffness > 0.0 || spring.damping > 0.0) world_.terms.joint_springs.push_back(spring);
+}
+
+// Places each joint with an `initial` coordinate, in the order added: body_b and every body
+// beyond it (reachable from body_b through the other joints, not through body_a) turn about the
+// hinge axis through side a's anchor, or move along the slider axis, by the change of
+// coordinate. Joints within the moved bodies move rigidly with them, so they stay closed;
+// velocities stay as given.
+void WorldBuilder::place_joints(World& world, const std::vector<Placement>& placements) {
+  const std::vector<JointConstraintTerm>& joints = world.terms.joints;
+  for (const Placement& placement : placements) {
+    const JointConstraintTerm& joint = joints[placement.joint];
+    std::vector<char> beyond(world.bodies.size(), 0);
+    std::vector<int> open{joint.b.body};
+    beyond[static_cast<size_t>(joint.b.body)] = 1;
+    while (!open.empty()) {
+      const int body = open.back();
+      open.pop_back();
+      for (size_t k = 0; k < joints.size(); ++k) {
+        if (k == placement.joint) continue;
+        const int next = joints[k].a.body == body   ? joints[k].b.body
+                         : joints[k].b.body == body ? joints[k].a.body
+                                                    : body;
+        if (next == body || (next != kWorld && beyond[static_cast<size_t>(next)] != 0)) continue;
+        if (next == joint.a.body || next == kWorld || world.bodies[static_cast<size_t>(next)].fixed)
+          throw BuildError("joints[" + std::to_string(placement.joint) + "].initial",
+                           "expected the bodies beyond body_b to be free of body_a, the world and "
+                           "fixed bodies, but joints[" +
+                               std::to_string(k) +
+                               "] joins them (a closed loop cannot be placed by one coordinate)");
+        beyond[static_cast<size_t>(next)] = 1;
+        open.push_back(next);
+      }
+    }
+    Eigen::Vector3d anchor = joint.a.point;
+    Eigen::Vector3d axis = joint.a.frame.col(2);
+    if (joint.a.body != kWorld) {
+      const RigidBody& a = world.bodies[static_cast<size_t>(joint.a.body)];
+      anchor = a.position + a.R0 * joint.a.point;
+      axis = a.R0 * joint.a.frame.col(2);
+    }
+    const Eigen::Matrix3d turn =
+        joint.type == JointType::hinge
+            ? Eigen::Matrix3d(Eigen::AngleAxisd(placement.change, axis.normalized()))
+            : Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d shift = joint.type == JointType::slider
+                                      ? Eigen::Vector3d(placement.change * axis.normalized())
+                                      : Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < world.bodies.size(); ++i) {
+      if (beyond[i] == 0) continue;
+      RigidBody& body = world.bodies[i];
+      body.position = anchor + turn * (body.position - anchor) + shift;
+      body.R0 = turn * body.R0;
+    }
+  }
+}
+
 double WorldBuilder::default_length_scale() const {
   double length_scale = 0.0;
   for (const RigidBody& body : world_.bodies)
@@ -200,18 +377,20 @@ double WorldBuilder::default_length_scale() const {
 }
 
 World WorldBuilder::build(std::optional<double> length_scale) {
-  add_gravity_terms(world_);
-  world_.settings.newton.length_scale = length_scale ? *length_scale : default_length_scale();
+  World world = world_;  // the builder stays as it was if this throws
+  place_joints(world, placements_);
+  add_gravity_terms(world);
+  world.settings.newton.length_scale = length_scale ? *length_scale : default_length_scale();
   // The contact barrier is infinite at zero gap: a world whose bodies touch or interpenetrate at
   // the start has no finite energy, so it is refused here rather than failing in the first step.
-  const CollisionWorld collision(world_.bodies, world_.ground, jointed_body_pairs(world_));
+  const CollisionWorld collision(world.bodies, world.ground, jointed_body_pairs(world));
   for (const Contact& contact :
-       collision.contacts(current_poses(world_), world_.contact.activation_distance)) {
+       collision.contacts(current_poses(world), world.contact.activation_distance)) {
     if (contact.gap > 0.0) continue;
     auto side = [&](int body) {
       return body == kWorld ? std::string("the ground")
                             : "bodies[" + std::to_string(body) + "] (\"" +
-                                  world_.bodies[static_cast<size_t>(body)].name + "\")";
+                                  world.bodies[static_cast<size_t>(body)].name + "\")";
     };
     char gap[32];
     std::snprintf(gap, sizeof gap, "%.3g", contact.gap);
@@ -219,8 +398,8 @@ World WorldBuilder::build(std::optional<double> length_scale) {
                      "expected bodies apart at the start, but it overlaps " + side(contact.body_b) +
                          " (gap " + gap + " m)");
   }
-  World world = std::move(world_);
   world_ = World{};
+  placements_.clear();
   return world;
 }
 

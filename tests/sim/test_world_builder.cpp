@@ -12,6 +12,7 @@
 #include "scene_fixture.hpp"
 #include "tumble/body/mass_properties.hpp"
 #include "tumble/sim/simulation.hpp"
+#include "tumble/so3.hpp"
 
 namespace tumble {
 namespace {
@@ -156,13 +157,23 @@ TEST(WorldBuilder, MassInertiaAndNameRulesAreTheScenesRules) {
   BodySettings bad = box;
   bad.inertia = Eigen::Vector3d(1, 2, 4);  // 4 > 1 + 2
   EXPECT_EQ(field_of(bad), "inertia");
+  auto message_of = [](const BodySettings& settings) {
+    try {
+      make_body(settings);
+    } catch (const BuildError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
   bad = box;
   bad.density = 500.0;  // and mass
   EXPECT_EQ(field_of(bad), "");
+  EXPECT_NE(message_of(bad).find("not both"), std::string::npos) << message_of(bad);
   bad = box;
   bad.fixed = true;
   bad.velocity = {1, 0, 0};
   EXPECT_EQ(field_of(bad), "");
+  EXPECT_NE(message_of(bad).find("fixed body cannot have a velocity"), std::string::npos);
   bad = box;
   bad.name = "world";
   EXPECT_EQ(field_of(bad), "name");
@@ -264,6 +275,113 @@ TEST(WorldBuilder, SpringsAndForcesAttachAtShapeFramePoints) {
   } catch (const BuildError& e) {
     EXPECT_EQ(e.field(), "body");
   }
+}
+
+TEST(WorldBuilder, AJointedChainBuiltInCodeStepsAsItsSceneFile) {
+  // Two links on hinges about y, the second placed at 0.6 rad by `initial`, with a limit, a PD
+  // drive, damping and a motor: written once as a scene file, once as builder calls.
+  const nlohmann::json scene = nlohmann::json::parse(R"({
+    "time_step": 0.01, "integrator": "implicit_euler",
+    "bodies": [
+      {"name": "upper", "shape": {"type": "box", "size": [0.6, 0.05, 0.05]}, "position": [0.3, 0, 0]},
+      {"name": "lower", "shape": {"type": "capsule", "radius": 0.03, "length": 0.4},
+       "orientation": {"axis": [0, 1, 0], "angle": 1.5707963267948966}, "position": [0.85, 0, 0],
+       "density": 2500}
+    ],
+    "joints": [
+      {"type": "hinge", "body_a": "world", "body_b": "upper", "axis": [0, 1, 0],
+       "motor": {"speed": 1.0, "max_torque": 2.0}},
+      {"type": "hinge", "body_a": "upper", "point_a": [0.3, 0, 0], "body_b": "lower",
+       "axis": [0, 1, 0], "initial": 0.6, "limit": {"lower": -1.0, "upper": 1.0},
+       "drive": {"target": 0.2, "stiffness": 3.0}, "damping": 0.05}
+    ]})");
+  Scene from_file = testing::scene_from_json(scene);
+
+  WorldBuilder builder;
+  builder.world().settings.time_step = 0.01;
+  builder.world().settings.integrator = Integrator::implicit_euler;
+  BodySettings upper;
+  upper.name = "upper";
+  upper.shape = BoxShape{Eigen::Vector3d(0.6, 0.05, 0.05)};
+  upper.position = {0.3, 0, 0};
+  const int a = builder.add_body(upper);
+  BodySettings lower;
+  lower.name = "lower";
+  lower.shape = CapsuleShape{0.03, 0.4};
+  lower.orientation = so3::exp(Eigen::Vector3d(0, 1.5707963267948966, 0));
+  lower.position = {0.85, 0, 0};
+  lower.density = 2500.0;
+  const int b = builder.add_body(lower);
+  // The scene's "axis" [0, 1, 0]: frame_a is the smallest rotation taking z to it.
+  const Eigen::Matrix3d about_y =
+      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY())
+          .toRotationMatrix();
+  JointSettings shoulder;
+  shoulder.type = JointType::hinge;
+  shoulder.body_b = a;
+  shoulder.frame_a = about_y;
+  shoulder.motor = JointSettings::Motor{1.0, 2.0};
+  builder.add_joint(shoulder);
+  JointSettings elbow;
+  elbow.type = JointType::hinge;
+  elbow.body_a = a;
+  elbow.point_a = {0.3, 0, 0};
+  elbow.frame_a = about_y;
+  elbow.body_b = b;
+  elbow.initial = 0.6;
+  elbow.limit = JointSettings::Limit{-1.0, 1.0};
+  elbow.drive = JointSettings::Drive{0.2, 3.0};
+  elbow.damping = 0.05;
+  builder.add_joint(elbow);
+  World in_code = builder.build();
+
+  ASSERT_EQ(in_code.terms.joints.size(), 2u);
+  EXPECT_EQ(in_code.terms.joint_limits.size(), 1u);
+  EXPECT_EQ(in_code.terms.joint_motors.size(), 1u);
+  EXPECT_EQ(in_code.terms.joint_springs.size(), 1u);
+  Simulation file_simulation(std::move(from_file.world));
+  Simulation code_simulation(std::move(in_code));
+  // The elbow starts at 0.6 rad in both.
+  for (int step = 0; step < 100; ++step) {
+    ASSERT_TRUE(file_simulation.step().newton.converged);
+    ASSERT_TRUE(code_simulation.step().newton.converged);
+  }
+  // Not bit for bit: the file records side b's default anchor frame as a quaternion (run.json
+  // must load again to the same scene) and reads it back, 1e-16 off the builder's matrix.
+  const std::vector<BodyState> x = file_simulation.body_states(), y = code_simulation.body_states();
+  for (size_t i = 0; i < x.size(); ++i) {
+    EXPECT_LT((x[i].position - y[i].position).norm(), 1e-12) << i;
+    EXPECT_LT((x[i].rotation - y[i].rotation).norm(), 1e-12) << i;
+    EXPECT_LT((x[i].angular_velocity - y[i].angular_velocity).norm(), 1e-10) << i;
+  }
+  // ... and the motion is the joints': the elbow's hinge keeps the two links together.
+  EXPECT_GT((x[1].position - Eigen::Vector3d(0.85, 0, 0)).norm(), 0.1) << "nothing moved";
+}
+
+TEST(WorldBuilder, BadIndicesAndAFailedBuildLeaveTheBuilderUsable) {
+  WorldBuilder builder;
+  builder.world().ground = GroundPlane{};
+  BodySettings ball;
+  ball.name = "ball";
+  ball.shape = SphereShape{0.1};
+  ball.position = {0, 0, 0.05};  // into the ground
+  builder.add_body(ball);
+  SpringSettings spring;
+  spring.body_a = 7;  // no such body
+  spring.stiffness = 1.0;
+  try {
+    builder.add_spring(spring);
+    ADD_FAILURE() << "a spring to body 7 of 1 was accepted";
+  } catch (const BuildError& e) {
+    EXPECT_EQ(e.field(), "body_a");
+  }
+  JointSettings joint;
+  joint.body_a = -3;
+  EXPECT_THROW(builder.add_joint(joint), BuildError);
+  EXPECT_THROW(builder.build(), BuildError);
+  builder.world().bodies[0].position.z() = 0.5;  // corrected, then built again
+  const World world = builder.build();
+  EXPECT_EQ(world.terms.gravity.size(), 1u) << "a failed build() left its gravity terms behind";
 }
 
 }  // namespace

@@ -12,7 +12,6 @@
 #include <numbers>
 #include <set>
 #include <sstream>
-#include <tuple>
 
 #include "collision/collision_shape.hpp"
 #include "tumble/body/mass_properties.hpp"
@@ -447,24 +446,17 @@ int read_body(const Reader& reader, json& node, const std::string& path,
   }
 }
 
-// A spring end: its body (kWorld for "world") and its point, as the file gives it (shape frame
-// from the shape origin, or world coordinates).
-std::pair<int, Eigen::Vector3d> read_spring_end(const Reader& reader, json& node,
-                                                const std::string& body_key,
-                                                const std::string& point_key,
-                                                const std::string& path, const World& world,
-                                                bool body_required) {
-  if (body_required && !node.contains(body_key))
-    reader.fail(child_path(path, body_key), "missing (expected a body name)");
-  const std::string name =
-      reader.string(with_default(node, body_key, "world"), child_path(path, body_key));
+// A body named at `key` ("world", the default, is kWorld).
+int read_body_reference(const Reader& reader, json& node, const std::string& key,
+                        const std::string& path, const World& world, bool required) {
+  if (required && !node.contains(key))
+    reader.fail(child_path(path, key), "missing (expected a body name)");
+  const std::string name = reader.string(with_default(node, key, "world"), child_path(path, key));
   const int body = name == "world" ? kWorld : world.body_index(name);
   if (name != "world" && body == kWorld)
-    reader.fail(child_path(path, body_key),
+    reader.fail(child_path(path, key),
                 "expected the name of a body or \"world\", got " + in_quotes(name));
-  const Eigen::Vector3d point = reader.vector3(
-      with_default(node, point_key, json::array({0, 0, 0})), child_path(path, point_key), "m");
-  return {body, point};
+  return body;
 }
 
 void read_spring(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
@@ -472,10 +464,12 @@ void read_spring(const Reader& reader, json& node, const std::string& path, Worl
       node, path,
       {"body_a", "point_a", "body_b", "point_b", "stiffness", "rest_length", "damping"});
   SpringSettings spring;
-  std::tie(spring.body_a, spring.point_a) =
-      read_spring_end(reader, node, "body_a", "point_a", path, builder.world(), true);
-  std::tie(spring.body_b, spring.point_b) =
-      read_spring_end(reader, node, "body_b", "point_b", path, builder.world(), false);
+  spring.body_a = read_body_reference(reader, node, "body_a", path, builder.world(), true);
+  spring.point_a = reader.vector3(with_default(node, "point_a", json::array({0, 0, 0})),
+                                  child_path(path, "point_a"), "m");
+  spring.body_b = read_body_reference(reader, node, "body_b", path, builder.world(), false);
+  spring.point_b = reader.vector3(with_default(node, "point_b", json::array({0, 0, 0})),
+                                  child_path(path, "point_b"), "m");
   if (spring.body_a == spring.body_b)  // before the rest length, which needs two ends
     reader.fail(path, "expected a spring between two different bodies (or a body and \"world\")");
   if (!node.contains("stiffness"))
@@ -524,18 +518,6 @@ json quaternion_json(const Eigen::Matrix3d& R) {
   return {{"quaternion", json::array({q.w(), q.x(), q.y(), q.z()})}};
 }
 
-int read_joint_body(const Reader& reader, json& node, const std::string& key,
-                    const std::string& path, const World& world, bool required) {
-  if (required && !node.contains(key))
-    reader.fail(child_path(path, key), "missing (expected a body name)");
-  const std::string name = reader.string(with_default(node, key, "world"), child_path(path, key));
-  const int body = name == "world" ? kWorld : world.body_index(name);
-  if (name != "world" && body == kWorld)
-    reader.fail(child_path(path, key),
-                "expected the name of a body or \"world\", got " + in_quotes(name));
-  return body;
-}
-
 // The joint's keys as JointSettings (JSON checks, defaults recorded: side b's anchor as side a's
 // at the initial configuration); the builder appends its terms and places `initial`.
 void read_joint(const Reader& reader, json& node, const std::string& path, WorldBuilder& builder) {
@@ -553,8 +535,8 @@ void read_joint(const Reader& reader, json& node, const std::string& path, World
                : type_name == "slider" ? JointType::slider
                                        : JointType::fixed;
   const JointType type = joint.type;
-  joint.body_a = read_joint_body(reader, node, "body_a", path, world, true);
-  joint.body_b = read_joint_body(reader, node, "body_b", path, world, false);
+  joint.body_a = read_body_reference(reader, node, "body_a", path, world, true);
+  joint.body_b = read_body_reference(reader, node, "body_b", path, world, false);
   if (joint.body_a == joint.body_b)  // before side b's default, which needs two sides
     reader.fail(path, "expected a joint between two different bodies (or a body and \"world\")");
   joint.point_a = reader.vector3(with_default(node, "point_a", json::array({0, 0, 0})),

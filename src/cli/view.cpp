@@ -235,6 +235,25 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
                        {"offset", vector_json(part.offset)}});
     data["bodies"].push_back({{"name", body.name}, {"fixed", body.fixed}, {"parts", parts}});
   }
+  // Joints and springs as line segments between points fixed in a body (shape frame from its
+  // origin) or in the world (body -1): a joint as its body's centre of mass to its anchor on
+  // each side, a spring between its two attachment points.
+  data["links"] = nlohmann::json::array();
+  auto end = [&](int body, const Eigen::Vector3d& from_com) -> nlohmann::json {
+    if (body == kWorld) return {{"body", -1}, {"point", vector_json(from_com)}};
+    return {
+        {"body", body},
+        {"point", vector_json(from_com + world.bodies[static_cast<size_t>(body)].center_of_mass)}};
+  };
+  for (const JointConstraintTerm& joint : world.terms.joints)
+    for (const JointAnchor* side : {&joint.a, &joint.b})
+      data["links"].push_back({{"kind", "joint"},
+                               {"from", end(side->body, Eigen::Vector3d::Zero())},
+                               {"to", end(side->body, side->point)}});
+  for (const SpringTerm& spring : world.terms.springs)
+    data["links"].push_back({{"kind", "spring"},
+                             {"from", end(spring.a.body, spring.a.point)},
+                             {"to", end(spring.b.body, spring.b.point)}});
   data["geometries"] = nlohmann::json::array();
   for (const SurfaceMesh& surface : drawn.surfaces())
     data["geometries"].push_back({{"positions", base64(bytes_of(surface.positions))},

@@ -282,6 +282,18 @@ async function main() {
     plane.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), normal);
     scene.add(plane);
   }
+  // Joints (each side: the body's centre of mass to the anchor) and springs (attachment to
+  // attachment) as line segments; a world end's "from" of a joint side is its anchor itself.
+  const links = run.links.filter((l) => !(l.kind === "joint" && l.from.body < 0));
+  const linkGeometry = new THREE.BufferGeometry();
+  const linkPositions = new Float32Array(links.length * 6);
+  linkGeometry.setAttribute("position", new THREE.BufferAttribute(linkPositions, 3));
+  const linkColors = new Float32Array(links.length * 6);
+  links.forEach((l, i) => linkColors.set(l.kind === "joint" ? [0.15, 0.15, 0.15, 0.15, 0.15, 0.15] : [0.1, 0.45, 0.1, 0.1, 0.45, 0.1], 6 * i));
+  linkGeometry.setAttribute("color", new THREE.BufferAttribute(linkColors, 3));
+  const linkLines = new THREE.LineSegments(linkGeometry, new THREE.LineBasicMaterial({vertexColors: true}));
+  linkLines.frustumCulled = false;
+  scene.add(linkLines);
   const orbit = new OrbitCamera(camera, renderer.domElement, up, () => (dirty = true));
   sun.position.copy(up).multiplyScalar(3).add(orbit.e1.clone().multiplyScalar(-1)).add(orbit.e2).multiplyScalar(sphere.radius * 4);
 
@@ -295,6 +307,7 @@ async function main() {
 
   const position = new THREE.Vector3(), p1 = new THREE.Vector3(), quaternion = new THREE.Quaternion(), q1 = new THREE.Quaternion();
   const matrix = new THREE.Matrix4(), part = new THREE.Matrix4(), unit = new THREE.Vector3(1, 1, 1);
+  const bodyMatrix = bodies.map(() => new THREE.Matrix4());  // shape frame -> world at `time`
   // The pose of every body at `time`: linear between the two output steps around it (slerp for
   // the orientation), exact at an output step.
   function pose() {
@@ -314,12 +327,22 @@ async function main() {
         quaternion.slerp(q1, u);
       }
       matrix.compose(position, quaternion, unit);
+      bodyMatrix[b].copy(matrix);
       for (const [geometry, k, local] of instances[b]) meshes[geometry].setMatrixAt(k, part.multiplyMatrices(matrix, local));
     }
     for (const mesh of meshes) {
       mesh.instanceMatrix.needsUpdate = true;
       mesh.boundingSphere = null;  // recomputed by the raycaster when a click picks
     }
+    // A link end in the world at this pose: body origin + R p (the bodies' poses at `time`).
+    links.forEach((l, i) => {
+      for (const [k, endpoint] of [[0, l.from], [1, l.to]]) {
+        p1.set(...endpoint.point);
+        if (endpoint.body >= 0) p1.applyMatrix4(bodyMatrix[endpoint.body]);
+        linkPositions.set([p1.x, p1.y, p1.z], 6 * i + 3 * k);
+      }
+    });
+    linkGeometry.attributes.position.needsUpdate = true;
   }
   function showPicked() {
     const info = element("picked");

@@ -291,6 +291,45 @@ TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
   EXPECT_LT(data["geometries"].size(), bodies);
 }
 
+TEST_F(ViewExport, ViewHtmlDrawsEachJointsSidesToOneAnchor) {
+  // The generated articulation: each joint's two link segments end at side a's and side b's
+  // anchors, which ball, hinge and fixed joints hold together, at every output step
+  // (trajectory.csv's poses).
+  const auto [name, scene] = scenes().back();
+  ASSERT_EQ(name, "chain");
+  const fs::path dir = run(name, scene);
+  const Result r = cli({"view", dir.string()});
+  if (r.err.find("TUMBLE_BUILD_VIEWER=OFF") != std::string::npos)
+    GTEST_SKIP() << "built without the viewer";
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string page = read_text(dir / "view.html");
+  const size_t start = page.find('>', page.find("<script id=\"tumble-run\"")) + 1;
+  const json data = json::parse(page.substr(start, page.find("</script>", start) - start));
+  const Csv trajectory = read_csv(dir / "trajectory.csv");
+  const size_t bodies = data["bodies"].size();
+  auto world_point = [&](const json& end, size_t frame) {
+    const Eigen::Vector3d p(end["point"][0].get<double>(), end["point"][1].get<double>(),
+                            end["point"][2].get<double>());
+    const int body = end["body"].get<int>();
+    if (body < 0) return p;
+    const auto& row = trajectory.rows[frame * bodies + static_cast<size_t>(body)];
+    auto c = [&](const char* column) { return std::stod(row[column_index(trajectory, column)]); };
+    const Eigen::Quaterniond q(c("qw"), c("qx"), c("qy"), c("qz"));
+    return Eigen::Vector3d(Eigen::Vector3d(c("x"), c("y"), c("z")) + q * p);
+  };
+  const json& links = data["links"];
+  ASSERT_EQ(links.size(), 2 * scene["joints"].size());
+  double worst = 0.0;
+  for (size_t frame = 0; frame < trajectory.rows.size() / bodies; ++frame)
+    for (size_t k = 0; k + 1 < links.size(); k += 2) {
+      if (scene["joints"][k / 2]["type"] == "slider") continue;  // its anchors slide apart
+      worst = std::max(
+          worst,
+          (world_point(links[k]["to"], frame) - world_point(links[k + 1]["to"], frame)).norm());
+    }
+  EXPECT_LT(worst, 1e-6) << "a joint's two anchors drawn apart";
+}
+
 TEST_F(ViewExport, ARunStillBeingWrittenIsShownUpToItsLastCompleteStep) {
   const auto [name, scene] = scenes().front();
   const fs::path dir = run(name, scene);

@@ -208,6 +208,8 @@ RunView read_run_view(const fs::path& directory) {
 }
 
 int view(const fs::path& directory, const std::optional<fs::path>& output) {
+  if (kViewerTemplate.empty())  // before reading the run, which would be for nothing
+    throw std::runtime_error("this tumble was built without its viewer (TUMBLE_BUILD_VIEWER=OFF)");
   const RunView run = read_run_view(directory);
   const World& world = run.scene.world;
   const EnergyTable energy = read_energy_csv(directory / "energy.csv", /*min_rows=*/1);
@@ -277,8 +279,6 @@ int view(const fs::path& directory, const std::optional<fs::path>& output) {
   // The template's placeholders, each replaced once, in order.
   std::string page;
   std::string_view rest = kViewerTemplate;
-  if (rest.empty())
-    throw std::runtime_error("this tumble was built without its viewer (TUMBLE_BUILD_VIEWER=OFF)");
   for (const auto& [placeholder, text] :
        std::initializer_list<std::pair<std::string_view, std::string_view>>{
            {"@TITLE@", title},

@@ -34,8 +34,22 @@ class ViewExport : public TemporaryRootTest {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return dir;
   }
+  // `tumble view` of the run in `dir`: the page (its exit code checked), nothing when this
+  // tumble was built without the viewer.
+  std::optional<std::string> view_page(const fs::path& dir) {
+    const Result r = cli({"view", dir.string()});
+    if (r.err.find("TUMBLE_BUILD_VIEWER=OFF") != std::string::npos) return std::nullopt;
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return read_text(dir / "view.html");
+  }
   int runs_ = 0;
 };
+
+// The text of the page's <script id="ID"> element.
+std::string script_element(const std::string& page, const std::string& id) {
+  const size_t start = page.find('>', page.find("<script id=\"" + id + "\"")) + 1;
+  return page.substr(start, page.find("</script>", start) - start);
+}
 
 // A float accessor's values, read through its buffer view (byte stride honoured).
 std::vector<float> floats(const tinygltf::Model& model, int accessor_index) {
@@ -230,24 +244,18 @@ TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
 TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
   const auto [name, scene] = scenes().front();
   const fs::path dir = run(name, scene);
-  const Result r = cli({"view", dir.string()});
-  if (r.err.find("TUMBLE_BUILD_VIEWER=OFF") != std::string::npos)
-    GTEST_SKIP() << "built without the viewer";
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string page = read_text(dir / "view.html");
-  auto element = [&](const std::string& id) {
-    const std::string open = "<script id=\"" + id + "\"";
-    const size_t start = page.find('>', page.find(open)) + 1;
-    return page.substr(start, page.find("</script>", start) - start);
-  };
-  const json data = json::parse(element("tumble-run"));
+  const std::optional<std::string> viewed = view_page(dir);
+  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  ASSERT_FALSE(HasFailure());
+  const std::string& page = *viewed;
+  const json data = json::parse(script_element(page, "tumble-run"));
   const Csv trajectory = read_csv(dir / "trajectory.csv");
   const size_t bodies = data["bodies"].size();
   ASSERT_EQ(bodies, scene["bodies"].size());
   const size_t frames = data["times"].size();
   ASSERT_EQ(frames * bodies, trajectory.rows.size());
   // The states, base64 float32, against every number of every row.
-  const std::string text = element("tumble-states");
+  const std::string text = script_element(page, "tumble-states");
   std::string bytes;
   int bits = 0, buffer = 0;
   for (const char c : text) {
@@ -298,13 +306,11 @@ TEST_F(ViewExport, ViewHtmlDrawsEachJointsSidesToOneAnchor) {
   const auto [name, scene] = scenes().back();
   ASSERT_EQ(name, "chain");
   const fs::path dir = run(name, scene);
-  const Result r = cli({"view", dir.string()});
-  if (r.err.find("TUMBLE_BUILD_VIEWER=OFF") != std::string::npos)
-    GTEST_SKIP() << "built without the viewer";
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string page = read_text(dir / "view.html");
-  const size_t start = page.find('>', page.find("<script id=\"tumble-run\"")) + 1;
-  const json data = json::parse(page.substr(start, page.find("</script>", start) - start));
+  const std::optional<std::string> viewed = view_page(dir);
+  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  ASSERT_FALSE(HasFailure());
+  const std::string& page = *viewed;
+  const json data = json::parse(script_element(page, "tumble-run"));
   const Csv trajectory = read_csv(dir / "trajectory.csv");
   const size_t bodies = data["bodies"].size();
   auto world_point = [&](const json& end, size_t frame) {

@@ -183,7 +183,8 @@ void WorldBuilder::add_spring(const SpringSettings& settings) {
     throw BuildError("stiffness", "expected a positive number (N/m)");
   SpringTerm spring = spring_term(*this, settings);
   spring.stiffness = settings.stiffness;
-  spring.rest_length = settings.rest_length ? *settings.rest_length : initial_length(settings);
+  spring.rest_length =
+      settings.rest_length ? *settings.rest_length : spring.length(current_poses(world_));
   if (!(spring.rest_length >= 0.0) || !std::isfinite(spring.rest_length))
     throw BuildError("rest_length", "expected a non-negative number (m)");
   spring.damping = settings.damping;

@@ -106,15 +106,15 @@ void print_joints_ground_and_gap(const tumble::Scene& scene) {
       double reference = 0.0;
       const int index = static_cast<int>(&joint - world.terms.joints.data());
       for (const tumble::JointLimitTerm& term : world.terms.joint_limits)
-        if (term.coordinate.joint == index) reference = term.coordinate.reference;
+        if (term.coordinate.joint == index) reference = term.data.reference;
       for (const tumble::JointMotorTerm& term : world.terms.joint_motors)
-        if (term.coordinate.joint == index) reference = term.coordinate.reference;
+        if (term.coordinate.joint == index) reference = term.data.reference;
       for (const tumble::JointSpringTerm& term : world.terms.joint_springs)
-        if (term.coordinate.joint == index) reference = term.coordinate.reference;
-      const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b, reference};
+        if (term.coordinate.joint == index) reference = term.data.reference;
+      const tumble::JointCoordinate coordinate{joint.type, joint.a, joint.b};
       std::printf("  axis (%.6g, %.6g, %.6g)  %s %.6g %s", tidy(axis.x()), tidy(axis.y()),
-                  tidy(axis.z()), hinge ? "angle" : "position", tidy(coordinate.value(poses)),
-                  hinge ? "rad" : "m");
+                  tidy(axis.z()), hinge ? "angle" : "position",
+                  tidy(coordinate.value(poses, reference)), hinge ? "rad" : "m");
     }
     std::printf("\n");
   }

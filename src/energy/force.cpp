@@ -17,7 +17,8 @@ double torque_work_between(const Eigen::Vector3d& torque, const Eigen::Matrix3d&
 }  // namespace
 
 double ForceTerm::torque_work_potential(const Poses& poses) const {
-  return torque_work_between(torque, start_rotation, poses[static_cast<size_t>(body)].rotation());
+  return torque_work_between(torque, data.start_rotation,
+                             poses[static_cast<size_t>(body)].rotation());
 }
 
 double ForceTerm::torque_work(const Poses& from, const Poses& to) const {
@@ -36,7 +37,7 @@ TermDerivatives ForceTerm::derivatives(const Poses& poses, HessianKind kind) con
   for (int a = 0; a < 3; ++a) H -= force[a] * k.hessian[static_cast<size_t>(a)];
 
   // ½ tr(R R_tᵀ [τ]x) = tr(R A) with A = ½ R_tᵀ [τ]x.
-  const Eigen::Matrix3d A = 0.5 * start_rotation.transpose() * so3::cross(torque);
+  const Eigen::Matrix3d A = 0.5 * data.start_rotation.transpose() * so3::cross(torque);
   const RotationLinearDerivatives d = rotation_linear_derivatives(rotation_kinematics(pose), A);
   out.gradient.segment<3>(3) += d.gradient;
   H += d.hessian;

@@ -162,7 +162,8 @@ void JointConstraintTerm::update_multipliers(const Poses& poses, double fraction
   const Eigen::Matrix<double, 6, 1> c = residuals(poses);
   const int n = positional_count();
   for (int i = 0; i < count(); ++i)
-    multipliers[i] += fraction * (i < n ? linear_stiffness : angular_stiffness) * c[i];
+    data.multipliers[i] +=
+        fraction * (i < n ? data.linear_stiffness : data.angular_stiffness) * c[i];
 }
 
 double JointConstraintTerm::value(const Poses& poses) const {
@@ -170,8 +171,8 @@ double JointConstraintTerm::value(const Poses& poses) const {
   const int n = positional_count();
   double total = 0.0;
   for (int i = 0; i < count(); ++i) {
-    const double k = i < n ? linear_stiffness : angular_stiffness;
-    total += multipliers[i] * c[i] + 0.5 * k * c[i] * c[i];
+    const double k = i < n ? data.linear_stiffness : data.angular_stiffness;
+    total += data.multipliers[i] * c[i] + 0.5 * k * c[i] * c[i];
   }
   return total;
 }
@@ -184,15 +185,16 @@ TermDerivatives JointConstraintTerm::derivatives(const Poses& poses, HessianKind
     const JointVector d = difference(anchor_point(poses, b, 1), anchor_point(poses, a, 0));
     for (int i = 0; i < 2; ++i) {
       const JointScalar c = dot(d, anchor_axis(poses, a, 0, i));
-      add_scalar(c, multipliers[i] + linear_stiffness * c.value, linear_stiffness, out, curvature);
+      add_scalar(c, data.multipliers[i] + data.linear_stiffness * c.value, data.linear_stiffness,
+                 out, curvature);
     }
   } else {
     // ½ k |d|² + λ·d in d = p_a - p_b: gradient λ + k d, Hessian k I, through the point-pair
     // chain rule (point_pair.hpp), which also projects the geometric stiffness per body.
     const Eigen::Vector3d d = anchor_pose(poses, a).point - anchor_pose(poses, b).point;
     out = point_pair_derivatives(poses, {a.body, a.point}, {b.body, b.point},
-                                 multipliers.head<3>() + linear_stiffness * d,
-                                 linear_stiffness * Eigen::Matrix3d::Identity(), kind);
+                                 data.multipliers.head<3>() + data.linear_stiffness * d,
+                                 data.linear_stiffness * Eigen::Matrix3d::Identity(), kind);
   }
   if (type != JointType::ball) {
     const int first = positional_count();
@@ -202,8 +204,8 @@ TermDerivatives JointConstraintTerm::derivatives(const Poses& poses, HessianKind
       const AxisPair pair =
           hinge ? kHingeAxes[static_cast<size_t>(i)] : kWeldAxes[static_cast<size_t>(i)];
       const JointScalar c = dot(anchor_axis(poses, a, 0, pair.a), anchor_axis(poses, b, 1, pair.b));
-      add_scalar(c, multipliers[first + i] + angular_stiffness * c.value, angular_stiffness, out,
-                 curvature);
+      add_scalar(c, data.multipliers[first + i] + data.angular_stiffness * c.value,
+                 data.angular_stiffness, out, curvature);
     }
   }
   const Matrix12d symmetric = 0.5 * (curvature + curvature.transpose());

@@ -34,7 +34,7 @@ TermDerivatives coordinate_derivatives(const JointCoordinate& coordinate, const 
 
 }  // namespace
 
-double JointCoordinate::value(const Poses& poses) const {
+double JointCoordinate::value(const Poses& poses, double reference) const {
   const AnchorPose pa = anchor_pose(poses, a);
   const AnchorPose pb = anchor_pose(poses, b);
   if (type == JointType::slider) return (pb.point - pa.point).dot(pa.frame.col(2));
@@ -42,7 +42,7 @@ double JointCoordinate::value(const Poses& poses) const {
   return unwrap(std::atan2(pa.frame.col(1).dot(bx), pa.frame.col(0).dot(bx)), reference);
 }
 
-JointScalar JointCoordinate::evaluate(const Poses& poses) const {
+JointScalar JointCoordinate::evaluate(const Poses& poses, double reference) const {
   if (type == JointType::slider)
     return dot(difference(anchor_point(poses, b, 1), anchor_point(poses, a, 0)),
                anchor_axis(poses, a, 0, 2));
@@ -65,14 +65,14 @@ JointScalar JointCoordinate::evaluate(const Poses& poses) const {
 }
 
 double JointLimitTerm::error(const Poses& poses) const {
-  const double q = coordinate.value(poses);
+  const double q = coordinate.value(poses, data.reference);
   return std::max({0.0, lower - q, q - upper});
 }
 
 void JointLimitTerm::update_multipliers(const Poses& poses) {
-  const double q = coordinate.value(poses);
-  lower_multiplier = std::max(0.0, lower_multiplier - stiffness * (q - lower));
-  upper_multiplier = std::max(0.0, upper_multiplier - stiffness * (upper - q));
+  const double q = coordinate.value(poses, data.reference);
+  data.lower_multiplier = std::max(0.0, data.lower_multiplier - data.stiffness * (q - lower));
+  data.upper_multiplier = std::max(0.0, data.upper_multiplier - data.stiffness * (upper - q));
 }
 
 namespace {
@@ -88,15 +88,15 @@ InequalityEnergy inequality(double g, double multiplier, double k) {
 }  // namespace
 
 double JointLimitTerm::value(const Poses& poses) const {
-  const double q = coordinate.value(poses);
-  return inequality(q - lower, lower_multiplier, stiffness).value +
-         inequality(upper - q, upper_multiplier, stiffness).value;
+  const double q = coordinate.value(poses, data.reference);
+  return inequality(q - lower, data.lower_multiplier, data.stiffness).value +
+         inequality(upper - q, data.upper_multiplier, data.stiffness).value;
 }
 
 TermDerivatives JointLimitTerm::derivatives(const Poses& poses, HessianKind kind) const {
-  const JointScalar q = coordinate.evaluate(poses);
-  const InequalityEnergy low = inequality(q.value - lower, lower_multiplier, stiffness);
-  const InequalityEnergy high = inequality(upper - q.value, upper_multiplier, stiffness);
+  const JointScalar q = coordinate.evaluate(poses, data.reference);
+  const InequalityEnergy low = inequality(q.value - lower, data.lower_multiplier, data.stiffness);
+  const InequalityEnergy high = inequality(upper - q.value, data.upper_multiplier, data.stiffness);
   // dg/dq = +1 for the lower limit, -1 for the upper one.
   return coordinate_derivatives(coordinate, q, low.first - high.first, low.second + high.second,
                                 kind);
@@ -117,32 +117,34 @@ SlipEnergy slip_energy(double y, double eps) {
 }  // namespace
 
 double JointMotorTerm::value(const Poses& poses) const {
-  return effort_bound() * slip_energy(target_slip(coordinate.value(poses)), slip).value;
+  return effort_bound() *
+         slip_energy(target_slip(coordinate.value(poses, data.reference)), data.slip).value;
 }
 
 TermDerivatives JointMotorTerm::derivatives(const Poses& poses, HessianKind kind) const {
-  const JointScalar q = coordinate.evaluate(poses);
-  const SlipEnergy f = slip_energy(target_slip(q.value), slip);
+  const JointScalar q = coordinate.evaluate(poses, data.reference);
+  const SlipEnergy f = slip_energy(target_slip(q.value), data.slip);
   const double bound = effort_bound();
   return coordinate_derivatives(coordinate, q, bound * f.first, bound * f.second, kind);
 }
 
 double JointSpringTerm::potential(const Poses& poses) const {
-  const double e = coordinate.value(poses) - target;
+  const double e = coordinate.value(poses, data.reference) - target;
   return 0.5 * stiffness * e * e;
 }
 
 double JointSpringTerm::value(const Poses& poses) const {
-  const double q = coordinate.value(poses);
-  const double rate = q - coordinate.reference;
-  return 0.5 * stiffness * (q - target) * (q - target) + 0.5 * damping / time_step * rate * rate;
+  const double q = coordinate.value(poses, data.reference);
+  const double rate = q - data.reference;
+  return 0.5 * stiffness * (q - target) * (q - target) +
+         0.5 * damping / data.time_step * rate * rate;
 }
 
 TermDerivatives JointSpringTerm::derivatives(const Poses& poses, HessianKind kind) const {
-  const JointScalar q = coordinate.evaluate(poses);
-  const double c_over_h = damping / time_step;
+  const JointScalar q = coordinate.evaluate(poses, data.reference);
+  const double c_over_h = damping / data.time_step;
   return coordinate_derivatives(
-      coordinate, q, stiffness * (q.value - target) + c_over_h * (q.value - coordinate.reference),
+      coordinate, q, stiffness * (q.value - target) + c_over_h * (q.value - data.reference),
       stiffness + c_over_h, kind);
 }
 

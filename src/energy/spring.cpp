@@ -19,8 +19,9 @@ double SpringTerm::potential(const Poses& poses) const {
 
 double SpringTerm::value(const Poses& poses) const {
   const double l = length(poses);
-  const double rate = l - start_length;
-  const double damping_part = l > kDegenerateLength ? 0.5 * damping / time_step * rate * rate : 0.0;
+  const double rate = l - data.start_length;
+  const double damping_part =
+      l > kDegenerateLength ? 0.5 * damping / data.time_step * rate * rate : 0.0;
   return 0.5 * stiffness * (l - rest_length) * (l - rest_length) + damping_part;
 }
 
@@ -37,8 +38,8 @@ TermDerivatives SpringTerm::derivatives(const Poses& poses, HessianKind kind) co
   } else {
     const Eigen::Vector3d n = d / l;
     // df/dl and d²f/dl² of f(l) = ½ k (l - L)² + c/(2h) (l - l_t)²
-    const double c_over_h = damping / time_step;
-    const double df = stiffness * (l - rest_length) + c_over_h * (l - start_length);
+    const double c_over_h = damping / data.time_step;
+    const double df = stiffness * (l - rest_length) + c_over_h * (l - data.start_length);
     const double d2f = stiffness + c_over_h;
     g = df * n;
     // d²f/dd² = f'' n nᵀ + f'/l (I - n nᵀ); the second part is negative for a compressed spring.

@@ -297,8 +297,8 @@ std::vector<Vector6d> joint_constraint_forces(const EnergyTerms& terms, const Po
   std::vector<Vector6d> forces(poses.size(), Vector6d::Zero());
   for (JointConstraintTerm term : terms.joints) {
     // Without the penalty the term's energy is λ·c(q): its gradient is ∇c(q)ᵀ λ.
-    term.linear_stiffness = 0.0;
-    term.angular_stiffness = 0.0;
+    term.data.linear_stiffness = 0.0;
+    term.data.angular_stiffness = 0.0;
     add_negative_gradient(term.derivatives(poses, HessianKind::exact), forces);
   }
   return forces;

@@ -675,17 +675,17 @@ std::string Simulation::save_state() const {
   }
   const EnergyTerms& t = world_.terms;
   w.count(t.joints.size());
-  for (const JointConstraintTerm& joint : t.joints) w.numbers(joint.multipliers);
+  for (const JointConstraintTerm& joint : t.joints) w.numbers(joint.data.multipliers);
   w.count(t.joint_limits.size());
   for (const JointLimitTerm& limit : t.joint_limits) {
-    w.number(limit.lower_multiplier);
-    w.number(limit.upper_multiplier);
-    w.number(limit.coordinate.reference);
+    w.number(limit.data.lower_multiplier);
+    w.number(limit.data.upper_multiplier);
+    w.number(limit.data.reference);
   }
   w.count(t.joint_motors.size());
-  for (const JointMotorTerm& motor : t.joint_motors) w.number(motor.coordinate.reference);
+  for (const JointMotorTerm& motor : t.joint_motors) w.number(motor.data.reference);
   w.count(t.joint_springs.size());
-  for (const JointSpringTerm& spring : t.joint_springs) w.number(spring.coordinate.reference);
+  for (const JointSpringTerm& spring : t.joint_springs) w.number(spring.data.reference);
   w.count(forces_.size());
   for (const Vector6d& f : forces_) w.numbers(f);
   w.count(history_.started ? history_.bodies.size() : 0);
@@ -730,17 +730,17 @@ void Simulation::load_state(const std::string& bytes) {
                                   "\" is not finite or its rotation is not a rotation");
   }
   r.expect_count(t.joints.size(), "joints");
-  for (JointConstraintTerm& joint : t.joints) r.numbers(joint.multipliers);
+  for (JointConstraintTerm& joint : t.joints) r.numbers(joint.data.multipliers);
   r.expect_count(t.joint_limits.size(), "joint limits");
   for (JointLimitTerm& limit : t.joint_limits) {
-    limit.lower_multiplier = r.number();
-    limit.upper_multiplier = r.number();
-    limit.coordinate.reference = r.number();
+    limit.data.lower_multiplier = r.number();
+    limit.data.upper_multiplier = r.number();
+    limit.data.reference = r.number();
   }
   r.expect_count(t.joint_motors.size(), "joint motors");
-  for (JointMotorTerm& motor : t.joint_motors) motor.coordinate.reference = r.number();
+  for (JointMotorTerm& motor : t.joint_motors) motor.data.reference = r.number();
   r.expect_count(t.joint_springs.size(), "joint drives");
-  for (JointSpringTerm& spring : t.joint_springs) spring.coordinate.reference = r.number();
+  for (JointSpringTerm& spring : t.joint_springs) spring.data.reference = r.number();
   r.expect_count(forces.size(), "trapezoidal force blocks");
   for (Vector6d& f : forces) r.numbers(f);
   Bdf2History history;
@@ -804,15 +804,16 @@ void Simulation::set_joint_stiffness(double h) {
   };
   for (JointConstraintTerm& joint : world_.terms.joints) {
     const Scale s = scale(joint.a.body, joint.b.body);
-    joint.linear_stiffness = kJointPenaltyFactor * s.mass / (h * h);
-    joint.angular_stiffness = kJointPenaltyFactor * s.moment / (h * h);
+    joint.data.linear_stiffness = kJointPenaltyFactor * s.mass / (h * h);
+    joint.data.angular_stiffness = kJointPenaltyFactor * s.moment / (h * h);
   }
   for (JointLimitTerm& limit : world_.terms.joint_limits) {
     const Scale s = scale(limit.coordinate.a.body, limit.coordinate.b.body);
-    limit.stiffness = kJointPenaltyFactor *
-                      (limit.coordinate.type == JointType::slider ? s.mass : s.moment) / (h * h);
+    limit.data.stiffness = kJointPenaltyFactor *
+                           (limit.coordinate.type == JointType::slider ? s.mass : s.moment) /
+                           (h * h);
   }
-  for (JointMotorTerm& motor : world_.terms.joint_motors) motor.slip = kMotorSlipSpeed * h;
+  for (JointMotorTerm& motor : world_.terms.joint_motors) motor.data.slip = kMotorSlipSpeed * h;
 }
 
 // The multipliers' Newton step (solver/constraint_space.hpp, eq. C1) over every joint residual
@@ -838,7 +839,7 @@ bool Simulation::update_joint_multipliers(const Poses& poses, StepReport& report
       rows.push_back({{joint.a.body, joint.b.body},
                       J.row(i).transpose(),
                       c[i],
-                      positional ? joint.linear_stiffness : joint.angular_stiffness,
+                      positional ? joint.data.linear_stiffness : joint.data.angular_stiffness,
                       positional ? length_scale : 1.0});
     }
   }
@@ -849,16 +850,16 @@ bool Simulation::update_joint_multipliers(const Poses& poses, StepReport& report
   std::vector<LimitRow> limit_rows;
   for (size_t l = 0; l < world_.terms.joint_limits.size(); ++l) {
     const JointLimitTerm& limit = world_.terms.joint_limits[l];
-    const JointScalar q = limit.coordinate.evaluate(poses);
+    const JointScalar q = limit.coordinate.evaluate(poses, limit.data.reference);
     const std::array<int, 2> bodies{limit.coordinate.a.body, limit.coordinate.b.body};
     const double lower_gap = q.value - limit.lower, upper_gap = limit.upper - q.value;
     const double scale = limit.coordinate.type == JointType::slider ? length_scale : 1.0;
-    if (limit.lower_multiplier - limit.stiffness * lower_gap > 0.0) {
-      rows.push_back({bodies, q.gradient, lower_gap, limit.stiffness, scale});
+    if (limit.data.lower_multiplier - limit.data.stiffness * lower_gap > 0.0) {
+      rows.push_back({bodies, q.gradient, lower_gap, limit.data.stiffness, scale});
       limit_rows.push_back({l, false});
     }
-    if (limit.upper_multiplier - limit.stiffness * upper_gap > 0.0) {
-      rows.push_back({bodies, -q.gradient, upper_gap, limit.stiffness, scale});
+    if (limit.data.upper_multiplier - limit.data.stiffness * upper_gap > 0.0) {
+      rows.push_back({bodies, -q.gradient, upper_gap, limit.data.stiffness, scale});
       limit_rows.push_back({l, true});
     }
   }
@@ -873,10 +874,10 @@ bool Simulation::update_joint_multipliers(const Poses& poses, StepReport& report
   }
   Eigen::Index r = 0;
   for (JointConstraintTerm& joint : world_.terms.joints)
-    for (int i = 0; i < joint.count(); ++i) joint.multipliers[i] += fraction * step.step[r++];
+    for (int i = 0; i < joint.count(); ++i) joint.data.multipliers[i] += fraction * step.step[r++];
   for (const LimitRow& row : limit_rows) {
     JointLimitTerm& limit = world_.terms.joint_limits[row.limit];
-    double& mu = row.upper ? limit.upper_multiplier : limit.lower_multiplier;
+    double& mu = row.upper ? limit.data.upper_multiplier : limit.data.lower_multiplier;
     mu = std::max(0.0, mu - step.step[r++]);
   }
   return true;
@@ -948,34 +949,30 @@ void Simulation::predict(const StageState& stage) {
   // exp(τ ω̂) R̂, so that the error is O(h²) and the method keeps its order.
   for (ForceTerm& force : world_.terms.forces) {
     const size_t b = static_cast<size_t>(force.body);
-    force.start_rotation =
+    force.data.start_rotation =
         given_prediction
             ? Eigen::Matrix3d(so3::exp(h * stage.angular_velocity[b]) * start[b].rotation())
             : start[b].rotation();
   }
   for (SpringTerm& spring : world_.terms.springs) {
-    spring.start_length = stage.start_value([&](const Poses& p) { return spring.length(p); });
-    spring.time_step = h;
+    spring.data.start_length = stage.start_value([&](const Poses& p) { return spring.length(p); });
+    spring.data.time_step = h;
   }
   // q_s of the joint coordinates: each state's coordinate unwrapped from the previous step's,
   // then combined.
-  auto set_reference = [&](JointCoordinate& coordinate) {
-    const double unwrap = coordinate.reference;
-    coordinate.reference = stage.start_value([&](const Poses& p) {
-      JointCoordinate c = coordinate;
-      c.reference = unwrap;
-      return c.value(p);
-    });
+  auto start_coordinate = [&](const JointCoordinate& coordinate, double previous) {
+    return stage.start_value([&](const Poses& p) { return coordinate.value(p, previous); });
   };
-  for (JointLimitTerm& limit : world_.terms.joint_limits) set_reference(limit.coordinate);
+  for (JointLimitTerm& limit : world_.terms.joint_limits)
+    limit.data.reference = start_coordinate(limit.coordinate, limit.data.reference);
   for (JointMotorTerm& motor : world_.terms.joint_motors) {
-    set_reference(motor.coordinate);
-    motor.time_step = h;
-    motor.effort_scale = 1.0 / world_.settings.implicit_impulse_share();
+    motor.data.reference = start_coordinate(motor.coordinate, motor.data.reference);
+    motor.data.time_step = h;
+    motor.data.effort_scale = 1.0 / world_.settings.implicit_impulse_share();
   }
   for (JointSpringTerm& spring : world_.terms.joint_springs) {
-    set_reference(spring.coordinate);
-    spring.time_step = h;
+    spring.data.reference = start_coordinate(spring.coordinate, spring.data.reference);
+    spring.data.time_step = h;
   }
 }
 

@@ -267,27 +267,27 @@ void WorldBuilder::add_joint(const JointSettings& settings) {
 
   const bool hinge = type == JointType::hinge;
   const std::string unit = hinge ? "rad" : "m";
-  JointCoordinate coordinate{type, joint.a, joint.b, 0.0,
-                             static_cast<int>(world_.terms.joints.size()) - 1};
-  coordinate.reference = coordinate.value(current_poses(world_));
+  const JointCoordinate coordinate{type, joint.a, joint.b,
+                                   static_cast<int>(world_.terms.joints.size()) - 1};
+  // The coordinate at the start (each coordinate term's Data::reference), once placed.
+  double reference = coordinate.value(current_poses(world_), 0.0);
   if (settings.initial) {
     if (!moves(world_, joint.b.body))
       throw BuildError("initial", "expected body_b to be a non-fixed body (initial moves it)");
-    placements_.push_back(
-        {world_.terms.joints.size() - 1, *settings.initial - coordinate.reference});
-    coordinate.reference = *settings.initial;  // the coordinate at the start, once placed
+    placements_.push_back({world_.terms.joints.size() - 1, *settings.initial - reference});
+    reference = *settings.initial;
   }
   if (settings.limit) {
     JointLimitTerm limit;
     limit.coordinate = coordinate;
     limit.lower = settings.limit->lower;
     limit.upper = settings.limit->upper;
+    limit.data.reference = reference;
     if (!(limit.lower <= limit.upper)) throw BuildError("limit", "expected lower <= upper");
-    if (coordinate.reference < limit.lower || coordinate.reference > limit.upper)
+    if (reference < limit.lower || reference > limit.upper)
       throw BuildError("limit", "expected the initial joint " +
                                     std::string(hinge ? "angle" : "position") + " (" +
-                                    std::to_string(coordinate.reference) + " " + unit +
-                                    ") within the limit");
+                                    std::to_string(reference) + " " + unit + ") within the limit");
     world_.terms.joint_limits.push_back(limit);
   }
   if (settings.motor) {
@@ -298,10 +298,12 @@ void WorldBuilder::add_joint(const JointSettings& settings) {
     motor.coordinate = coordinate;
     motor.speed = settings.motor->speed;
     motor.max_effort = settings.motor->max_effort;
+    motor.data.reference = reference;
     world_.terms.joint_motors.push_back(motor);
   }
   JointSpringTerm spring;
   spring.coordinate = coordinate;
+  spring.data.reference = reference;
   if (settings.drive) {
     if (!(settings.drive->stiffness > 0.0))
       throw BuildError("drive.stiffness", std::string("expected a positive number (") +

@@ -23,9 +23,9 @@ bool motor_prox_step(const std::vector<JointMotorTerm>& motors, const Poses& pos
   for (const JointMotorTerm& motor : motors) {
     const double bound = motor.effort_bound();
     if (!(bound > 0.0)) continue;
-    const JointScalar q = motor.coordinate.evaluate(poses);
+    const JointScalar q = motor.coordinate.evaluate(poses, motor.data.reference);
     const double y = motor.target_slip(q.value);
-    if (std::abs(y) < motor.slip) continue;  // within the zone: the exact Hessian
+    if (std::abs(y) < motor.data.slip) continue;  // within the zone: the exact Hessian
     Eigen::VectorXd a = Eigen::VectorXd::Zero(n);
     const int sides[2] = {motor.coordinate.a.body, motor.coordinate.b.body};
     for (int side = 0; side < 2; ++side) {

@@ -57,7 +57,7 @@ TEST_P(EnergyDerivatives, SpringBetweenBodies) {
       term.damping = 0.0;
       check_derivatives(term, poses);
       term.damping = 3.0;
-      term.start_length = 0.8 * length;
+      term.data.start_length = 0.8 * length;
       check_derivatives(term, poses);
     }
   }

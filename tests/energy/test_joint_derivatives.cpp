@@ -31,10 +31,10 @@ TEST_P(JointDerivatives, Constraints) {
       term.type = type;
       term.a = random_anchor(0);
       term.b = random_anchor(trial == 2 ? kWorld : 1);
-      term.linear_stiffness = 40.0;
-      term.angular_stiffness = 7.0;
-      term.multipliers = Eigen::Matrix<double, 6, 1>::Random() * 5.0;
-      for (int i = term.count(); i < 6; ++i) term.multipliers[i] = 0.0;
+      term.data.linear_stiffness = 40.0;
+      term.data.angular_stiffness = 7.0;
+      term.data.multipliers = Eigen::Matrix<double, 6, 1>::Random() * 5.0;
+      for (int i = term.count(); i < 6; ++i) term.data.multipliers[i] = 0.0;
       check_derivatives(term, poses);
       JointConstraintTerm world_first = term;  // the world on side a
       world_first.a = random_anchor(kWorld);
@@ -44,24 +44,30 @@ TEST_P(JointDerivatives, Constraints) {
   }
 }
 
-JointCoordinate random_coordinate(JointType type, bool to_world) {
+// A coordinate and the step-start value it is unwrapped about.
+struct RandomCoordinate {
   JointCoordinate c;
-  c.type = type;
-  c.a = random_anchor(0);
-  c.b = random_anchor(to_world ? kWorld : 1);
-  c.reference = uniform(-3.0, 3.0);
-  return c;
+  double reference = 0.0;
+};
+
+RandomCoordinate random_coordinate(JointType type, bool to_world) {
+  RandomCoordinate out;
+  out.c.type = type;
+  out.c.a = random_anchor(0);
+  out.c.b = random_anchor(to_world ? kWorld : 1);
+  out.reference = uniform(-3.0, 3.0);
+  return out;
 }
 
 TEST_P(JointDerivatives, Coordinates) {
   for (JointType type : {JointType::hinge, JointType::slider}) {
     for (bool to_world : {false, true}) {
       const Poses poses = random_poses(2, GetParam());
-      const JointCoordinate c = random_coordinate(type, to_world);
+      const auto [c, reference] = random_coordinate(type, to_world);
       // The coordinate itself (as a unit spring with its target at 0 and no damping, the
       // derivatives are those of ½ q²) and the value/evaluate agreement.
-      EXPECT_NEAR(c.value(poses), c.evaluate(poses).value, 1e-14);
-      JointSpringTerm spring{c, 3.0, 0.0, 0.0, 0.01};
+      EXPECT_NEAR(c.value(poses, reference), c.evaluate(poses, reference).value, 1e-14);
+      JointSpringTerm spring{c, 3.0, 0.0, 0.0, {reference, 0.01}};
       check_derivatives(spring, poses);
     }
   }
@@ -71,24 +77,24 @@ TEST_P(JointDerivatives, LimitsMotorsDrives) {
   for (JointType type : {JointType::hinge, JointType::slider}) {
     for (bool to_world : {false, true}) {
       const Poses poses = random_poses(2, GetParam());
-      const JointCoordinate c = random_coordinate(type, to_world);
-      const double q = c.value(poses);
+      const auto [c, reference] = random_coordinate(type, to_world);
+      const double q = c.value(poses, reference);
       // Limit: below the lower bound, above the upper one, and inside with a multiplier that
       // keeps the penalty active.
       for (const auto& [lower, upper, mu] :
            {std::tuple{q + 0.2, q + 1.0, 0.0}, std::tuple{q - 1.0, q - 0.2, 0.5},
             std::tuple{q - 0.1, q + 0.1, 3.0}}) {
-        JointLimitTerm limit{c, lower, upper, 25.0, mu, mu};
+        JointLimitTerm limit{c, lower, upper, {reference, 25.0, mu, mu}};
         check_derivatives(limit, poses);
       }
       // Motor: slipping (|y| > ε) and sticking (|y| < ε), both signs.
       for (double y_over_eps : {-3.0, -0.4, 0.3, 4.0}) {
         const double eps = 0.05, h = 0.01;
-        JointMotorTerm motor{c, 0.0, 2.0, eps, h};
-        motor.speed = (q - c.reference - y_over_eps * eps) / h;
+        JointMotorTerm motor{c, 0.0, 2.0, {reference, eps, h}};
+        motor.speed = (q - reference - y_over_eps * eps) / h;
         check_derivatives(motor, poses);
       }
-      JointSpringTerm drive{c, 5.0, q + 0.3, 2.0, 0.01};
+      JointSpringTerm drive{c, 5.0, q + 0.3, 2.0, {reference, 0.01}};
       check_derivatives(drive, poses);
     }
   }

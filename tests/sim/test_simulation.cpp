@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "random_scenes.hpp"
 #include "scene_fixture.hpp"
 #include "tumble/sim/simulation.hpp"
 
@@ -148,11 +149,11 @@ TEST(SplitSteps, AStepThatDoesNotConvergeIsMadeAsTwoExactHalves) {
       EXPECT_EQ(a[i].velocity, b[i].velocity) << "step " << n << " body " << i;
       EXPECT_EQ(a[i].angular_velocity, b[i].angular_velocity) << "step " << n << " body " << i;
     }
-    EXPECT_EQ(split.world().terms.joints[0].multipliers,
-              halves.world().terms.joints[0].multipliers);
+    EXPECT_EQ(split.world().terms.joints[0].data.multipliers,
+              halves.world().terms.joints[0].data.multipliers);
     // The next step's penalty is the one of h again (k = κ m/h²), not that of the halves.
-    EXPECT_EQ(split.world().terms.joints[0].linear_stiffness,
-              unsplit.world().terms.joints[0].linear_stiffness);
+    EXPECT_EQ(split.world().terms.joints[0].data.linear_stiffness,
+              unsplit.world().terms.joints[0].data.linear_stiffness);
   }
 }
 
@@ -170,8 +171,8 @@ TEST(SplitSteps, Bdf2FallsBackToSplitImplicitEuler) {
   }
   // BDF2's penalty is that of its stage, 2h/3, again after the fallback's splits.
   Simulation fresh(testing::scene_from_json(document).world);
-  EXPECT_EQ(sim.world().terms.joints[0].linear_stiffness,
-            fresh.world().terms.joints[0].linear_stiffness);
+  EXPECT_EQ(sim.world().terms.joints[0].data.linear_stiffness,
+            fresh.world().terms.joints[0].data.linear_stiffness);
   document["solver"]["max_step_splits"] = 0;
   Simulation unsplit(testing::scene_from_json(document).world);
   const StepReport report = unsplit.step();
@@ -200,10 +201,10 @@ TEST(SplitSteps, TrapezoidalFallsBackToSplitImplicitEuler) {
     EXPECT_EQ(a[i].angular_velocity, b[i].angular_velocity) << "body " << i;
   }
   Simulation fresh(testing::scene_from_json(document).world);
-  EXPECT_EQ(sim.world().terms.joints[0].linear_stiffness,
-            fresh.world().terms.joints[0].linear_stiffness);
-  EXPECT_NE(sim.world().terms.joints[0].linear_stiffness,
-            euler.world().terms.joints[0].linear_stiffness);
+  EXPECT_EQ(sim.world().terms.joints[0].data.linear_stiffness,
+            fresh.world().terms.joints[0].data.linear_stiffness);
+  EXPECT_NE(sim.world().terms.joints[0].data.linear_stiffness,
+            euler.world().terms.joints[0].data.linear_stiffness);
   document["solver"]["max_step_splits"] = 0;
   Simulation unsplit(testing::scene_from_json(document).world);
   const StepReport failed = unsplit.step();
@@ -279,6 +280,60 @@ TEST(SplitSteps, AFailureAtTheDeepestSplitEndsTheSplitting) {
   EXPECT_TRUE(contains(sim.failure_message(report),
                        "(the step was split 3 times, solver.max_step_splits = 3)"));
   EXPECT_DOUBLE_EQ(sim.world().time, 0.01);
+}
+
+// Model and per-step data (issue 14, as MuJoCo's mjModel/mjData): a step writes only the terms'
+// Data (stage stiffness, start values, multipliers), never a parameter the world was built with.
+// Random articulations with a damped spring, a force with a torque, and a drive on every hinge
+// without a motor, stepped under each integrator; each term, with the Data it has now put into
+// its copy from before the steps, must equal the term now.
+template <class Term>
+void expect_only_data_written(const std::vector<Term>& before, const std::vector<Term>& after,
+                              const std::string& kind, int& data_changes) {
+  ASSERT_EQ(before.size(), after.size()) << kind;
+  for (size_t i = 0; i < before.size(); ++i) {
+    Term model_only = before[i];
+    model_only.data = after[i].data;
+    EXPECT_TRUE(model_only == after[i]) << kind << " " << i << ": a step wrote a model field";
+    if (!(before[i].data == after[i].data)) ++data_changes;
+  }
+}
+
+TEST(ModelAndData, AStepWritesOnlyTheTermsData) {
+  for (const char* integrator : {"implicit_euler", "trapezoidal", "bdf2"}) {
+    for (std::uint64_t seed : {1, 2, 3}) {
+      scenegen::ArticulationSettings settings;
+      settings.links = 6;
+      settings.seed = seed;
+      settings.integrator = integrator;
+      nlohmann::json document = scenegen::random_articulation(settings);
+      for (nlohmann::json& joint : document["joints"])
+        if (joint["type"] == "hinge" && !joint.contains("motor"))
+          joint["drive"] = {{"target", 0.1 * static_cast<double>(seed)}, {"stiffness", 2.0}};
+      document["springs"] = {
+          {{"body_a", "link0"}, {"body_b", "link5"}, {"stiffness", 30.0}, {"damping", 0.2}}};
+      document["forces"] = {{{"body", "link3"},
+                             {"force", {0.5, 0.0, 1.0}},
+                             {"point", {0.0, 0.01, 0.02}},
+                             {"torque", {0.0, 0.0, 0.01}}}};
+      Simulation sim(testing::scene_from_json(document).world);
+      const EnergyTerms before = sim.world().terms;
+      for (int n = 0; n < 20; ++n) sim.step();
+      const EnergyTerms& after = sim.world().terms;
+      int changes = 0;
+      const std::string where = std::string(integrator) + " seed " + std::to_string(seed);
+      expect_only_data_written(before.forces, after.forces, where + " force", changes);
+      expect_only_data_written(before.springs, after.springs, where + " spring", changes);
+      expect_only_data_written(before.joints, after.joints, where + " joint", changes);
+      expect_only_data_written(before.joint_limits, after.joint_limits, where + " limit", changes);
+      expect_only_data_written(before.joint_motors, after.joint_motors, where + " motor", changes);
+      expect_only_data_written(before.joint_springs, after.joint_springs, where + " drive",
+                               changes);
+      // The steps did write: every joint's multipliers, the spring's start length, the force's
+      // start rotation.
+      EXPECT_GE(changes, static_cast<int>(after.joints.size()) + 2) << where;
+    }
+  }
 }
 
 }  // namespace

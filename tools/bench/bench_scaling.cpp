@@ -210,8 +210,8 @@ void run_factorization(benchmark::State& state) {
     const tumble::Poses poses = tumble::current_poses(world);
     tumble::EnergyTerms terms = world.terms;
     for (tumble::SpringTerm& spring : terms.springs) {
-      spring.start_length = spring.length(poses);
-      spring.time_step = world.settings.time_step;
+      spring.data.start_length = spring.length(poses);
+      spring.data.time_step = world.settings.time_step;
     }
     tumble::NewtonSystem system;
     system.build(blocks, couplings);

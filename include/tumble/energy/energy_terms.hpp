@@ -1,5 +1,7 @@
 // All energy terms of one step's incremental potential, stored flat by kind (no virtual
-// hierarchy): the Newton solver visits them with for_each.
+// hierarchy): the Newton solver visits them with for_each. The inertia and friction terms are
+// rebuilt at every step; every other term keeps its parameters apart from what the steps write,
+// its nested `Data` (docs/architecture.md, "Model and per-step data").
 #pragma once
 
 #include <vector>
@@ -14,7 +16,7 @@
 namespace tumble {
 
 struct EnergyTerms {
-  std::vector<InertiaTerm> inertia;
+  std::vector<InertiaTerm> inertia;  // rebuilt by the prediction of every step
   std::vector<GravityTerm> gravity;
   std::vector<ForceTerm> forces;
   std::vector<SpringTerm> springs;

@@ -20,7 +20,12 @@ struct ForceTerm {
   Eigen::Vector3d point = Eigen::Vector3d::Zero();  // shape frame, relative to the centre of mass
   Eigen::Vector3d force = Eigen::Vector3d::Zero();
   Eigen::Vector3d torque = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d start_rotation = Eigen::Matrix3d::Identity();  // R_t, set each step
+  // What the steps write (Simulation::predict; the model fields above are never written by a
+  // step).
+  struct Data {
+    Eigen::Matrix3d start_rotation = Eigen::Matrix3d::Identity();  // R_t
+    bool operator==(const Data&) const = default;
+  } data;
 
   double value(const Poses& poses) const {
     return force_potential(poses) + torque_work_potential(poses);
@@ -30,6 +35,7 @@ struct ForceTerm {
   // The work potential of the torque for the turn from `from` to `to` (energy report).
   double torque_work(const Poses& from, const Poses& to) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const ForceTerm&) const = default;
 };
 
 }  // namespace tumble

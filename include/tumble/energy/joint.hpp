@@ -38,6 +38,7 @@ struct JointAnchor {
   int body = kWorld;
   Eigen::Vector3d point = Eigen::Vector3d::Zero();      // shape frame from the com, or world
   Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();  // columns x, y, z; z = joint axis
+  bool operator==(const JointAnchor&) const = default;
 };
 
 // A scalar function of the two bodies' DOFs (slot 0 = side a, slot 1 = side b) with its gradient
@@ -74,10 +75,14 @@ struct JointConstraintTerm {
   JointType type = JointType::ball;
   JointAnchor a;
   JointAnchor b;
-  double linear_stiffness = 0.0;   // k of the positional residuals, N/m
-  double angular_stiffness = 0.0;  // k of the angular residuals, N m
-  // λ, positional residuals first; see positional_count / angular_count.
-  Eigen::Matrix<double, 6, 1> multipliers = Eigen::Matrix<double, 6, 1>::Zero();
+  // What the steps write (Simulation; the model fields above are never written by a step).
+  struct Data {
+    double linear_stiffness = 0.0;   // k of the positional residuals, N/m (from the stage step)
+    double angular_stiffness = 0.0;  // k of the angular residuals, N m
+    // λ, positional residuals first (see positional_count / angular_count); carried across steps.
+    Eigen::Matrix<double, 6, 1> multipliers = Eigen::Matrix<double, 6, 1>::Zero();
+    bool operator==(const Data&) const = default;
+  } data;
 
   int positional_count() const { return type == JointType::slider ? 2 : 3; }
   int angular_count() const;
@@ -95,24 +100,25 @@ struct JointConstraintTerm {
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const JointConstraintTerm&) const = default;
 };
 
 // The joint coordinate that limits, motors and drives act on: the hinge angle of B about A_z,
 //   θ = atan2(A_y·B_x, A_x·B_x)       (unwrapped about `reference`)                     (J3)
-// or the slider displacement t = (p_b - p_a)·A_z.
+// or the slider displacement t = (p_b - p_a)·A_z. `reference` is the coordinate at the start of
+// the step (each term's Data): θ is continued from it by the nearest 2π turn, so a motor can
+// spin the hinge through any number of turns. A slider ignores it.
 struct JointCoordinate {
   JointType type = JointType::hinge;  // hinge or slider
   JointAnchor a;
   JointAnchor b;
-  // The coordinate at the start of the step: θ is continued from it by the nearest 2π turn, so
-  // a motor can spin the hinge through any number of turns.
-  double reference = 0.0;
   // The joint (index into EnergyTerms::joints) whose constraint force a limit on this coordinate
   // adds to in the force output (Simulation::joint_forces); -1: none.
   int joint = -1;
 
-  double value(const Poses& poses) const;
-  JointScalar evaluate(const Poses& poses) const;
+  double value(const Poses& poses, double reference) const;
+  JointScalar evaluate(const Poses& poses, double reference) const;
+  bool operator==(const JointCoordinate&) const = default;
 };
 
 // A hinge-angle or slider-distance limit lower <= q <= upper as two inequality constraints
@@ -124,15 +130,20 @@ struct JointLimitTerm {
   JointCoordinate coordinate;
   double lower = 0.0;  // rad or m
   double upper = 0.0;
-  double stiffness = 0.0;  // k, N m/rad² or N/m
-  double lower_multiplier = 0.0;
-  double upper_multiplier = 0.0;
+  struct Data {
+    double reference = 0.0;         // q_t, rad or m
+    double stiffness = 0.0;         // k, N m/rad² or N/m (from the stage step)
+    double lower_multiplier = 0.0;  // μ of each side, carried across steps
+    double upper_multiplier = 0.0;
+    bool operator==(const Data&) const = default;
+  } data;
 
   double error(const Poses& poses) const;  // max(0, lower - q, q - upper)
   void update_multipliers(const Poses& poses);
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const JointLimitTerm&) const = default;
 };
 
 // A velocity motor: drives the joint rate towards `speed` with an effort bounded by
@@ -142,36 +153,46 @@ struct JointLimitTerm {
 // so the motor effort -F f1(|y|) sign(y) reaches F once the rate misses the target by ε_v and is
 // a stiff spring (2F/ε) below it.
 struct JointMotorTerm {
-  JointCoordinate coordinate;  // reference = q_t
-  double speed = 0.0;          // v*, rad/s or m/s
-  double max_effort = 0.0;     // F, N m or N
-  double slip = 1e-5;          // ε, rad or m
-  double time_step = 0.0;
-  // The effort bound acts with F times this: the whole step's bounded impulse h F is delivered in
-  // the stage, h/τ = 2 for the trapezoidal rule, whose motors act in its implicit half only.
-  double effort_scale = 1.0;
+  JointCoordinate coordinate;
+  double speed = 0.0;       // v*, rad/s or m/s
+  double max_effort = 0.0;  // F, N m or N
+  struct Data {
+    double reference = 0.0;  // q_t, rad or m
+    double slip = 1e-5;      // ε, rad or m
+    double time_step = 0.0;  // the stage step, s
+    // The effort bound acts with F times this: the whole step's bounded impulse h F is delivered
+    // in the stage, h/τ = 2 for the trapezoidal rule, whose motors act in its implicit half only.
+    double effort_scale = 1.0;
+    bool operator==(const Data&) const = default;
+  } data;
 
   // y of (J5) at the coordinate value q, and the stage's effort bound F × effort_scale.
-  double target_slip(double q) const { return q - coordinate.reference - time_step * speed; }
-  double effort_bound() const { return effort_scale * max_effort; }
+  double target_slip(double q) const { return q - data.reference - data.time_step * speed; }
+  double effort_bound() const { return data.effort_scale * max_effort; }
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const JointMotorTerm&) const = default;
 };
 
 // A PD drive and joint damping on the coordinate:
 //   E = ½ k_p (q - q*)² + c/(2h) (q - q_t)²                                             (J6)
 // the second part being the implicit-Euler dissipation potential of the damping effort -c q̇.
 struct JointSpringTerm {
-  JointCoordinate coordinate;  // reference = q_t
-  double stiffness = 0.0;      // k_p, N m/rad or N/m
-  double target = 0.0;         // q*, rad or m
-  double damping = 0.0;        // c, N m s/rad or N s/m
-  double time_step = 0.0;
+  JointCoordinate coordinate;
+  double stiffness = 0.0;  // k_p, N m/rad or N/m
+  double target = 0.0;     // q*, rad or m
+  double damping = 0.0;    // c, N m s/rad or N s/m
+  struct Data {
+    double reference = 0.0;  // q_t, rad or m
+    double time_step = 0.0;  // the stage step, s
+    bool operator==(const Data&) const = default;
+  } data;
 
   double potential(const Poses& poses) const;  // ½ k_p (q - q*)², stored energy
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const JointSpringTerm&) const = default;
 };
 
 }  // namespace tumble

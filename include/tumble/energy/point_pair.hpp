@@ -19,6 +19,7 @@ namespace tumble {
 struct PointAttachment {
   int body = kWorld;
   Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  bool operator==(const PointAttachment&) const = default;
 };
 
 Eigen::Vector3d attachment_position(const Poses& poses, const PointAttachment& attachment);

@@ -19,13 +19,19 @@ struct SpringTerm {
   double stiffness = 0.0;
   double rest_length = 0.0;
   double damping = 0.0;
-  double start_length = 0.0;  // l_t, set each step
-  double time_step = 0.0;
+  // What the steps write (Simulation::predict; the model fields above are never written by a
+  // step).
+  struct Data {
+    double start_length = 0.0;  // l_t, m
+    double time_step = 0.0;     // the stage step, s
+    bool operator==(const Data&) const = default;
+  } data;
 
   double length(const Poses& poses) const;
   double value(const Poses& poses) const;
   double potential(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const SpringTerm&) const = default;
 };
 
 }  // namespace tumble

@@ -93,8 +93,8 @@ struct World {
   double ground_friction = kDefaultFriction;
   double ground_restitution = kDefaultRestitution;
   ContactSettings contact;
-  // Persistent potential terms (gravity, forces, springs); the inertia terms are rebuilt by the
-  // prediction stage of every step.
+  // Persistent potential terms (gravity, forces, springs, joints), whose parameters a step never
+  // writes (only each term's Data); the inertia and friction terms are rebuilt by every step.
   EnergyTerms terms;
   IntegrationSettings settings;
   double time = 0.0;

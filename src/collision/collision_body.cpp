@@ -3,20 +3,27 @@
 #include <limits>
 
 namespace tumble {
-namespace {}  // namespace
 
 CollisionBody make_collision_body(const RigidBody& body) {
   CollisionBody out;
   out.is_static = body.fixed;
   out.center_of_mass = body.center_of_mass;
   const auto* mesh = std::get_if<MeshShape>(&body.shape);
-  if (body.fixed && mesh != nullptr) {
-    StaticMesh m(mesh->mesh);
+  if (mesh != nullptr && (body.fixed || mesh->collision == MeshCollision::mesh)) {
+    CollisionMesh m(mesh->mesh);
     double r = 0.0;
     for (const Eigen::Vector3d& v : mesh->mesh.vertices)
       r = std::max(r, (v - body.center_of_mass).norm());
     out.bounding_radius = r;
     out.geometry = std::move(m);
+    if (!body.fixed) {
+      // The hull's vertices bound every point of the mesh (their distance from any axis is a
+      // convex function), so they bound its motion too.
+      ConvexCollisionShape hull = make_convex_collision_shape(body.shape);
+      for (const Eigen::Vector3d& v : hull.polytope.vertices)
+        out.core_offsets.push_back(v - body.center_of_mass);
+      out.hull = std::move(hull);
+    }
   } else {
     ConvexCollisionShape shape = make_convex_collision_shape(body.shape);
     out.bounding_radius = bounding_radius(shape, body.center_of_mass);
@@ -46,7 +53,7 @@ CollisionBody make_collision_body(const RigidBody& body) {
 }
 
 Eigen::AlignedBox3d world_bounds(const CollisionBody& body, const Placement& placement) {
-  if (const StaticMesh* mesh = body.mesh()) return world_bounds(*mesh, placement);
+  if (const CollisionMesh* mesh = body.mesh()) return world_bounds(*mesh, placement);
   return world_bounds(*body.convex(), placement);
 }
 
@@ -71,14 +78,15 @@ void ground_contacts(const ConvexCollisionShape& shape, const Placement& placeme
 }
 
 void nearby_triangles(const ConvexCollisionShape& shape, const Placement& placement,
-                      const StaticMesh& mesh, const Placement& mesh_placement, double reach,
+                      const CollisionMesh& mesh, const Placement& mesh_placement, double reach,
                       std::vector<int>& out) {
   const Eigen::AlignedBox3d box = padded(world_bounds(shape, placement), std::max(reach, 0.0));
   mesh.overlapping_triangles(box_in_frame(box, mesh_placement), out);
 }
 
 Separation mesh_separation(const ConvexCollisionShape& shape, const Placement& placement,
-                           const StaticMesh& mesh, const Placement& mesh_placement, double reach) {
+                           const CollisionMesh& mesh, const Placement& mesh_placement,
+                           double reach) {
   std::vector<int> triangles;
   nearby_triangles(shape, placement, mesh, mesh_placement, reach, triangles);
   Separation best;
@@ -91,7 +99,7 @@ Separation mesh_separation(const ConvexCollisionShape& shape, const Placement& p
 }
 
 void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement,
-                   const StaticMesh& mesh, const Placement& mesh_placement, double activation,
+                   const CollisionMesh& mesh, const Placement& mesh_placement, double activation,
                    std::vector<WorldContact>& out) {
   std::vector<int> triangles;
   nearby_triangles(shape, placement, mesh, mesh_placement, activation, triangles);
@@ -112,6 +120,47 @@ void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement
   if (!covered)
     out.push_back({closest.pa, closest.pb, closest.normal,
                    closest.normal.dot(closest.pa - closest.pb) - radius});
+  remove_duplicate_contacts(out, begin, tol);
+}
+
+void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
+                           const Placement& pb, double reach,
+                           std::vector<std::pair<int, int>>& out) {
+  const double pad = std::max(reach, 0.0);
+  std::vector<int> near_b, near_a;
+  a.overlapping_triangles(box_in_frame(padded(world_bounds(b, pb), pad), pa), near_b);
+  for (int i : near_b) {
+    near_a.clear();
+    const Eigen::AlignedBox3d box = padded(world_bounds(a.triangle(i), pa), pad);
+    b.overlapping_triangles(box_in_frame(box, pb), near_a);
+    for (int j : near_a) out.emplace_back(i, j);
+  }
+}
+
+Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
+                                const Placement& pb, double reach) {
+  std::vector<std::pair<int, int>> pairs;
+  nearby_triangle_pairs(a, pa, b, pb, reach, pairs);
+  Separation best;
+  best.distance = std::numeric_limits<double>::infinity();
+  for (const auto& [i, j] : pairs) {
+    const Separation s = convex_separation(a.triangle(i), pa, b.triangle(j), pb);
+    if (s.distance < best.distance) best = s;
+  }
+  return best;
+}
+
+void mesh_mesh_contacts(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
+                        const Placement& pb, double activation, std::vector<WorldContact>& out) {
+  std::vector<int> near_b;
+  a.overlapping_triangles(box_in_frame(padded(world_bounds(b, pb), std::max(activation, 0.0)), pa),
+                          near_b);
+  const size_t begin = out.size();
+  double tol = 0.0;
+  for (int i : near_b) {
+    mesh_contacts(a.triangle(i), pa, b, pb, activation, out);
+    tol = std::max(tol, kRelativeTolerance * a.triangle(i).extent);
+  }
   remove_duplicate_contacts(out, begin, tol);
 }
 

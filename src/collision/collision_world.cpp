@@ -103,12 +103,26 @@ struct CollisionWorld::Impl {
     return out;
   }
 
-  // A pair as (convex A, other B): in a mesh pair the mesh is B.
+  // A pair as (convex A, other B): in a pair of a convex body and a mesh the mesh is B (two
+  // meshes stay as they are).
   std::pair<int, int> oriented(std::pair<int, int> p) const {
-    if (bodies[static_cast<size_t>(p.first)].mesh() != nullptr) std::swap(p.first, p.second);
+    if (bodies[static_cast<size_t>(p.first)].mesh() != nullptr &&
+        bodies[static_cast<size_t>(p.second)].mesh() == nullptr)
+      std::swap(p.first, p.second);
     return p;
   }
 };
+
+// Signed distance of an oriented pair (A convex or a mesh, B likewise): triangles of a mesh
+// within `reach` of the other body only, +infinity if none.
+double pair_distance(const CollisionBody& A, const Placement& pa, const CollisionBody& B,
+                     const Placement& pb, double reach) {
+  if (const CollisionMesh* mesh_a = A.mesh())
+    return mesh_mesh_separation(*mesh_a, pa, *B.mesh(), pb, reach).distance;
+  if (const CollisionMesh* mesh_b = B.mesh())
+    return mesh_separation(*A.convex(), pa, *mesh_b, pb, reach).distance;
+  return convex_separation(*A.convex(), pa, *B.convex(), pb).distance;
+}
 
 CollisionWorld::CollisionWorld(const std::vector<RigidBody>& bodies,
                                std::optional<GroundPlane> ground,
@@ -142,7 +156,7 @@ std::vector<Contact> CollisionWorld::contacts(const Poses& poses,
     for (size_t i = 0; i < w.bodies.size(); ++i) {
       const CollisionBody& body = w.bodies[i];
       if (body.is_static) continue;
-      const ConvexCollisionShape& shape = *body.convex();
+      const ConvexCollisionShape& shape = body.ground_shape();
       // Cheap rejection before visiting the candidate points.
       if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >=
           activation_distance)
@@ -162,10 +176,14 @@ std::vector<Contact> CollisionWorld::contacts(const Poses& poses,
     const Placement& pa = placements[static_cast<size_t>(a)];
     const Placement& pb = placements[static_cast<size_t>(b)];
     found.clear();
-    double radius = A.convex()->radius;
-    if (const StaticMesh* mesh = B.mesh()) {
+    double radius = 0.0;
+    if (const CollisionMesh* mesh_a = A.mesh()) {
+      mesh_mesh_contacts(*mesh_a, pa, *B.mesh(), pb, activation_distance, found);
+    } else if (const CollisionMesh* mesh = B.mesh()) {
+      radius = A.convex()->radius;
       mesh_contacts(*A.convex(), pa, *mesh, pb, activation_distance, found);
     } else {
+      radius = A.convex()->radius;
       convex_contacts(*A.convex(), pa, *B.convex(), pb, activation_distance, found);
       radius += B.convex()->radius;
     }
@@ -199,7 +217,7 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
       if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >=
           activation_distance)
         continue;
-      const ConvexCollisionShape& shape = *body.convex();
+      const ConvexCollisionShape& shape = body.ground_shape();
       ground_primitive_pairs(shape.polytope, placements[i], shape.radius, *w.ground,
                              activation_distance, found);
       emit(static_cast<int>(i), kWorld, shape.radius);
@@ -207,13 +225,23 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
   }
   const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
   std::vector<int> triangles;
+  std::vector<std::pair<int, int>> triangle_pairs;
   for (auto pair : w.pairs(boxes, activation_distance)) {
     const auto [a, b] = w.oriented(pair);
-    const ConvexCollisionShape& A = *w.bodies[static_cast<size_t>(a)].convex();
     const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
     const Placement& pa = placements[static_cast<size_t>(a)];
     const Placement& pb = placements[static_cast<size_t>(b)];
-    if (const StaticMesh* mesh = B.mesh()) {
+    if (const CollisionMesh* mesh_a = w.bodies[static_cast<size_t>(a)].mesh()) {
+      triangle_pairs.clear();
+      nearby_triangle_pairs(*mesh_a, pa, *B.mesh(), pb, activation_distance, triangle_pairs);
+      for (const auto& [i, j] : triangle_pairs)
+        primitive_pairs(mesh_a->triangle(i).polytope, pa, B.mesh()->triangle(j).polytope, pb, 0.0,
+                        activation_distance, found);
+      emit(a, b, 0.0);
+      continue;
+    }
+    const ConvexCollisionShape& A = *w.bodies[static_cast<size_t>(a)].convex();
+    if (const CollisionMesh* mesh = B.mesh()) {
       triangles.clear();
       nearby_triangles(A, pa, *mesh, pb, activation_distance, triangles);
       for (int t : triangles)
@@ -244,7 +272,7 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
       if (body.is_static) continue;
       if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius > max_distance)
         continue;
-      best = std::min(best, ground_distance(*body.convex(), placements[i], *w.ground));
+      best = std::min(best, ground_distance(body.ground_shape(), placements[i], *w.ground));
     }
   }
   const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
@@ -254,10 +282,7 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
     const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
     const Placement& pa = placements[static_cast<size_t>(a)];
     const Placement& pb = placements[static_cast<size_t>(b)];
-    const double d = B.mesh() != nullptr
-                         ? mesh_separation(*A.convex(), pa, *B.mesh(), pb, max_distance).distance
-                         : convex_separation(*A.convex(), pa, *B.convex(), pb).distance;
-    best = std::min(best, d);
+    best = std::min(best, pair_distance(A, pa, B, pb, max_distance));
   }
   return best;
 }
@@ -304,7 +329,7 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
       const CollisionBody& body = w.bodies[i];
       if (body.is_static || !moves[i]) {
         if (!body.is_static &&
-            ground_distance(*body.convex(), placement_at(i, 0.0), g) < min_separation)
+            ground_distance(body.ground_shape(), placement_at(i, 0.0), g) < min_separation)
           t = 0.0;
         continue;
       }
@@ -313,7 +338,7 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
                          body.bounding_radius;
       if (low > min_separation) continue;
       if (discrete && reach(i) < w.bodies[i].inscribed_radius) continue;
-      const ConvexCollisionShape& shape = *body.convex();
+      const ConvexCollisionShape& shape = body.ground_shape();
       auto separation = [&](double s) {
         Separation sep;
         sep.distance = ground_distance(shape, placement_at(i, s), g);
@@ -335,6 +360,7 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
                         : box_from);
   }
   std::vector<int> triangles;
+  std::vector<std::pair<int, int>> triangle_pairs;
   for (auto pair : w.pairs(swept, min_separation)) {
     const auto [a, b] = w.oriented(pair);
     const size_t ia = static_cast<size_t>(a);
@@ -356,45 +382,51 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     };
     if (!moves[ia] && !moves[ib]) {
       // Neither moves: the pair only matters if it is already too close.
-      const Placement pa = placement_at(ia, 0.0);
-      const Placement pb = placement_at(ib, 0.0);
-      const double d =
-          w.bodies[ib].mesh() != nullptr
-              ? mesh_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].mesh(), pb,
-                                min_separation)
-                    .distance
-              : convex_separation(*w.bodies[ia].convex(), pa, *w.bodies[ib].convex(), pb).distance;
+      const double d = pair_distance(w.bodies[ia], placement_at(ia, 0.0), w.bodies[ib],
+                                     placement_at(ib, 0.0), min_separation);
       if (d < min_separation) {
         t = 0.0;
         settle();
       }
       continue;
     }
-    const ConvexCollisionShape& A = *w.bodies[ia].convex();
     const double rho_a = spin[ia];
     const double rho_b = spin[ib];
-    if (const StaticMesh* mesh = w.bodies[ib].mesh()) {
-      // Per triangle, so that each advance uses the normal of that triangle's closest pair.
-      const Placement mesh_from = placement_at(ib, 0.0);
-      triangles.clear();
-      mesh->overlapping_triangles(box_in_frame(padded(swept[ia], min_separation), mesh_from),
-                                  triangles);
-      for (int tri : triangles) {
-        if (t <= 0.0) break;
-        auto separation = [&](double s) {
-          return convex_separation(A, placement_at(ia, s), mesh->triangle(tri),
-                                   placement_at(ib, s));
-        };
-        t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
-                                                 rho_b, min_separation, t));
-      }
-    } else {
-      const ConvexCollisionShape& B = *w.bodies[ib].convex();
+    auto advance = [&](const ConvexCollisionShape& shape_a, const ConvexCollisionShape& shape_b) {
       auto separation = [&](double s) {
-        return convex_separation(A, placement_at(ia, s), B, placement_at(ib, s));
+        return convex_separation(shape_a, placement_at(ia, s), shape_b, placement_at(ib, s));
       };
       t = std::min(t, conservative_advancement(separation, motion_of(ia), rho_a, motion_of(ib),
                                                rho_b, min_separation, t));
+    };
+    if (const CollisionMesh* mesh_a = w.bodies[ia].mesh()) {
+      // Two meshes, per triangle pair: every point of A moves at most reach(ia) over the step and
+      // every point of B reach(ib), so pairs farther apart than that at the start cannot meet.
+      const CollisionMesh& mesh_b = *w.bodies[ib].mesh();
+      triangle_pairs.clear();
+      nearby_triangle_pairs(*mesh_a, placement_at(ia, 0.0), mesh_b, placement_at(ib, 0.0),
+                            reach(ia) + reach(ib) + min_separation, triangle_pairs);
+      for (const auto& [i, j] : triangle_pairs) {
+        if (t <= 0.0) break;
+        advance(mesh_a->triangle(i), mesh_b.triangle(j));
+      }
+      settle();
+      continue;
+    }
+    const ConvexCollisionShape& A = *w.bodies[ia].convex();
+    if (const CollisionMesh* mesh = w.bodies[ib].mesh()) {
+      // Per triangle, so that each advance uses the normal of that triangle's closest pair. A's
+      // swept box, grown by how far the mesh's points move, in the mesh's starting frame.
+      const Placement mesh_from = placement_at(ib, 0.0);
+      triangles.clear();
+      mesh->overlapping_triangles(
+          box_in_frame(padded(swept[ia], min_separation + reach(ib)), mesh_from), triangles);
+      for (int tri : triangles) {
+        if (t <= 0.0) break;
+        advance(A, mesh->triangle(tri));
+      }
+    } else {
+      advance(A, *w.bodies[ib].convex());
     }
     settle();
   }

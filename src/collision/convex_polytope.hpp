@@ -32,7 +32,7 @@ struct ConvexPolytope {
   std::vector<std::array<int, 2>> edge_faces;  // the two faces meeting at each edge (if any)
   std::vector<std::vector<int>> vertex_faces;  // faces around each vertex
   // Whether a vertex / edge may generate a contact. Static meshes switch off the features inside
-  // flat regions and along concave edges (see static_mesh.hpp); everything else keeps them on.
+  // flat regions and along concave edges (see collision_mesh.hpp); everything else keeps them on.
   std::vector<bool> vertex_active;
   std::vector<bool> edge_active;
   // A two-faced flat polytope (a mesh triangle): its edges' Gauss-map arcs join antipodal

@@ -223,6 +223,8 @@ const Names<Integrator> kIntegratorNames{{"implicit_euler", Integrator::implicit
 const Names<Parametrization> kParametrizationNames{
     {"recentered", Parametrization::recentered},
     {"fixed_reference", Parametrization::fixed_reference}};
+const Names<MeshCollision> kMeshCollisionNames{{"mesh", MeshCollision::mesh},
+                                               {"convex_hull", MeshCollision::convex_hull}};
 const Names<FailurePolicy> kFailurePolicyNames{{"stop", FailurePolicy::stop},
                                                {"continue", FailurePolicy::continue_}};
 
@@ -275,7 +277,7 @@ Eigen::Matrix3d read_orientation(const Reader& reader, const json& node, const s
       reader.vector3(node["rotation_vector"], child_path(path, "rotation_vector"), "rad"));
 }
 
-Shape read_shape(const Reader& reader, const json& node, const std::string& path,
+Shape read_shape(const Reader& reader, json& node, const std::string& path,
                  const std::filesystem::path& scene_directory) {
   reader.expect_object(node, path);
   if (!node.contains("type"))
@@ -339,14 +341,17 @@ Shape read_shape(const Reader& reader, const json& node, const std::string& path
       reader.fail(ppath, std::string("expected at least 4 points spanning a volume: ") + e.what());
     }
   }
-  reader.check_keys(node, path, {"type", "file"});
+  reader.check_keys(node, path, {"type", "file", "collision"});
+  const MeshCollision collision =
+      read_named(reader, node, "collision", child_path(path, "collision"), kMeshCollisionNames,
+                 MeshShape{}.collision);
   const std::string fpath = child_path(path, "file");
   const std::string file = reader.string(required("file"), fpath);
   const std::filesystem::path resolved = std::filesystem::path(file).is_absolute()
                                              ? std::filesystem::path(file)
                                              : scene_directory / file;
   try {
-    return MeshShape{file, load_obj(resolved.string())};
+    return MeshShape{file, load_obj(resolved.string()), collision};
   } catch (const MeshError& e) {
     reader.fail(fpath, std::string("expected a closed triangle mesh (OBJ): ") + e.what());
   }

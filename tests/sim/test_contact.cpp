@@ -234,7 +234,7 @@ std::string write_box_obj(const std::string& name, const Eigen::Vector3d& size) 
 // turned by θ about y, top face through the origin) instead of the ground plane: the block sticks
 // and slides by the same rules (sticks at √(0.3 · 0.9) > tan θ, slides at the Coulomb rate of
 // √(0.25 · 0.9) and of a frictionless block).
-TEST(Contact, BlockOnAStaticMeshInclineSticksAndSlidesAsOnThePlane) {
+TEST(Contact, BlockOnACollisionMeshInclineSticksAndSlidesAsOnThePlane) {
   using nlohmann::json;
   const std::string mesh_path = write_box_obj("tumble_slab.obj", Eigen::Vector3d(3.0, 1.0, 0.2));
   const Eigen::Vector3d normal(-std::sin(kTheta), 0.0, std::cos(kTheta));

@@ -3,9 +3,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <stdexcept>
+#include <string>
 
 namespace tumble::scenegen {
 namespace {
@@ -275,6 +277,51 @@ json random_articulation(const ArticulationSettings& s) {
   scene["bodies"] = bodies;
   scene["joints"] = joints;
   return scene;
+}
+
+std::string torus_obj(double major, double minor, int around, int tube) {
+  std::string out = "# torus: major radius " + std::to_string(major) + " m, tube radius " +
+                    std::to_string(minor) + " m, " + std::to_string(around) + " x " +
+                    std::to_string(tube) + " segments\n";
+  char line[128];
+  for (int i = 0; i < around; ++i) {
+    const double u = 2.0 * std::numbers::pi * i / around;
+    for (int j = 0; j < tube; ++j) {
+      const double v = 2.0 * std::numbers::pi * j / tube;
+      const double rho = major + minor * std::cos(v);
+      std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", rho * std::cos(u),
+                    rho * std::sin(u), minor * std::sin(v));
+      out += line;
+    }
+  }
+  // Quad (i, j) -> (i+1, j) -> (i+1, j+1) -> (i, j+1) winds counter-clockwise seen from outside:
+  // d/du points along the major circle, d/dv around the tube, and (d/du × d/dv) points outward.
+  auto index = [&](int i, int j) { return 1 + (i % around) * tube + (j % tube); };
+  for (int i = 0; i < around; ++i)
+    for (int j = 0; j < tube; ++j) {
+      const int a = index(i, j), b = index(i + 1, j), c = index(i + 1, j + 1), d = index(i, j + 1);
+      std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\n", a, b, c, a, c, d);
+      out += line;
+    }
+  return out;
+}
+
+json ring_chain(const RingChainSettings& s) {
+  json bodies = json::array();
+  for (int i = 0; i < s.links; ++i) {
+    json body = {{"name", "link" + std::to_string(i)},
+                 {"shape", {{"type", "mesh"}, {"file", s.mesh}}},
+                 {"density", 7800},
+                 {"position", {s.spacing * i, 0.0, 0.0}}};
+    if (i % 2 == 1) body["orientation"] = {{"axis", {1, 0, 0}}, {"angle", std::numbers::pi / 2}};
+    if (i == 0) body["fixed"] = true;
+    bodies.push_back(body);
+  }
+  return {{"time_step", s.time_step},
+          {"duration", s.duration},
+          {"integrator", s.integrator},
+          {"solver", {{"on_failure", "continue"}}},
+          {"bodies", bodies}};
 }
 
 }  // namespace tumble::scenegen

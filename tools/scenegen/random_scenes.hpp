@@ -51,4 +51,26 @@ struct ArticulationSettings {
 // tree's links branch at 40-80° so that no two links start in contact. on_failure "continue".
 nlohmann::json random_articulation(const ArticulationSettings& settings);
 
+// A closed torus about the shape z axis through the origin, as Wavefront OBJ text: major radius
+// `major` (m, to the tube's centre line), tube radius `minor`, `around` segments along the major
+// circle and `tube` around the tube, vertices on the smooth torus, outward winding.
+std::string torus_obj(double major, double minor, int around = 32, int tube = 12);
+
+struct RingChainSettings {
+  int links = 10;
+  double major = 0.3;              // m
+  double minor = 0.06;             // m
+  double spacing = 0.45;           // m, between neighbouring centres
+  std::string mesh = "torus.obj";  // the torus_obj file, relative to the scene
+  std::string integrator = "implicit_euler";
+  double time_step = 0.01;  // s
+  double duration = 10.0;   // s
+};
+
+// A chain of interlocking rings (Rigid IPC's fixtures/3D/chain): link 0 fixed, the others in a
+// horizontal line along x, every other one turned 90° about x so that each passes through its
+// neighbours' holes, hanging from link 0 under gravity; steel (7800 kg/m³), on_failure
+// "continue", no ground.
+nlohmann::json ring_chain(const RingChainSettings& settings);
+
 }  // namespace tumble::scenegen

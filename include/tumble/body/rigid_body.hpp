@@ -43,9 +43,17 @@ struct CylinderShape {
 struct ConvexHullShape {
   TriangleMesh hull;
 };
+// How a mesh body meets other bodies (scene key shape.collision; docs/contact.md, "Meshes").
+enum class MeshCollision {
+  mesh,        // its triangles, moving or fixed: nonconvex bodies (default)
+  convex_hull  // its convex hull when it moves (fewer primitive pairs; a fixed mesh keeps its
+               // triangles): what MuJoCo does with every mesh
+};
+
 struct MeshShape {
   std::string file;
   TriangleMesh mesh;
+  MeshCollision collision = MeshCollision::mesh;
 };
 using Shape =
     std::variant<SphereShape, BoxShape, CapsuleShape, CylinderShape, ConvexHullShape, MeshShape>;

@@ -21,12 +21,12 @@
 
 namespace tumble {
 
-class StaticMesh {
+class CollisionMesh {
  public:
-  explicit StaticMesh(const TriangleMesh& mesh);  // mesh in the shape frame, closed or not
-  ~StaticMesh();
-  StaticMesh(StaticMesh&&) noexcept;
-  StaticMesh& operator=(StaticMesh&&) noexcept;
+  explicit CollisionMesh(const TriangleMesh& mesh);  // mesh in the shape frame, closed or not
+  ~CollisionMesh();
+  CollisionMesh(CollisionMesh&&) noexcept;
+  CollisionMesh& operator=(CollisionMesh&&) noexcept;
 
   int triangle_count() const { return static_cast<int>(triangles_.size()); }
   const ConvexCollisionShape& triangle(int i) const { return triangles_[static_cast<size_t>(i)]; }
@@ -43,7 +43,7 @@ class StaticMesh {
 };
 
 // World box of the mesh at a placement (conservative: the transformed local box).
-Eigen::AlignedBox3d world_bounds(const StaticMesh& mesh, const Placement& placement);
+Eigen::AlignedBox3d world_bounds(const CollisionMesh& mesh, const Placement& placement);
 
 // The box, in the frame of `placement`, that contains the world box `world`.
 Eigen::AlignedBox3d box_in_frame(const Eigen::AlignedBox3d& world, const Placement& placement);

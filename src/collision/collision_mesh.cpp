@@ -1,4 +1,4 @@
-#include "collision/static_mesh.hpp"
+#include "collision/collision_mesh.hpp"
 
 #include <btBulletCollisionCommon.h>
 
@@ -31,14 +31,14 @@ Eigen::AlignedBox3d transform_box(const Eigen::AlignedBox3d& box, const Eigen::M
 
 }  // namespace
 
-struct StaticMesh::Bvh {
+struct CollisionMesh::Bvh {
   std::vector<btScalar> vertices;
   std::vector<int> indices;
   std::unique_ptr<btTriangleIndexVertexArray> arrays;
   std::unique_ptr<btBvhTriangleMeshShape> shape;
 };
 
-StaticMesh::StaticMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<Bvh>()) {
+CollisionMesh::CollisionMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<Bvh>()) {
   // Non-degenerate triangles only: a zero-area triangle has no normal.
   std::vector<std::array<int, 3>> kept;
   std::vector<Eigen::Vector3d> normals;
@@ -113,12 +113,12 @@ StaticMesh::StaticMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<Bvh>())
   bvh_->shape = std::make_unique<btBvhTriangleMeshShape>(bvh_->arrays.get(), true);
 }
 
-StaticMesh::~StaticMesh() = default;
-StaticMesh::StaticMesh(StaticMesh&&) noexcept = default;
-StaticMesh& StaticMesh::operator=(StaticMesh&&) noexcept = default;
+CollisionMesh::~CollisionMesh() = default;
+CollisionMesh::CollisionMesh(CollisionMesh&&) noexcept = default;
+CollisionMesh& CollisionMesh::operator=(CollisionMesh&&) noexcept = default;
 
-void StaticMesh::overlapping_triangles(const Eigen::AlignedBox3d& box,
-                                       std::vector<int>& out) const {
+void CollisionMesh::overlapping_triangles(const Eigen::AlignedBox3d& box,
+                                          std::vector<int>& out) const {
   Collector collector;
   collector.out = &out;
   const size_t begin = out.size();
@@ -130,7 +130,7 @@ void StaticMesh::overlapping_triangles(const Eigen::AlignedBox3d& box,
   out.erase(std::unique(out.begin() + static_cast<std::ptrdiff_t>(begin), out.end()), out.end());
 }
 
-Eigen::AlignedBox3d world_bounds(const StaticMesh& mesh, const Placement& placement) {
+Eigen::AlignedBox3d world_bounds(const CollisionMesh& mesh, const Placement& placement) {
   return transform_box(mesh.local_bounds(), placement.rotation, placement.translation);
 }
 

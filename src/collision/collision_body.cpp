@@ -1,5 +1,6 @@
 #include "collision/collision_body.hpp"
 
+#include <algorithm>
 #include <limits>
 
 namespace tumble {
@@ -124,8 +125,7 @@ void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement
 }
 
 void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
-                           const Placement& pb, double reach,
-                           std::vector<std::pair<int, int>>& out) {
+                           const Placement& pb, double reach, std::vector<TrianglePair>& out) {
   const double pad = std::max(reach, 0.0);
   std::vector<int> near_b, near_a;
   a.overlapping_triangles(box_in_frame(padded(world_bounds(b, pb), pad), pa), near_b);
@@ -133,34 +133,65 @@ void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const Co
     near_a.clear();
     const Eigen::AlignedBox3d box = padded(world_bounds(a.triangle(i), pa), pad);
     b.overlapping_triangles(box_in_frame(box, pb), near_a);
-    for (int j : near_a) out.emplace_back(i, j);
+    const Eigen::Vector3d ca = pa.to_world(a.centroid(i));
+    for (int j : near_a) {
+      const double bound =
+          (ca - pb.to_world(b.centroid(j))).norm() - a.triangle(i).extent - b.triangle(j).extent;
+      if (bound < pad) out.push_back({i, j, bound});
+    }
   }
 }
 
 Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                                 const Placement& pb, double reach) {
-  std::vector<std::pair<int, int>> pairs;
-  nearby_triangle_pairs(a, pa, b, pb, reach, pairs);
-  Separation best;
-  best.distance = std::numeric_limits<double>::infinity();
-  for (const auto& [i, j] : pairs) {
-    const Separation s = convex_separation(a.triangle(i), pa, b.triangle(j), pb);
-    if (s.distance < best.distance) best = s;
+  // Branch and bound over the triangle pairs within a search radius r, nearest bounds first,
+  // until no remaining pair can be closer. A pair left out has a bound >= r, so once the best
+  // distance is below r it is the answer; otherwise r grows (x4) up to `reach`. Starting from the
+  // gap between the two boxes plus a tenth of a triangle keeps an unbounded query (the energy
+  // report's min_gap) from listing every pair of the two meshes.
+  const Eigen::AlignedBox3d box_a = world_bounds(a, pa), box_b = world_bounds(b, pb);
+  const double box_gap =
+      (box_a.min() - box_b.max()).cwiseMax(box_b.min() - box_a.max()).cwiseMax(0.0).norm();
+  double radius = std::min(reach, box_gap + 0.1 * (a.max_extent() + b.max_extent()));
+  std::vector<TrianglePair> pairs;
+  for (;;) {
+    pairs.clear();
+    nearby_triangle_pairs(a, pa, b, pb, radius, pairs);
+    std::sort(pairs.begin(), pairs.end(), [](const TrianglePair& x, const TrianglePair& y) {
+      return x.bound < y.bound || (x.bound == y.bound && (x.a < y.a || (x.a == y.a && x.b < y.b)));
+    });
+    Separation best;
+    best.distance = std::numeric_limits<double>::infinity();
+    for (const TrianglePair& p : pairs) {
+      if (p.bound >= best.distance) break;
+      const Separation s = convex_separation(a.triangle(p.a), pa, b.triangle(p.b), pb);
+      if (s.distance < best.distance) best = s;
+    }
+    if (best.distance < radius || radius >= reach) return best;
+    radius = std::min(reach, 4.0 * radius);
   }
-  return best;
 }
 
 void mesh_mesh_contacts(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                         const Placement& pb, double activation, std::vector<WorldContact>& out) {
-  std::vector<int> near_b;
-  a.overlapping_triangles(box_in_frame(padded(world_bounds(b, pb), std::max(activation, 0.0)), pa),
-                          near_b);
+  std::vector<TrianglePair> pairs;
+  nearby_triangle_pairs(a, pa, b, pb, activation, pairs);
   const size_t begin = out.size();
+  Separation closest;
+  closest.distance = std::numeric_limits<double>::infinity();
   double tol = 0.0;
-  for (int i : near_b) {
-    mesh_contacts(a.triangle(i), pa, b, pb, activation, out);
-    tol = std::max(tol, kRelativeTolerance * a.triangle(i).extent);
+  for (const TrianglePair& p : pairs) {
+    const Separation s = convex_contacts(a.triangle(p.a), pa, b.triangle(p.b), pb, activation, out);
+    if (s.distance < closest.distance) closest = s;
+    tol = std::max(tol, kRelativeTolerance * a.triangle(p.a).extent);
   }
+  if (closest.distance >= activation) return;
+  bool covered = false;
+  for (size_t i = begin; i < out.size(); ++i)
+    covered = covered || out[i].gap <= closest.distance + tol;
+  if (!covered)
+    out.push_back(
+        {closest.pa, closest.pb, closest.normal, closest.normal.dot(closest.pa - closest.pb)});
   remove_duplicate_contacts(out, begin, tol);
 }
 

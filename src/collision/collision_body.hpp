@@ -72,12 +72,16 @@ void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement
                    const CollisionMesh& mesh, const Placement& mesh_placement, double activation,
                    std::vector<WorldContact>& out);
 
-// Two meshes: the triangle pairs (A's index, B's index, ascending) whose boxes come within
-// `reach` of each other; the smallest distance over those pairs (+infinity if none); their
+// Two meshes: the triangle pairs (A's index, B's index) whose bounding spheres (about the
+// centroids, radius the triangle's extent) come within `reach` of each other, each with that
+// lower bound of its distance; the smallest distance over those pairs (+infinity if none); their
 // contacts with gap < activation, deduplicated.
+struct TrianglePair {
+  int a = 0, b = 0;
+  double bound = 0.0;  // |c_a - c_b| - extent_a - extent_b <= the pair's distance
+};
 void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
-                           const Placement& pb, double reach,
-                           std::vector<std::pair<int, int>>& out);
+                           const Placement& pb, double reach, std::vector<TrianglePair>& out);
 Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                                 const Placement& pb, double reach);
 void mesh_mesh_contacts(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,

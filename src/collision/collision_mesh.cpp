@@ -83,7 +83,17 @@ CollisionMesh::CollisionMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<B
     }
   }
 
-  for (const auto& tri : kept) {
+  // Each vertex and edge is a primitive of one triangle only, its first: without that, a vertex
+  // would meet a face once per incident triangle (six times on a regular mesh) and an edge an
+  // edge four times, and the barrier and friction would count each contact that often.
+  std::vector<size_t> vertex_owner(mesh.vertices.size(), kept.size());
+  for (size_t t = kept.size(); t-- > 0;)
+    for (int v : kept[t]) vertex_owner[static_cast<size_t>(v)] = t;
+  std::map<std::pair<int, int>, size_t> edge_owner;
+  for (const auto& [key, users] : edges) edge_owner[key] = users[0].first;
+
+  for (size_t index = 0; index < kept.size(); ++index) {
+    const auto& tri = kept[index];
     const Eigen::Vector3d& v0 = mesh.vertices[static_cast<size_t>(tri[0])];
     const Eigen::Vector3d& v1 = mesh.vertices[static_cast<size_t>(tri[1])];
     const Eigen::Vector3d& v2 = mesh.vertices[static_cast<size_t>(tri[2])];
@@ -95,10 +105,14 @@ CollisionMesh::CollisionMesh(const TriangleMesh& mesh) : bvh_(std::make_unique<B
     for (size_t k = 0; k < 3; ++k) {
       const int a = tri[k];
       const int b = tri[(k + 1) % 3];
-      shape.polytope.vertex_active[k] = vertex_active[static_cast<size_t>(a)];
-      shape.polytope.edge_active[k] = edge_active.at({std::min(a, b), std::max(a, b)});
+      const std::pair<int, int> edge{std::min(a, b), std::max(a, b)};
+      shape.polytope.vertex_active[k] =
+          vertex_active[static_cast<size_t>(a)] && vertex_owner[static_cast<size_t>(a)] == index;
+      shape.polytope.edge_active[k] = edge_active.at(edge) && edge_owner.at(edge) == index;
     }
+    max_extent_ = std::max(max_extent_, shape.extent);
     triangles_.push_back(std::move(shape));
+    centroids_.push_back(centroid);
     for (size_t k = 0; k < 3; ++k) bounds_.extend(mesh.vertices[static_cast<size_t>(tri[k])]);
   }
 

@@ -225,7 +225,7 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
   }
   const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
   std::vector<int> triangles;
-  std::vector<std::pair<int, int>> triangle_pairs;
+  std::vector<TrianglePair> triangle_pairs;
   for (auto pair : w.pairs(boxes, activation_distance)) {
     const auto [a, b] = w.oriented(pair);
     const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
@@ -234,9 +234,9 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
     if (const CollisionMesh* mesh_a = w.bodies[static_cast<size_t>(a)].mesh()) {
       triangle_pairs.clear();
       nearby_triangle_pairs(*mesh_a, pa, *B.mesh(), pb, activation_distance, triangle_pairs);
-      for (const auto& [i, j] : triangle_pairs)
-        primitive_pairs(mesh_a->triangle(i).polytope, pa, B.mesh()->triangle(j).polytope, pb, 0.0,
-                        activation_distance, found);
+      for (const TrianglePair& p : triangle_pairs)
+        primitive_pairs(mesh_a->triangle(p.a).polytope, pa, B.mesh()->triangle(p.b).polytope, pb,
+                        0.0, activation_distance, found);
       emit(a, b, 0.0);
       continue;
     }
@@ -360,7 +360,7 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
                         : box_from);
   }
   std::vector<int> triangles;
-  std::vector<std::pair<int, int>> triangle_pairs;
+  std::vector<TrianglePair> triangle_pairs;
   for (auto pair : w.pairs(swept, min_separation)) {
     const auto [a, b] = w.oriented(pair);
     const size_t ia = static_cast<size_t>(a);
@@ -406,9 +406,18 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
       triangle_pairs.clear();
       nearby_triangle_pairs(*mesh_a, placement_at(ia, 0.0), mesh_b, placement_at(ib, 0.0),
                             reach(ia) + reach(ib) + min_separation, triangle_pairs);
-      for (const auto& [i, j] : triangle_pairs) {
-        if (t <= 0.0) break;
-        advance(mesh_a->triangle(i), mesh_b.triangle(j));
+      // Nearest first: up to the time t found so far the points move at most t (reach(ia) +
+      // reach(ib)), so once a pair's starting bound exceeds that (and every later one's does) no
+      // pair left can meet before t.
+      std::sort(triangle_pairs.begin(), triangle_pairs.end(),
+                [](const TrianglePair& x, const TrianglePair& y) {
+                  return x.bound < y.bound ||
+                         (x.bound == y.bound && (x.a < y.a || (x.a == y.a && x.b < y.b)));
+                });
+      const double travel = reach(ia) + reach(ib);
+      for (const TrianglePair& p : triangle_pairs) {
+        if (t <= 0.0 || p.bound - t * travel >= min_separation) break;
+        advance(mesh_a->triangle(p.a), mesh_b.triangle(p.b));
       }
       settle();
       continue;

@@ -22,6 +22,8 @@
 
 #include "report.hpp"
 #include "sweep.hpp"
+#include "tumble/body/mesh.hpp"
+#include "tumble/collision/collision_world.hpp"
 #include "tumble/io/checkpoint.hpp"
 #include "tumble/io/energy_report.hpp"
 #include "tumble/io/output_writer.hpp"
@@ -183,6 +185,7 @@ void print_body_table(const tumble::Scene& scene) {
               scene.world.terms.springs.size(), scene.world.terms.forces.size(),
               scene.world.settings.time_step, scene.steps);
   if (!scene.description.empty()) std::printf("  %s\n", scene.description.c_str());
+  std::optional<tumble::CollisionWorld> collision;  // built for the first mesh body
   for (const tumble::RigidBody& body : scene.world.bodies) {
     const Eigen::Vector3d& c = body.center_of_mass;
     const Eigen::Matrix3d& I = body.inertia;
@@ -191,6 +194,17 @@ void print_body_table(const tumble::Scene& scene) {
         "[%.6g %.6g %.6g; %.6g %.6g %.6g; %.6g %.6g %.6g] kg m^2\n",
         body.name.c_str(), body.fixed ? "fixed" : "free", body.mass, c.x(), c.y(), c.z(), I(0, 0),
         I(0, 1), I(0, 2), I(1, 0), I(1, 1), I(1, 2), I(2, 0), I(2, 1), I(2, 2));
+    if (const auto* mesh = std::get_if<tumble::MeshShape>(&body.shape)) {
+      const int index = static_cast<int>(&body - scene.world.bodies.data());
+      if (!collision) collision.emplace(scene.world.bodies, std::nullopt);
+      if (const auto stats = collision->mesh_statistics(index))
+        std::printf("  %-16s collides as its %d triangles (BVH of %d nodes)\n", "",
+                    stats->triangles, stats->bvh_nodes);
+      else
+        std::printf("  %-16s collides as its convex hull (%zu of the mesh's %zu vertices)\n", "",
+                    tumble::convex_hull(mesh->mesh.vertices).vertices.size(),
+                    mesh->mesh.vertices.size());
+    }
   }
   print_joints_ground_and_gap(scene);
 }

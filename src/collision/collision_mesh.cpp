@@ -131,6 +131,11 @@ CollisionMesh::~CollisionMesh() = default;
 CollisionMesh::CollisionMesh(CollisionMesh&&) noexcept = default;
 CollisionMesh& CollisionMesh::operator=(CollisionMesh&&) noexcept = default;
 
+int CollisionMesh::bvh_node_count() const {
+  btOptimizedBvh* bvh = bvh_->shape->getOptimizedBvh();  // Bullet has no const accessors
+  return bvh->isQuantized() ? bvh->getQuantizedNodeArray().size() : bvh->getLeafNodeArray().size();
+}
+
 void CollisionMesh::overlapping_triangles(const Eigen::AlignedBox3d& box,
                                           std::vector<int>& out) const {
   Collector collector;

@@ -32,6 +32,7 @@ class CollisionMesh {
   CollisionMesh& operator=(CollisionMesh&&) noexcept;
 
   int triangle_count() const { return static_cast<int>(triangles_.size()); }
+  int bvh_node_count() const;  // nodes of the BVH (Bullet's quantized tree)
   const ConvexCollisionShape& triangle(int i) const { return triangles_[static_cast<size_t>(i)]; }
   // The centroid of triangle i (shape frame); every point of it lies within triangle(i).extent.
   const Eigen::Vector3d& centroid(int i) const { return centroids_[static_cast<size_t>(i)]; }

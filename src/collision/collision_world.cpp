@@ -261,6 +261,12 @@ double CollisionWorld::bounding_radius(int body) const {
   return impl_->bodies.at(static_cast<size_t>(body)).bounding_radius;
 }
 
+std::optional<CollisionWorld::MeshStatistics> CollisionWorld::mesh_statistics(int body) const {
+  const CollisionMesh* mesh = impl_->bodies.at(static_cast<size_t>(body)).mesh();
+  if (mesh == nullptr) return std::nullopt;
+  return MeshStatistics{mesh->triangle_count(), mesh->bvh_node_count()};
+}
+
 double CollisionWorld::min_distance(const Poses& poses, double max_distance) const {
   const Impl& w = *impl_;
   w.check(poses);

@@ -682,6 +682,28 @@ TEST_F(Cli, CheckPrintsEveryBodyWithItsMass) {
   const Result mesh = cli({"check", scene("offset_mesh.json")});
   EXPECT_EQ(mesh.exit_code, 0) << mesh.err;
   EXPECT_NE(mesh.out.find("com (1, 2, 3) m"), std::string::npos) << mesh.out;
+  // How the mesh collides: its triangles (the OBJ's polygons fanned, counted here), or its hull.
+  std::ifstream obj(kCliData / "offset_box.obj");
+  int triangles = 0, vertices = 0;
+  for (std::string line; std::getline(obj, line);) {
+    std::istringstream words(line);
+    std::string word;
+    words >> word;
+    int corners = 0;
+    for (std::string corner; words >> corner;) ++corners;
+    if (word == "f") triangles += corners - 2;
+    if (word == "v") ++vertices;
+  }
+  EXPECT_NE(mesh.out.find("collides as its " + std::to_string(triangles) + " triangles (BVH of "),
+            std::string::npos)
+      << mesh.out;
+  const Result hull = cli(
+      {"check", scene("offset_mesh.json"), "--set", "bodies[0].shape.collision=\"convex_hull\""});
+  EXPECT_EQ(hull.exit_code, 0) << hull.err;
+  EXPECT_NE(hull.out.find("collides as its convex hull (" + std::to_string(vertices) +
+                          " of the mesh's " + std::to_string(vertices) + " vertices)"),
+            std::string::npos)
+      << hull.out;
   EXPECT_TRUE(work_is_empty());  // check writes nothing
 }
 

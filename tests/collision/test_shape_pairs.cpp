@@ -5,9 +5,10 @@
 // (h the support function; Boyd & Vandenberghe, Convex Optimization, §8.2.3). Every direction
 // gives a lower bound, the best one the distance. The support functions are one line per shape
 // and share nothing with the library's closest-feature code; the maximum is found by dense
-// direction sampling and a shrinking random search. A static mesh and a moving mesh (which
-// collides as its convex hull) are tested with convex meshes, where the same oracle holds; a
-// cylinder with the inscribed prism it collides as.
+// direction sampling and a shrinking random search. A static mesh and a moving mesh (both collide
+// as their triangles; a moving mesh against a moving mesh triangle pair by triangle pair) are
+// tested with convex meshes, where the same oracle holds (nonconvex ones: test_moving_meshes.cpp);
+// a cylinder with the inscribed prism it collides as.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>

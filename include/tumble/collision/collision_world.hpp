@@ -68,8 +68,9 @@ struct Contact {
 
 class CollisionWorld {
  public:
-  // Bodies keep their index. Fixed bodies are static; a fixed MeshShape is a static triangle
-  // mesh, a dynamic one collides as its convex hull. Throws MeshError for a degenerate hull.
+  // Bodies keep their index. Fixed bodies are static; a MeshShape collides as its triangles,
+  // fixed or moving, unless a moving one asks for its convex hull (MeshCollision::convex_hull).
+  // Throws MeshError for a degenerate hull.
   // Pairs in `excluded_pairs` (body indices, either order) never collide: bodies connected by a
   // joint, whose shapes may overlap at the joint (as MuJoCo excludes parent-child pairs).
   CollisionWorld(const std::vector<RigidBody>& bodies, std::optional<GroundPlane> ground,
@@ -88,6 +89,14 @@ class CollisionWorld {
 
   // Largest distance of a point of body i's shape from its centre of mass, m.
   double bounding_radius(int body) const;
+
+  // A body that collides as its triangles: how many (degenerate ones dropped) and the nodes of
+  // their bounding-volume hierarchy (Bullet's quantized BVH); nothing for every other body.
+  struct MeshStatistics {
+    int triangles = 0;
+    int bvh_nodes = 0;
+  };
+  std::optional<MeshStatistics> mesh_statistics(int body) const;
 
   // Smallest exact signed distance over the candidate pairs (at least one moving body, the
   // ground included) whose boxes come within max_distance; +infinity if there are none.

@@ -1,0 +1,105 @@
+// Nonconvex moving bodies (shape.collision "mesh", the default): a chain of interlocking rings,
+// Rigid IPC's fixtures/3D/chain, hung from a fixed link (tools/scenegen ring_chain, through the
+// scene reader). What must hold at every step: the step converges, every gap is positive, every
+// link stays threaded through its neighbours (the distance of neighbouring centres at most
+// 2R - 2r, as the tube of one must pass inside the hole of the other), and under implicit Euler
+// the energy never rises. As convex hulls the same rings overlap at the start: the reader says so.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "random_scenes.hpp"
+#include "scene_fixture.hpp"
+#include "tumble/sim/simulation.hpp"
+
+namespace tumble {
+namespace {
+
+// The chain's torus (16 x 8 segments) written where the scene can find it.
+std::string torus_file() {
+  const std::filesystem::path path = std::filesystem::path(::testing::TempDir()) /
+                                     ("tumble_chain_torus_" + std::to_string(::getpid()) + ".obj");
+  std::ofstream(path) << scenegen::torus_obj(0.3, 0.06, 16, 8);
+  return path.string();
+}
+
+struct ChainCase {
+  int links;
+  double time_step;
+};
+
+class RingChain : public ::testing::TestWithParam<ChainCase> {};
+
+TEST_P(RingChain, SwingsThreadedWithPositiveGapsAndNoEnergyGain) {
+  scenegen::RingChainSettings settings;
+  settings.links = GetParam().links;
+  settings.time_step = GetParam().time_step;
+  settings.duration = 1.0;
+  settings.mesh = torus_file();
+  Simulation sim(testing::scene_from_json(scenegen::ring_chain(settings)).world);
+  // The polygonal tube lies inside the smooth one, so it threads with a little more room.
+  const double bound = 2.0 * settings.major - 2.0 * settings.minor + 0.01;
+  double previous = sim.energies().total(), largest_distance = 0.0, smallest_gap = INFINITY;
+  long iterations = 0;
+  const long steps = std::lround(settings.duration / settings.time_step);
+  for (long n = 1; n <= steps; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
+    iterations += report.newton.iterations;
+    const EnergyReport e = sim.energies();
+    ASSERT_GT(e.min_gap, 0.0) << "step " << n;
+    smallest_gap = std::min(smallest_gap, e.min_gap);
+    EXPECT_LE(e.total(), previous + 1e-9 * std::abs(previous)) << "step " << n;
+    previous = e.total();
+    const std::vector<BodyState> states = sim.body_states();
+    for (size_t i = 1; i < states.size(); ++i) {
+      const double d = (states[i].position - states[i - 1].position).norm();
+      largest_distance = std::max(largest_distance, d);
+      ASSERT_LE(d, bound) << "step " << n << ": links " << i - 1 << " and " << i << " unthreaded";
+    }
+  }
+  std::printf(
+      "%d links, h = %.4f: %ld steps, %.1f Newton iterations per step, smallest gap %.2e m,"
+      " largest centre distance %.4f m (bound %.4f)\n",
+      settings.links, settings.time_step, steps,
+      static_cast<double>(iterations) / static_cast<double>(steps), smallest_gap, largest_distance,
+      bound);
+}
+
+std::string chain_name(const ::testing::TestParamInfo<ChainCase>& param) {
+  return std::to_string(param.param.links) + "_links_h" +
+         std::to_string(std::lround(1.0 / param.param.time_step));
+}
+
+INSTANTIATE_TEST_SUITE_P(Links, RingChain,
+                         ::testing::Values(ChainCase{4, 0.01}, ChainCase{4, 1.0 / 60.0}),
+                         chain_name);
+
+TEST(MeshCollision, AsConvexHullsInterlockingRingsOverlap) {
+  scenegen::RingChainSettings settings;
+  settings.links = 2;
+  settings.mesh = torus_file();
+  nlohmann::json document = scenegen::ring_chain(settings);
+  document["bodies"][1]["shape"]["collision"] = "convex_hull";
+  try {
+    testing::scene_from_json(document);
+    FAIL() << "expected the overlap to be refused";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("overlaps"), std::string::npos) << e.what();
+  }
+  document["bodies"][1]["shape"]["collision"] = "hull";
+  try {
+    testing::scene_from_json(document);
+    FAIL() << "expected a bad value to be refused";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("bodies[1].shape.collision"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tumble

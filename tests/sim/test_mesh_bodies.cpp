@@ -101,5 +101,42 @@ TEST(MeshCollision, AsConvexHullsInterlockingRingsOverlap) {
   }
 }
 
+// Random piles of rings and L-shaped bars (with boxes and spheres among them) dropped on the
+// ground (scenegen::mesh_pile): every step converges and no gap is ever non-positive.
+class MeshPile : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(MeshPile, EveryStepConvergesWithPositiveGaps) {
+  const std::filesystem::path directory =
+      std::filesystem::path(::testing::TempDir()) /
+      ("tumble_mesh_pile_" + std::to_string(::getpid()) + "_" + std::to_string(GetParam()));
+  std::filesystem::create_directories(directory);
+  scenegen::MeshPileSettings settings;
+  settings.bodies = 8;
+  settings.seed = GetParam();
+  Simulation sim(testing::scene_from_json(scenegen::mesh_pile(settings, directory.string())).world);
+  std::filesystem::remove_all(directory);
+  const long steps = std::lround(settings.duration / settings.time_step);
+  long iterations = 0;
+  double smallest_gap = INFINITY, largest_rise = -INFINITY, previous = sim.energies().total();
+  for (long n = 1; n <= steps; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
+    iterations += report.newton.iterations;
+    const EnergyReport e = sim.energies();
+    ASSERT_GT(e.min_gap, 0.0) << "step " << n;
+    ASSERT_TRUE(std::isfinite(e.total())) << "step " << n;
+    smallest_gap = std::min(smallest_gap, e.min_gap);
+    largest_rise = std::max(largest_rise, e.total() - previous);
+    previous = e.total();
+  }
+  std::printf(
+      "mesh pile seed %llu: %ld steps, %.1f Newton iterations per step, smallest gap "
+      "%.2e m, largest energy rise in a step %.2e J\n",
+      static_cast<unsigned long long>(GetParam()), steps,
+      static_cast<double>(iterations) / static_cast<double>(steps), smallest_gap, largest_rise);
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, MeshPile, ::testing::Values(1, 2, 3));
+
 }  // namespace
 }  // namespace tumble

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -322,6 +323,78 @@ json ring_chain(const RingChainSettings& s) {
           {"integrator", s.integrator},
           {"solver", {{"on_failure", "continue"}}},
           {"bodies", bodies}};
+}
+
+std::string l_shape_obj(double a, double b, double t, double depth) {
+  // The L counter-clockwise about +z, shifted so that its bounding box is centred at the origin.
+  const double xy[6][2] = {{0, 0}, {a, 0}, {a, t}, {t, t}, {t, b}, {0, b}};
+  std::string out = "# L-shaped bar: arms " + std::to_string(a) + " and " + std::to_string(b) +
+                    " m, " + std::to_string(t) + " m thick, " + std::to_string(depth) + " m deep\n";
+  char line[128];
+  for (double z : {-0.5 * depth, 0.5 * depth})
+    for (const auto& p : xy) {
+      std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", p[0] - 0.5 * a, p[1] - 0.5 * b, z);
+      out += line;
+    }
+  // Caps: a fan from the corner (0, 0), which sees the whole L; the bottom one reversed (-z).
+  for (int k = 1; k < 5; ++k) {
+    std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\n", 1, k + 2, k + 1, 7, k + 7, k + 8);
+    out += line;
+  }
+  // Sides: bottom i, bottom i+1, top i+1, top i face outwards for a counter-clockwise outline.
+  for (int i = 0; i < 6; ++i) {
+    const int j = (i + 1) % 6;
+    std::snprintf(line, sizeof line, "f %d %d %d %d\n", 1 + i, 1 + j, 7 + j, 7 + i);
+    out += line;
+  }
+  return out;
+}
+
+json mesh_pile(const MeshPileSettings& s, const std::string& directory) {
+  Random r(s.seed);
+  const int side = std::max(1, static_cast<int>(std::ceil(std::sqrt(s.bodies / 2.0))));
+  const double half = 0.5 * side * kCell;
+  json scene = {{"description", "random pile of nonconvex meshes, seed " + std::to_string(s.seed)},
+                {"time_step", s.time_step},
+                {"duration", s.duration},
+                {"solver", {{"on_failure", "continue"}}},
+                {"ground", {{"material", "m0"}}}};
+  json materials = json::object();
+  for (int m = 0; m < 4; ++m)
+    materials["m" + std::to_string(m)] = {{"friction", r.uniform(0.2, 0.9)}};
+  scene["materials"] = materials;
+  json bodies = json::array();
+  for (int i = 0; i < s.bodies; ++i) {
+    const int layer = i / (side * side);
+    const int column = i % (side * side);
+    const double x = -half + (column % side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
+    const double y = -half + (column / side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
+    const double z = 0.2 + layer * kCell + r.uniform(0, kJitter);
+    json shape;
+    const int kind = r.index(4);
+    if (i % 4 == 3) {
+      shape = shape_of(kind % 2 == 0 ? PileShapes::boxes : PileShapes::spheres, r);
+    } else {
+      const std::string file = directory + "/mesh_" + std::to_string(i) + ".obj";
+      std::ofstream out(file);
+      if (kind % 2 == 0)
+        out << torus_obj(r.uniform(0.06, 0.12), r.uniform(0.015, 0.035), 16, 8);
+      else
+        out << l_shape_obj(r.uniform(0.08, 0.2), r.uniform(0.08, 0.2), r.uniform(0.03, 0.06),
+                           r.uniform(0.03, 0.08));
+      if (!out) throw std::runtime_error("mesh_pile: cannot write " + file);
+      shape = {{"type", "mesh"}, {"file", file}};
+    }
+    bodies.push_back({{"name", "b" + std::to_string(i)},
+                      {"shape", shape},
+                      {"density", r.uniform(300, 3000)},
+                      {"position", json::array({x, y, z})},
+                      {"orientation", {{"quaternion", r.quaternion()}}},
+                      {"angular_velocity", r.vector(-2.0, 2.0)},
+                      {"material", "m" + std::to_string(r.index(4))}});
+  }
+  scene["bodies"] = bodies;
+  return scene;
 }
 
 }  // namespace tumble::scenegen

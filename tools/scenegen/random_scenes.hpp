@@ -73,4 +73,23 @@ struct RingChainSettings {
 // "continue", no ground.
 nlohmann::json ring_chain(const RingChainSettings& settings);
 
+// A closed L-shaped bar as OBJ text: the L of arms `a` (along x) and `b` (along y), both `t` thick,
+// extruded by `depth` along z, centred on its bounding box; nonconvex along its inner corner.
+std::string l_shape_obj(double a, double b, double t, double depth);
+
+struct MeshPileSettings {
+  int bodies = 12;
+  std::uint64_t seed = 1;
+  double time_step = 1.0 / 60.0;  // s
+  double duration = 1.0;          // s
+};
+
+// A pile of nonconvex bodies, each with its own mesh written to `directory` (mesh_<i>.obj, named
+// in the scene by absolute path): rings (major radius 0.06-0.12 m, tube 0.015-0.035 m, 16 x 8
+// segments) and L-shaped bars (arms 0.08-0.2 m, 0.03-0.06 m thick, 0.03-0.08 m deep), with every
+// fourth body a box or a sphere as in random_pile; random orientations, spins up to 2 rad/s,
+// densities 300-3000 kg/m³, friction 0.2-0.9, dropped from a jittered grid onto the ground;
+// on_failure "continue".
+nlohmann::json mesh_pile(const MeshPileSettings& settings, const std::string& directory);
+
 }  // namespace tumble::scenegen

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "collision/contact_feature.hpp"
 #include "collision/feature_distance.hpp"
@@ -139,9 +140,127 @@ Separation epa_penetration(const ConvexCollisionShape& a, const Placement& pa,
 
 }  // namespace
 
+namespace {
+
+bool is_triangle(const ConvexCollisionShape& shape) {
+  return shape.kind == CoreKind::polytope && shape.polytope.flat &&
+         shape.polytope.vertices.size() == 3;
+}
+
+// Whether the segment [p, q] crosses the triangle t (world vertices) at a point strictly inside
+// both: the ends on opposite sides of its plane, and the crossing point on the inner side of
+// each edge.
+bool segment_crosses_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q,
+                              const std::array<Eigen::Vector3d, 3>& t) {
+  const Eigen::Vector3d n = (t[1] - t[0]).cross(t[2] - t[0]);
+  const double dp = n.dot(p - t[0]), dq = n.dot(q - t[0]);
+  if (dp * dq >= 0.0) return false;
+  const Eigen::Vector3d x = p + (dp / (dp - dq)) * (q - p);
+  for (int k = 0; k < 3; ++k)
+    if (n.dot((t[static_cast<size_t>((k + 1) % 3)] - t[static_cast<size_t>(k)])
+                  .cross(x - t[static_cast<size_t>(k)])) <= 0.0)
+      return false;
+  return true;
+}
+
+// The closest point of triangle t (world vertices) to p (Ericson, Real-Time Collision Detection,
+// Sec. 5.1.5), and where it lies: inside (region -1), on edge k (t[k], t[k+1]) (region k), or at
+// vertex k (region 3 + k).
+struct TriangleClosest {
+  Eigen::Vector3d point;
+  int region = -1;
+};
+TriangleClosest closest_on_triangle(const Eigen::Vector3d& p,
+                                    const std::array<Eigen::Vector3d, 3>& t) {
+  const Eigen::Vector3d &a = t[0], &b = t[1], &c = t[2];
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return {a, 3};
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return {b, 4};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return {a + (d1 / (d1 - d3)) * ab, 0};
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return {c, 5};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return {a + (d2 / (d2 - d6)) * ac, 2};
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0)
+    return {b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b), 1};
+  const double denom = 1.0 / (va + vb + vc);
+  return {a + ab * (vb * denom) + ac * (vc * denom), -1};
+}
+
+// Two mesh triangles, the pair that moving meshes meet most (collision_mesh.hpp): apart unless an
+// edge of one crosses the other (two triangles that intersect always have such an edge), and
+// then their exact distance is the nearest of their 6 vertex-triangle and 9 edge-edge pairs, in
+// closed form, without GJK or allocation (ties keep the first, in that order). Measured on a chain
+// of three 768-triangle rings (100 steps at h = 0.01, the same 2,288 Newton iterations): 15.2 s
+// with GJK and the features, 12.1 s with closest_polytopes here, 7.1 s with this. nullopt when
+// they cross or touch: the general path decides.
+std::optional<Separation> separated_triangles(const ConvexCollisionShape& a, const Placement& pa,
+                                              const ConvexCollisionShape& b, const Placement& pb,
+                                              double tol) {
+  std::array<Eigen::Vector3d, 3> ta, tb;
+  for (size_t k = 0; k < 3; ++k) {
+    ta[k] = pa.to_world(a.polytope.vertices[k]);
+    tb[k] = pb.to_world(b.polytope.vertices[k]);
+  }
+  for (size_t k = 0; k < 3; ++k)
+    if (segment_crosses_triangle(ta[k], ta[(k + 1) % 3], tb) ||
+        segment_crosses_triangle(tb[k], tb[(k + 1) % 3], ta))
+      return std::nullopt;
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_a = Eigen::Vector3d::Zero(), best_b = Eigen::Vector3d::Zero();
+  bool b_active = true;
+  const ConvexPolytope& B = b.polytope;
+  auto b_vertex_active = [&](size_t k) { return B.vertex_active.empty() || B.vertex_active[k]; };
+  auto b_edge_active = [&](size_t k) { return B.edge_active.empty() || B.edge_active[k]; };
+  // triangle_polytope's edge k joins its vertices k and k + 1.
+  auto b_region_active = [&](int region) {
+    if (region < 0) return true;
+    return region < 3 ? b_edge_active(static_cast<size_t>(region))
+                      : b_vertex_active(static_cast<size_t>(region - 3));
+  };
+  auto consider = [&](const Eigen::Vector3d& on_a, const Eigen::Vector3d& on_b, bool active) {
+    const double d = (on_a - on_b).norm();
+    if (d < best) {
+      best = d;
+      best_a = on_a;
+      best_b = on_b;
+      b_active = active;
+    }
+  };
+  for (size_t k = 0; k < 3; ++k) {
+    const TriangleClosest c = closest_on_triangle(ta[k], tb);
+    consider(ta[k], c.point, b_region_active(c.region));
+  }
+  for (size_t k = 0; k < 3; ++k) {
+    const TriangleClosest c = closest_on_triangle(tb[k], ta);
+    consider(c.point, tb[k], b_vertex_active(k));
+  }
+  for (size_t i = 0; i < 3; ++i)
+    for (size_t j = 0; j < 3; ++j) {
+      const SegmentClosest c = closest_segments(ta[i], ta[(i + 1) % 3], tb[j], tb[(j + 1) % 3]);
+      const bool active = c.t <= 0.0   ? b_vertex_active(j)
+                          : c.t >= 1.0 ? b_vertex_active((j + 1) % 3)
+                                       : b_edge_active(j);
+      consider(c.p, c.q, active);
+    }
+  if (!(best > tol)) return std::nullopt;
+  return Separation{best, (best_a - best_b) / best, best_a, best_b, b_active};
+}
+
+}  // namespace
+
 Separation convex_separation(const ConvexCollisionShape& a, const Placement& pa,
                              const ConvexCollisionShape& b, const Placement& pb) {
   const double radius = a.radius + b.radius;
+  if (is_triangle(a) && is_triangle(b))
+    if (const std::optional<Separation> s = separated_triangles(a, pa, b, pb, pair_tolerance(a, b)))
+      return *s;
   Separation s;
   if (is_rounded_core(a) && is_rounded_core(b)) {
     s = rounded_core_separation(a, pa, b, pb);

@@ -4,6 +4,9 @@
 // and line search. The first steps are measured, while the layers land and settle. The same for
 // random mixed piles of 50 and 300 bodies (BM_RandomPile), and the pile of 50 with random
 // restitution per material beside it (range(2) = 1: the restitution stage's cost and impacts).
+// Nonconvex moving meshes (issue 19): the chain of interlocking rings (BM_RingChain, range(0)
+// links of 768 triangles, h = 0.01, its first 100 steps as it swings down) and a random pile of
+// rings and L-shaped bars (BM_MeshPile, range(0) bodies, seed 1, its first 60 steps at 1/60).
 //
 //   build/tools/bench/bench_pile --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -128,6 +131,38 @@ BENCHMARK(BM_RandomPile)
     ->Args({300, 2, 0})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
+
+// A directory of its own for a generated scene and its meshes, removed at the end.
+struct ScratchDirectory {
+  std::filesystem::path path;
+  explicit ScratchDirectory(const std::string& name)
+      : path(std::filesystem::temp_directory_path() / name) {
+    std::filesystem::create_directories(path);
+  }
+  ~ScratchDirectory() { std::filesystem::remove_all(path); }
+};
+
+void BM_RingChain(benchmark::State& state) {
+  const ScratchDirectory scratch("tumble_bench_ring_chain");
+  std::ofstream(scratch.path / "torus.obj") << tumble::scenegen::torus_obj(0.3, 0.06, 32, 12);
+  tumble::scenegen::RingChainSettings settings;
+  settings.links = static_cast<int>(state.range(0));
+  std::ofstream(scratch.path / "chain.json") << tumble::scenegen::ring_chain(settings).dump();
+  measure(
+      state, [&] { return tumble::load_scene((scratch.path / "chain.json").string()).world; }, 100);
+}
+BENCHMARK(BM_RingChain)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+void BM_MeshPile(benchmark::State& state) {
+  const ScratchDirectory scratch("tumble_bench_mesh_pile");
+  tumble::scenegen::MeshPileSettings settings;
+  settings.bodies = static_cast<int>(state.range(0));
+  std::ofstream(scratch.path / "pile.json")
+      << tumble::scenegen::mesh_pile(settings, scratch.path.string()).dump();
+  measure(
+      state, [&] { return tumble::load_scene((scratch.path / "pile.json").string()).world; }, 60);
+}
+BENCHMARK(BM_MeshPile)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 BENCHMARK(BM_BoxPile)->Arg(100)->Arg(1000)->Arg(5000)->Unit(benchmark::kMillisecond)->Iterations(1);
 

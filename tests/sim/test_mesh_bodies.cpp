@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <string>
 
 #include "random_scenes.hpp"
@@ -137,6 +138,49 @@ TEST_P(MeshPile, EveryStepConvergesWithPositiveGaps) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, MeshPile, ::testing::Values(1, 2, 3));
+
+// A peg (a 5 cm square box) above a free block with a square hole 1 mm wider than the peg on each
+// side, both resting on the ground: the peg drops through the hole onto the ground, touching the
+// hole's walls at most, and the block stays where it is. The block is a nonconvex mesh: as its
+// convex hull it has no hole, and the peg stops on its top face (measured: at 0.175 m).
+TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
+  const std::filesystem::path block_file =
+      std::filesystem::path(::testing::TempDir()) /
+      ("tumble_holed_block_" + std::to_string(::getpid()) + ".obj");
+  const double peg = 0.05, clearance = 1e-3, height = 0.1, peg_length = 0.15;
+  std::ofstream(block_file) << scenegen::holed_block_obj(0.2, peg + 2 * clearance, height);
+  const nlohmann::json document = {
+      {"time_step", 0.01},
+      {"duration", 0.6},
+      {"integrator", "implicit_euler"},
+      {"ground", nlohmann::json::object()},
+      {"bodies",
+       {{{"name", "block"},
+         {"shape", {{"type", "mesh"}, {"file", block_file.string()}}},
+         {"density", 1000},
+         {"position", {0, 0, 0.5 * height + 1e-4}}},
+        {{"name", "peg"},
+         {"shape", {{"type", "box"}, {"size", {peg, peg, peg_length}}}},
+         {"density", 1000},
+         // 0.3 mm off the hole's axis and turned 0.5° about z: it meets a wall on its way in.
+         {"position", {3e-4, 0, height + 0.5 * peg_length + 0.01}},
+         {"orientation", {{"axis", {0, 0, 1}}, {"angle", 0.5 * std::numbers::pi / 180}}}}}}};
+  Simulation sim(testing::scene_from_json(document).world);
+  std::filesystem::remove(block_file);
+  const long steps = 60;
+  for (long n = 1; n <= steps; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
+    ASSERT_GT(sim.energies().min_gap, 0.0) << "step " << n;
+  }
+  const std::vector<BodyState> states = sim.body_states();
+  // The peg stands on the ground inside the hole (its centre half its length up), the block
+  // where it was.
+  EXPECT_NEAR(states[1].position.z(), 0.5 * peg_length, 2e-3);
+  EXPECT_LT(states[1].position.head<2>().norm(), clearance + 1e-3);
+  EXPECT_NEAR(states[0].position.z(), 0.5 * height, 2e-3);
+  EXPECT_LT(states[0].position.head<2>().norm(), 2e-3);
+}
 
 }  // namespace
 }  // namespace tumble

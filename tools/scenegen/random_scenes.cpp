@@ -350,6 +350,37 @@ std::string l_shape_obj(double a, double b, double t, double depth) {
   return out;
 }
 
+std::string holed_block_obj(double outer, double hole, double height) {
+  // Vertices: outer corners 1-4 and hole corners 5-8 at the bottom, 9-16 the same at the top,
+  // both squares counter-clockwise about +z.
+  const double square[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+  std::string out = "# block " + std::to_string(outer) + " m with a hole of " +
+                    std::to_string(hole) + " m, " + std::to_string(height) + " m high\n";
+  char line[128];
+  for (double z : {-0.5 * height, 0.5 * height})
+    for (double side : {outer, hole})
+      for (const auto& c : square) {
+        std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", 0.5 * side * c[0],
+                      0.5 * side * c[1], z);
+        out += line;
+      }
+  auto outer_at = [](int k, bool top) { return 1 + (k % 4) + (top ? 8 : 0); };
+  auto hole_at = [](int k, bool top) { return 5 + (k % 4) + (top ? 8 : 0); };
+  for (int k = 0; k < 4; ++k) {
+    const int faces[4][4] = {
+        // top ring (+z), bottom ring (-z), outer side, hole side (facing into the hole)
+        {outer_at(k, true), outer_at(k + 1, true), hole_at(k + 1, true), hole_at(k, true)},
+        {outer_at(k, false), hole_at(k, false), hole_at(k + 1, false), outer_at(k + 1, false)},
+        {outer_at(k, false), outer_at(k + 1, false), outer_at(k + 1, true), outer_at(k, true)},
+        {hole_at(k + 1, false), hole_at(k, false), hole_at(k, true), hole_at(k + 1, true)}};
+    for (const auto& f : faces) {
+      std::snprintf(line, sizeof line, "f %d %d %d %d\n", f[0], f[1], f[2], f[3]);
+      out += line;
+    }
+  }
+  return out;
+}
+
 json mesh_pile(const MeshPileSettings& s, const std::string& directory) {
   Random r(s.seed);
   const int side = std::max(1, static_cast<int>(std::ceil(std::sqrt(s.bodies / 2.0))));

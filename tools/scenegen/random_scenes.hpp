@@ -77,6 +77,10 @@ nlohmann::json ring_chain(const RingChainSettings& settings);
 // extruded by `depth` along z, centred on its bounding box; nonconvex along its inner corner.
 std::string l_shape_obj(double a, double b, double t, double depth);
 
+// A closed square block with a square hole through it, as OBJ text: outer side `outer`, hole side
+// `hole`, height `height` along z, centred at the origin (the peg-in-hole fixture).
+std::string holed_block_obj(double outer, double hole, double height);
+
 struct MeshPileSettings {
   int bodies = 12;
   std::uint64_t seed = 1;

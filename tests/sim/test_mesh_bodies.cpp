@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <numbers>
 #include <string>
 
@@ -26,6 +27,26 @@ std::string torus_file() {
                                      ("tumble_chain_torus_" + std::to_string(::getpid()) + ".obj");
   std::ofstream(path) << scenegen::torus_obj(0.3, 0.06, 16, 8);
   return path.string();
+}
+
+// Steps `sim` `steps` times: every step must converge and end with every gap positive (the first
+// that does not stops it, as a failure); `each` sees each step's number and energies. Returns the
+// Newton iterations.
+long step_validly(Simulation& sim, long steps,
+                  const std::function<void(long, const EnergyReport&)>& each) {
+  long iterations = 0;
+  for (long n = 1; n <= steps; ++n) {
+    const StepReport report = sim.step();
+    iterations += report.newton.iterations;
+    const EnergyReport e = sim.energies();
+    if (!report.newton.converged || !(e.min_gap > 0.0)) {
+      ADD_FAILURE() << "step " << n << ": " << sim.failure_message(report) << ", min gap "
+                    << e.min_gap << " m";
+      return iterations;
+    }
+    each(n, e);
+  }
+  return iterations;
 }
 
 struct ChainCase {
@@ -45,14 +66,8 @@ TEST_P(RingChain, SwingsThreadedWithPositiveGapsAndNoEnergyGain) {
   // The polygonal tube lies inside the smooth one, so it threads with a little more room.
   const double bound = 2.0 * settings.major - 2.0 * settings.minor + 0.01;
   double previous = sim.energies().total(), largest_distance = 0.0, smallest_gap = INFINITY;
-  long iterations = 0;
   const long steps = std::lround(settings.duration / settings.time_step);
-  for (long n = 1; n <= steps; ++n) {
-    const StepReport report = sim.step();
-    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
-    iterations += report.newton.iterations;
-    const EnergyReport e = sim.energies();
-    ASSERT_GT(e.min_gap, 0.0) << "step " << n;
+  const long iterations = step_validly(sim, steps, [&](long n, const EnergyReport& e) {
     smallest_gap = std::min(smallest_gap, e.min_gap);
     EXPECT_LE(e.total(), previous + 1e-9 * std::abs(previous)) << "step " << n;
     previous = e.total();
@@ -60,9 +75,10 @@ TEST_P(RingChain, SwingsThreadedWithPositiveGapsAndNoEnergyGain) {
     for (size_t i = 1; i < states.size(); ++i) {
       const double d = (states[i].position - states[i - 1].position).norm();
       largest_distance = std::max(largest_distance, d);
-      ASSERT_LE(d, bound) << "step " << n << ": links " << i - 1 << " and " << i << " unthreaded";
+      EXPECT_LE(d, bound) << "step " << n << ": links " << i - 1 << " and " << i << " unthreaded";
     }
-  }
+  });
+  if (HasFailure()) return;
   std::printf(
       "%d links, h = %.4f: %ld steps, %.1f Newton iterations per step, smallest gap %.2e m,"
       " largest centre distance %.4f m (bound %.4f)\n",
@@ -117,19 +133,14 @@ TEST_P(MeshPile, EveryStepConvergesWithPositiveGaps) {
   Simulation sim(testing::scene_from_json(scenegen::mesh_pile(settings, directory.string())).world);
   std::filesystem::remove_all(directory);
   const long steps = std::lround(settings.duration / settings.time_step);
-  long iterations = 0;
   double smallest_gap = INFINITY, largest_rise = -INFINITY, previous = sim.energies().total();
-  for (long n = 1; n <= steps; ++n) {
-    const StepReport report = sim.step();
-    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
-    iterations += report.newton.iterations;
-    const EnergyReport e = sim.energies();
-    ASSERT_GT(e.min_gap, 0.0) << "step " << n;
-    ASSERT_TRUE(std::isfinite(e.total())) << "step " << n;
+  const long iterations = step_validly(sim, steps, [&](long n, const EnergyReport& e) {
+    EXPECT_TRUE(std::isfinite(e.total())) << "step " << n;
     smallest_gap = std::min(smallest_gap, e.min_gap);
     largest_rise = std::max(largest_rise, e.total() - previous);
     previous = e.total();
-  }
+  });
+  if (HasFailure()) return;
   std::printf(
       "mesh pile seed %llu: %ld steps, %.1f Newton iterations per step, smallest gap "
       "%.2e m, largest energy rise in a step %.2e J\n",
@@ -167,12 +178,8 @@ TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
          {"orientation", {{"axis", {0, 0, 1}}, {"angle", 0.5 * std::numbers::pi / 180}}}}}}};
   Simulation sim(testing::scene_from_json(document).world);
   std::filesystem::remove(block_file);
-  const long steps = 60;
-  for (long n = 1; n <= steps; ++n) {
-    const StepReport report = sim.step();
-    ASSERT_TRUE(report.newton.converged) << "step " << n << ": " << sim.failure_message(report);
-    ASSERT_GT(sim.energies().min_gap, 0.0) << "step " << n;
-  }
+  step_validly(sim, 60, [](long, const EnergyReport&) {});
+  if (HasFailure()) return;
   const std::vector<BodyState> states = sim.body_states();
   // The peg stands on the ground inside the hole (its centre half its length up), the block
   // where it was.

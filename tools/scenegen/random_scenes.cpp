@@ -97,6 +97,33 @@ PileShapes parse_pile_shapes(const std::string& name) {
                               "' (mixed, boxes, spheres, capsules, cylinders, hulls)");
 }
 
+namespace {
+
+// The four materials m0-m3 of a pile: friction 0.2-0.9, and with `restitution` a coefficient in
+// [0, 1] each.
+json pile_materials(Random& r, bool restitution) {
+  json materials = json::object();
+  for (int m = 0; m < 4; ++m) {
+    materials["m" + std::to_string(m)] = {{"friction", r.uniform(0.2, 0.9)}};
+    if (restitution) materials["m" + std::to_string(m)]["restitution"] = r.uniform(0.0, 1.0);
+  }
+  return materials;
+}
+
+// Where body i of a pile drops from: its column of a `side` x `side` grid of kCell cells centred
+// on the origin, layer above layer, jittered.
+json grid_position(int i, int side, Random& r) {
+  const double half = 0.5 * side * kCell;
+  const int layer = i / (side * side);
+  const int column = i % (side * side);
+  const double x = -half + (column % side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
+  const double y = -half + (column / side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
+  const double z = 0.2 + layer * kCell + r.uniform(0, kJitter);
+  return json::array({x, y, z});
+}
+
+}  // namespace
+
 json random_pile(const PileSettings& s) {
   Random r(s.seed);
   const int side = std::max(1, static_cast<int>(std::ceil(std::sqrt(s.bodies / 4.0))));
@@ -106,12 +133,7 @@ json random_pile(const PileSettings& s) {
                 {"duration", s.duration},
                 {"solver", {{"on_failure", "continue"}}},
                 {"ground", {{"material", "m0"}}}};
-  json materials = json::object();
-  for (int m = 0; m < 4; ++m) {
-    materials["m" + std::to_string(m)] = {{"friction", r.uniform(0.2, 0.9)}};
-    if (s.restitution) materials["m" + std::to_string(m)]["restitution"] = r.uniform(0.0, 1.0);
-  }
-  scene["materials"] = materials;
+  scene["materials"] = pile_materials(r, s.restitution);
   json bodies = json::array();
   if (s.walls) {
     const double length = 2 * half + 2 * kWallThickness, height = 0.5;
@@ -130,17 +152,13 @@ json random_pile(const PileSettings& s) {
     }
   }
   for (int i = 0; i < s.bodies; ++i) {
-    const int layer = i / (side * side);
-    const int column = i % (side * side);
-    const double x = -half + (column % side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
-    const double y = -half + (column / side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
-    const double z = 0.2 + layer * kCell + r.uniform(0, kJitter);
+    const json position = grid_position(i, side, r);
     const PileShapes kind =
         s.shapes == PileShapes::mixed ? static_cast<PileShapes>(1 + r.index(5)) : s.shapes;
     bodies.push_back({{"name", "b" + std::to_string(i)},
                       {"shape", shape_of(kind, r)},
                       {"density", r.uniform(300, 3000)},
-                      {"position", json::array({x, y, z})},
+                      {"position", position},
                       {"orientation", {{"quaternion", r.quaternion()}}},
                       {"angular_velocity", r.vector(-s.max_spin, s.max_spin)},
                       {"material", "m" + std::to_string(r.index(4))}});
@@ -384,23 +402,15 @@ std::string holed_block_obj(double outer, double hole, double height) {
 json mesh_pile(const MeshPileSettings& s, const std::string& directory) {
   Random r(s.seed);
   const int side = std::max(1, static_cast<int>(std::ceil(std::sqrt(s.bodies / 2.0))));
-  const double half = 0.5 * side * kCell;
   json scene = {{"description", "random pile of nonconvex meshes, seed " + std::to_string(s.seed)},
                 {"time_step", s.time_step},
                 {"duration", s.duration},
                 {"solver", {{"on_failure", "continue"}}},
                 {"ground", {{"material", "m0"}}}};
-  json materials = json::object();
-  for (int m = 0; m < 4; ++m)
-    materials["m" + std::to_string(m)] = {{"friction", r.uniform(0.2, 0.9)}};
-  scene["materials"] = materials;
+  scene["materials"] = pile_materials(r, false);
   json bodies = json::array();
   for (int i = 0; i < s.bodies; ++i) {
-    const int layer = i / (side * side);
-    const int column = i % (side * side);
-    const double x = -half + (column % side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
-    const double y = -half + (column / side + 0.5) * kCell + r.uniform(-kJitter, kJitter);
-    const double z = 0.2 + layer * kCell + r.uniform(0, kJitter);
+    const json position = grid_position(i, side, r);
     json shape;
     const int kind = r.index(4);
     if (i % 4 == 3) {
@@ -419,7 +429,7 @@ json mesh_pile(const MeshPileSettings& s, const std::string& directory) {
     bodies.push_back({{"name", "b" + std::to_string(i)},
                       {"shape", shape},
                       {"density", r.uniform(300, 3000)},
-                      {"position", json::array({x, y, z})},
+                      {"position", position},
                       {"orientation", {{"quaternion", r.quaternion()}}},
                       {"angular_velocity", r.vector(-2.0, 2.0)},
                       {"material", "m" + std::to_string(r.index(4))}});

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <numbers>
+#include <random>
 #include <string>
 
 #include "random_scenes.hpp"
@@ -188,6 +189,57 @@ TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
   EXPECT_NEAR(states[0].position.z(), 0.5 * height, 2e-3);
   EXPECT_LT(states[0].position.head<2>().norm(), 2e-3);
 }
+
+// Spheres and boxes of random sizes dropped into a fixed hemispherical bowl (a nonconvex mesh,
+// radii 0.3 and 0.27 m), seeds 1-3: every step converges with positive gaps, and after 2 s every
+// body lies inside the cavity, below the rim, at rest.
+class Bowl : public ::testing::TestWithParam<int> {};
+
+TEST_P(Bowl, SpheresAndBoxesSettleInside) {
+  const std::filesystem::path bowl_file = std::filesystem::path(::testing::TempDir()) /
+                                          ("tumble_bowl_" + std::to_string(::getpid()) + ".obj");
+  const double outer = 0.3, inner = 0.27;
+  std::ofstream(bowl_file) << scenegen::bowl_obj(outer, inner);
+  std::mt19937 rng(static_cast<unsigned>(GetParam()));
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), size(0.03, 0.06);
+  nlohmann::json bodies = {{{"name", "bowl"},
+                            {"shape", {{"type", "mesh"}, {"file", bowl_file.string()}}},
+                            {"fixed", true}}};
+  for (int i = 0; i < 6; ++i) {
+    nlohmann::json shape =
+        i % 2 == 0 ? nlohmann::json{{"type", "sphere"}, {"radius", size(rng)}}
+                   : nlohmann::json{{"type", "box"}, {"size", {size(rng), size(rng), size(rng)}}};
+    // Two rings of three drop points 0.12 m from the axis, at 0.12 m below the rim and at the
+    // rim, turned at random: at least 0.1 m apart, 0.04 m inside the bowl's inner surface.
+    const double angle = std::numbers::pi * i / 3.0;
+    const double depth = i % 2 == 0 ? -0.12 : 0.0;
+    bodies.push_back(
+        {{"name", "b" + std::to_string(i)},
+         {"shape", shape},
+         {"density", 500 + 500 * (1 + unit(rng))},
+         {"position", {0.12 * std::cos(angle), 0.12 * std::sin(angle), depth + 0.005 * unit(rng)}},
+         {"orientation", {{"rotation_vector", {unit(rng), unit(rng), unit(rng)}}}},
+         {"angular_velocity", {unit(rng), unit(rng), unit(rng)}}});
+  }
+  const nlohmann::json document = {{"time_step", 1.0 / 60.0},
+                                   {"duration", 2.0},
+                                   {"integrator", "implicit_euler"},
+                                   {"bodies", bodies}};
+  Simulation sim(testing::scene_from_json(document).world);
+  std::filesystem::remove(bowl_file);
+  step_validly(sim, 120, [](long, const EnergyReport&) {});
+  if (HasFailure()) return;
+  const std::vector<BodyState> states = sim.body_states();
+  for (size_t i = 1; i < states.size(); ++i) {
+    EXPECT_LT(states[i].position.norm(), inner) << sim.world().bodies[i].name;
+    EXPECT_LT(states[i].position.z(), 0.0) << sim.world().bodies[i].name;
+  }
+  EXPECT_LT(sim.energies().kinetic, 1e-6);  // at rest
+  std::printf("bowl seed %d: kinetic energy after 2 s %.2e J\n", GetParam(),
+              sim.energies().kinetic);
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, Bowl, ::testing::Values(1, 2, 3));
 
 }  // namespace
 }  // namespace tumble

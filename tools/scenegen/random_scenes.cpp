@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <initializer_list>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -395,6 +396,49 @@ std::string holed_block_obj(double outer, double hole, double height) {
       std::snprintf(line, sizeof line, "f %d %d %d %d\n", f[0], f[1], f[2], f[3]);
       out += line;
     }
+  }
+  return out;
+}
+
+std::string bowl_obj(double outer, double inner, int rings, int segments) {
+  std::string out = "# bowl: radii " + std::to_string(outer) + " and " + std::to_string(inner) +
+                    " m, rim at z = 0\n";
+  char line[160];
+  // Vertex numbers (OBJ, from 1): each surface's pole, then its rings k = 1..rings of `segments`.
+  const int per_surface = 1 + rings * segments;
+  for (double radius : {outer, inner}) {
+    std::snprintf(line, sizeof line, "v 0 0 %.17g\n", -radius);
+    out += line;
+    for (int k = 1; k <= rings; ++k) {
+      const double theta = 0.5 * std::numbers::pi * k / rings;  // from the bottom
+      for (int j = 0; j < segments; ++j) {
+        const double phi = 2.0 * std::numbers::pi * j / segments;
+        std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n",
+                      radius * std::sin(theta) * std::cos(phi),
+                      radius * std::sin(theta) * std::sin(phi), -radius * std::cos(theta));
+        out += line;
+      }
+    }
+  }
+  auto vertex = [&](int surface, int k, int j) {  // k = 0: the pole
+    return 1 + surface * per_surface + (k == 0 ? 0 : 1 + (k - 1) * segments + j % segments);
+  };
+  auto face = [&](std::initializer_list<int> v) {
+    out += "f";
+    for (int i : v) out += " " + std::to_string(i);
+    out += "\n";
+  };
+  // Increasing φ then increasing θ faces outwards on the outer sphere (∂φ × ∂θ points away from
+  // the centre); the inner sphere faces the cavity, the other way round; the rim faces +z.
+  for (int j = 0; j < segments; ++j) {
+    face({vertex(0, 0, 0), vertex(0, 1, j + 1), vertex(0, 1, j)});
+    face({vertex(1, 0, 0), vertex(1, 1, j), vertex(1, 1, j + 1)});
+    for (int k = 1; k < rings; ++k) {
+      face({vertex(0, k, j), vertex(0, k, j + 1), vertex(0, k + 1, j + 1), vertex(0, k + 1, j)});
+      face({vertex(1, k, j), vertex(1, k + 1, j), vertex(1, k + 1, j + 1), vertex(1, k, j + 1)});
+    }
+    face({vertex(0, rings, j), vertex(0, rings, j + 1), vertex(1, rings, j + 1),
+          vertex(1, rings, j)});
   }
   return out;
 }

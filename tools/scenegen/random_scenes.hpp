@@ -81,6 +81,11 @@ std::string l_shape_obj(double a, double b, double t, double depth);
 // `hole`, height `height` along z, centred at the origin (the peg-in-hole fixture).
 std::string holed_block_obj(double outer, double hole, double height);
 
+// A closed hemispherical bowl as OBJ text: a shell between spheres of radius `outer` and
+// `inner` about the origin, below the plane z = 0 (its rim), `rings` rings of latitude and
+// `segments` around.
+std::string bowl_obj(double outer, double inner, int rings = 8, int segments = 24);
+
 struct MeshPileSettings {
   int bodies = 12;
   std::uint64_t seed = 1;

@@ -78,10 +78,24 @@ void ground_contacts(const ConvexCollisionShape& shape, const Placement& placeme
   }
 }
 
+namespace {
+
+// `reach` (>= 0), but at most the size of the box around both boxes, past which a larger reach
+// changes nothing: an unbounded query (reach = +infinity) stays finite, where infinite box
+// corners carried into a mesh's frame would give NaN (0 × inf).
+double bounded_reach(const Eigen::AlignedBox3d& a, const Eigen::AlignedBox3d& b, double reach) {
+  const double span = (a.max().cwiseMax(b.max()) - a.min().cwiseMin(b.min())).norm();
+  return std::clamp(reach, 0.0, span);
+}
+
+}  // namespace
+
 void nearby_triangles(const ConvexCollisionShape& shape, const Placement& placement,
                       const CollisionMesh& mesh, const Placement& mesh_placement, double reach,
                       std::vector<int>& out) {
-  const Eigen::AlignedBox3d box = padded(world_bounds(shape, placement), std::max(reach, 0.0));
+  const Eigen::AlignedBox3d shape_box = world_bounds(shape, placement);
+  const Eigen::AlignedBox3d box =
+      padded(shape_box, bounded_reach(shape_box, world_bounds(mesh, mesh_placement), reach));
   mesh.overlapping_triangles(box_in_frame(box, mesh_placement), out);
 }
 
@@ -126,7 +140,7 @@ void mesh_contacts(const ConvexCollisionShape& shape, const Placement& placement
 
 void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                            const Placement& pb, double reach, std::vector<TrianglePair>& out) {
-  const double pad = std::max(reach, 0.0);
+  const double pad = bounded_reach(world_bounds(a, pa), world_bounds(b, pb), reach);
   std::vector<int> near_b, near_a;
   a.overlapping_triangles(box_in_frame(padded(world_bounds(b, pb), pad), pa), near_b);
   for (int i : near_b) {

@@ -19,6 +19,7 @@
 #include "collision/collision_mesh.hpp"
 #include "collision/collision_shape.hpp"
 #include "collision/convex_pair.hpp"
+#include "tumble/assert.hpp"
 #include "tumble/body/rigid_body.hpp"
 #include "tumble/collision/ground_plane.hpp"
 
@@ -44,7 +45,10 @@ struct CollisionBody {
   }
   const CollisionMesh* mesh() const { return std::get_if<CollisionMesh>(&geometry); }
   // The convex shape the ground meets: the shape itself, or a moving mesh's hull.
-  const ConvexCollisionShape& ground_shape() const { return hull ? *hull : *convex(); }
+  const ConvexCollisionShape& ground_shape() const {
+    TUMBLE_ASSERT(hull || convex() != nullptr, "the ground meets a moving body only");
+    return hull ? *hull : *convex();
+  }
 };
 
 CollisionBody make_collision_body(const RigidBody& body);

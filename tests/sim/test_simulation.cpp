@@ -329,8 +329,11 @@ TEST(ModelAndData, AStepWritesOnlyTheTermsData) {
       expect_only_data_written(before.joint_motors, after.joint_motors, where + " motor", changes);
       expect_only_data_written(before.joint_springs, after.joint_springs, where + " drive",
                                changes);
-      // The steps did write: every joint's multipliers, the spring's start length, the force's
-      // start rotation.
+      EXPECT_TRUE(before.gravity == after.gravity) << where << ": a step wrote a gravity term";
+      // The steps did write: the spring's start length, the force's start rotation, and the
+      // data of the joints and their coordinate terms.
+      EXPECT_FALSE(before.springs[0].data == after.springs[0].data) << where;
+      EXPECT_FALSE(before.forces[0].data == after.forces[0].data) << where;
       EXPECT_GE(changes, static_cast<int>(after.joints.size()) + 2) << where;
     }
   }

@@ -20,9 +20,11 @@
 //             edge-edge crossings, and the closest pair if none of those is as close.
 //   cylinder  as a polytope whose facing feature is its cap (inscribed 32-gon plus the exact
 //             support rim point) or its support generator segment; closest pair from GJK.
-//   mesh      the union over nearby triangles (static meshes only; see collision_mesh.hpp).
+//   mesh      the union over nearby triangles, fixed or moving (see collision_mesh.hpp); two
+//             meshes, over their nearby triangle pairs.
 // Pairs: ground contacts first (by body index), then body pairs in ascending (i, j); in a convex
-// pair A is the lower index, in a mesh pair A is the convex body. Pairs of two non-moving things
+// pair and in a pair of two meshes A is the lower index, in a pair of a convex body and a mesh A
+// is the convex body. Pairs of two non-moving things
 // (fixed bodies, the ground) are skipped.
 //
 // Not thread-safe: queries reuse the broad phase's sweep buffer (mutable state that does not

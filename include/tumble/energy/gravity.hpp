@@ -15,6 +15,7 @@ struct GravityTerm {
   double value(const Poses& poses) const;
   double potential(const Poses& poses) const { return value(poses); }
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  bool operator==(const GravityTerm&) const = default;
 };
 
 }  // namespace tumble

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -240,6 +241,66 @@ TEST_P(Bowl, SpheresAndBoxesSettleInside) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, Bowl, ::testing::Values(1, 2, 3));
+
+// Two spur gears of one module (12 and 24 teeth, 0.01 m module, as meshes) on hinges to the
+// world about z, the small one driven by a motor at 2 rad/s, the large one loaded by joint
+// damping: the large one turns the other way at 12/24 of the small one's rate (over 0.5-2.5 s,
+// once the backlash is taken up, within 1 %), with every gap positive.
+TEST(Gears, AMotorDrivenGearTurnsTheOtherAtTheToothRatio) {
+  const std::filesystem::path directory = std::filesystem::path(::testing::TempDir());
+  const std::string
+      small = (directory / ("tumble_gear12_" + std::to_string(::getpid()) + ".obj")).string(),
+      large = (directory / ("tumble_gear24_" + std::to_string(::getpid()) + ".obj")).string();
+  const double module = 0.01, thickness = 0.02;
+  std::ofstream(small) << scenegen::gear_obj(12, module, thickness);
+  std::ofstream(large) << scenegen::gear_obj(24, module, thickness);
+  const double centres = 0.5 * module * (12 + 24);
+  const double pitch_large = 2.0 * std::numbers::pi / 24;
+  const nlohmann::json document = {
+      {"time_step", 0.01},
+      {"duration", 2.5},
+      {"integrator", "implicit_euler"},
+      {"gravity", {0, 0, 0}},
+      {"bodies",
+       {{{"name", "small"}, {"shape", {{"type", "mesh"}, {"file", small}}}, {"density", 1000}},
+        // Turned half a tooth, so that a gap faces the small gear's tooth 0.
+        {{"name", "large"},
+         {"shape", {{"type", "mesh"}, {"file", large}}},
+         {"density", 1000},
+         {"position", {centres, 0, 0}},
+         {"orientation", {{"axis", {0, 0, 1}}, {"angle", 0.5 * pitch_large}}}}}},
+      {"joints",
+       {{{"type", "hinge"},
+         {"body_a", "world"},
+         {"body_b", "small"},
+         {"motor", {{"speed", 2.0}, {"max_torque", 5.0}}}},
+        {{"type", "hinge"},
+         {"body_a", "world"},
+         {"point_a", {centres, 0, 0}},
+         {"body_b", "large"},
+         {"damping", 0.01}}}}};
+  Simulation sim(testing::scene_from_json(document).world);
+  std::filesystem::remove(small);
+  std::filesystem::remove(large);
+  // The angle of each gear about z, unwrapped step by step.
+  std::array<double, 2> angle{0.0, 0.0}, last{0.0, 0.5 * pitch_large}, at_half{0.0, 0.0};
+  step_validly(sim, 250, [&](long n, const EnergyReport&) {
+    const std::vector<BodyState> states = sim.body_states();
+    for (size_t g = 0; g < 2; ++g) {
+      const Eigen::Matrix3d& R = states[g].rotation;
+      const double now = std::atan2(R(1, 0), R(0, 0));
+      angle[g] += std::remainder(now - last[g], 2.0 * std::numbers::pi);
+      last[g] = now;
+    }
+    if (n == 50) at_half = angle;
+  });
+  if (HasFailure()) return;
+  const double ratio = (angle[1] - at_half[1]) / (angle[0] - at_half[0]);
+  std::printf("gears: small turned %.4f rad, large %.4f rad over 0.5-2.5 s: ratio %.5f (-0.5)\n",
+              angle[0] - at_half[0], angle[1] - at_half[1], ratio);
+  EXPECT_NEAR(angle[0] - at_half[0], 4.0, 0.04);  // the motor holds its speed
+  EXPECT_NEAR(ratio, -0.5, 0.005);
+}
 
 }  // namespace
 }  // namespace tumble

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -10,6 +11,8 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace tumble::scenegen {
 namespace {
@@ -439,6 +442,43 @@ std::string bowl_obj(double outer, double inner, int rings, int segments) {
     }
     face({vertex(0, rings, j), vertex(0, rings, j + 1), vertex(1, rings, j + 1),
           vertex(1, rings, j)});
+  }
+  return out;
+}
+
+std::string gear_obj(int teeth, double module, double thickness) {
+  const double pitch = 2.0 * std::numbers::pi / teeth;
+  const double pitch_radius = 0.5 * module * teeth;
+  const double tip = pitch_radius + module, root = pitch_radius - 1.25 * module;
+  // The outline, counter-clockwise: per tooth root, tip, tip, root.
+  std::vector<std::array<double, 2>> outline;
+  for (int k = 0; k < teeth; ++k)
+    for (const auto& [radius, offset] : {std::pair{root, -0.25}, std::pair{tip, -0.125},
+                                         std::pair{tip, 0.125}, std::pair{root, 0.25}}) {
+      const double angle = (k + offset) * pitch;
+      outline.push_back({radius * std::cos(angle), radius * std::sin(angle)});
+    }
+  const int n = static_cast<int>(outline.size());
+  std::string out = "# gear: " + std::to_string(teeth) + " teeth, module " +
+                    std::to_string(module) + " m, " + std::to_string(thickness) + " m thick\n";
+  char line[128];
+  // Vertices: the bottom centre (1), the bottom outline (2..n+1), the top centre (n+2), the top
+  // outline (n+3..2n+2). The outline is star-shaped about the centre, so the caps are fans.
+  for (double z : {-0.5 * thickness, 0.5 * thickness}) {
+    std::snprintf(line, sizeof line, "v 0 0 %.17g\n", z);
+    out += line;
+    for (const auto& p : outline) {
+      std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", p[0], p[1], z);
+      out += line;
+    }
+  }
+  auto bottom = [&](int i) { return 2 + i % n; };
+  auto top = [&](int i) { return n + 3 + i % n; };
+  for (int i = 0; i < n; ++i) {
+    std::snprintf(line, sizeof line, "f %d %d %d\nf %d %d %d\nf %d %d %d %d\n", 1, bottom(i + 1),
+                  bottom(i), n + 2, top(i), top(i + 1), bottom(i), bottom(i + 1), top(i + 1),
+                  top(i));
+    out += line;
   }
   return out;
 }

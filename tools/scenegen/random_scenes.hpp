@@ -86,6 +86,12 @@ std::string holed_block_obj(double outer, double hole, double height);
 // `segments` around.
 std::string bowl_obj(double outer, double inner, int rings = 8, int segments = 24);
 
+// A spur gear as OBJ text: `teeth` trapezoidal teeth of module `module` (pitch radius
+// module × teeth / 2, tips one module beyond it, roots 1.25 modules inside it; each tooth half the
+// pitch wide at its root and a quarter at its tip, so that two gears of one module mesh with
+// backlash), extruded by `thickness` along z, centred at the origin, tooth 0 along +x.
+std::string gear_obj(int teeth, double module, double thickness);
+
 struct MeshPileSettings {
   int bodies = 12;
   std::uint64_t seed = 1;

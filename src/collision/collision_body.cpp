@@ -156,6 +156,12 @@ void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const Co
   }
 }
 
+void sort_nearest_first(std::vector<TrianglePair>& pairs) {
+  std::sort(pairs.begin(), pairs.end(), [](const TrianglePair& x, const TrianglePair& y) {
+    return x.bound < y.bound || (x.bound == y.bound && (x.a < y.a || (x.a == y.a && x.b < y.b)));
+  });
+}
+
 Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                                 const Placement& pb, double reach) {
   // Branch and bound over the triangle pairs within a search radius r, nearest bounds first,
@@ -171,9 +177,7 @@ Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, con
   for (;;) {
     pairs.clear();
     nearby_triangle_pairs(a, pa, b, pb, radius, pairs);
-    std::sort(pairs.begin(), pairs.end(), [](const TrianglePair& x, const TrianglePair& y) {
-      return x.bound < y.bound || (x.bound == y.bound && (x.a < y.a || (x.a == y.a && x.b < y.b)));
-    });
+    sort_nearest_first(pairs);
     Separation best;
     best.distance = std::numeric_limits<double>::infinity();
     for (const TrianglePair& p : pairs) {

@@ -86,6 +86,8 @@ struct TrianglePair {
 };
 void nearby_triangle_pairs(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                            const Placement& pb, double reach, std::vector<TrianglePair>& out);
+// Nearest bound first, ties by triangle indices (a fixed order whatever the BVH's).
+void sort_nearest_first(std::vector<TrianglePair>& pairs);
 Separation mesh_mesh_separation(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,
                                 const Placement& pb, double reach);
 void mesh_mesh_contacts(const CollisionMesh& a, const Placement& pa, const CollisionMesh& b,

@@ -415,11 +415,7 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
       // Nearest first: up to the time t found so far the points move at most t (reach(ia) +
       // reach(ib)), so once a pair's starting bound exceeds that (and every later one's does) no
       // pair left can meet before t.
-      std::sort(triangle_pairs.begin(), triangle_pairs.end(),
-                [](const TrianglePair& x, const TrianglePair& y) {
-                  return x.bound < y.bound ||
-                         (x.bound == y.bound && (x.a < y.a || (x.a == y.a && x.b < y.b)));
-                });
+      sort_nearest_first(triangle_pairs);
       const double travel = reach(ia) + reach(ib);
       for (const TrianglePair& p : triangle_pairs) {
         if (t <= 0.0 || p.bound - t * travel >= min_separation) break;

@@ -18,6 +18,12 @@ namespace {
 using namespace tumble_cli_test;
 using json = nlohmann::json;
 
+// The text of the page's <script id="ID"> element.
+std::string script_element(const std::string& page, const std::string& id) {
+  const size_t start = page.find('>', page.find("<script id=\"" + id + "\"")) + 1;
+  return page.substr(start, page.find("</script>", start) - start);
+}
+
 class ViewExport : public TemporaryRootTest {
  protected:
   ViewExport() : TemporaryRootTest("tumble_view") {}
@@ -42,14 +48,22 @@ class ViewExport : public TemporaryRootTest {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return read_text(dir / "view.html");
   }
+  // The page of the run in `dir`, the run data it carries (<script id="tumble-run">) and the
+  // run's trajectory.csv; nothing when built without the viewer or when `tumble view` failed
+  // (then with a test failure).
+  struct Viewed {
+    std::string page;
+    json data;
+    Csv trajectory;
+  };
+  std::optional<Viewed> view(const fs::path& dir) {
+    std::optional<std::string> page = view_page(dir);
+    if (!page || HasFailure()) return std::nullopt;
+    json data = json::parse(script_element(*page, "tumble-run"));
+    return Viewed{std::move(*page), std::move(data), read_csv(dir / "trajectory.csv")};
+  }
   int runs_ = 0;
 };
-
-// The text of the page's <script id="ID"> element.
-std::string script_element(const std::string& page, const std::string& id) {
-  const size_t start = page.find('>', page.find("<script id=\"" + id + "\"")) + 1;
-  return page.substr(start, page.find("</script>", start) - start);
-}
 
 // A float accessor's values, read through its buffer view (byte stride honoured).
 std::vector<float> floats(const tinygltf::Model& model, int accessor_index) {
@@ -244,12 +258,10 @@ TEST_F(ViewExport, GltfAnimationSamplesAreTrajectoryRows) {
 TEST_F(ViewExport, ViewHtmlCarriesTheTrajectory) {
   const auto [name, scene] = scenes().front();
   const fs::path dir = run(name, scene);
-  const std::optional<std::string> viewed = view_page(dir);
-  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  const std::optional<Viewed> viewed = view(dir);
   ASSERT_FALSE(HasFailure());
-  const std::string& page = *viewed;
-  const json data = json::parse(script_element(page, "tumble-run"));
-  const Csv trajectory = read_csv(dir / "trajectory.csv");
+  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  const auto& [page, data, trajectory] = *viewed;
   const size_t bodies = data["bodies"].size();
   ASSERT_EQ(bodies, scene["bodies"].size());
   const size_t frames = data["times"].size();
@@ -306,12 +318,10 @@ TEST_F(ViewExport, ViewHtmlDrawsEachJointsSidesToOneAnchor) {
   const auto [name, scene] = scenes().back();
   ASSERT_EQ(name, "chain");
   const fs::path dir = run(name, scene);
-  const std::optional<std::string> viewed = view_page(dir);
-  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  const std::optional<Viewed> viewed = view(dir);
   ASSERT_FALSE(HasFailure());
-  const std::string& page = *viewed;
-  const json data = json::parse(script_element(page, "tumble-run"));
-  const Csv trajectory = read_csv(dir / "trajectory.csv");
+  if (!viewed) GTEST_SKIP() << "built without the viewer";
+  const auto& [page, data, trajectory] = *viewed;
   const size_t bodies = data["bodies"].size();
   auto world_point = [&](const json& end, size_t frame) {
     const Eigen::Vector3d p(end["point"][0].get<double>(), end["point"][1].get<double>(),

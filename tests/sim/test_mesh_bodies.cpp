@@ -23,12 +23,17 @@
 namespace tumble {
 namespace {
 
+// An OBJ text written to the test's temporary directory as tumble_<stem>_<pid>.obj: its path.
+std::string temporary_obj(const std::string& stem, const std::string& text) {
+  const std::filesystem::path path = std::filesystem::path(::testing::TempDir()) /
+                                     ("tumble_" + stem + "_" + std::to_string(::getpid()) + ".obj");
+  std::ofstream(path) << text;
+  return path.string();
+}
+
 // The chain's torus (16 x 8 segments) written where the scene can find it.
 std::string torus_file() {
-  const std::filesystem::path path = std::filesystem::path(::testing::TempDir()) /
-                                     ("tumble_chain_torus_" + std::to_string(::getpid()) + ".obj");
-  std::ofstream(path) << scenegen::torus_obj(0.3, 0.06, 16, 8);
-  return path.string();
+  return temporary_obj("chain_torus", scenegen::torus_obj(0.3, 0.06, 16, 8));
 }
 
 // Steps `sim` `steps` times: every step must converge and end with every gap positive (the first
@@ -157,11 +162,9 @@ INSTANTIATE_TEST_SUITE_P(Seeds, MeshPile, ::testing::Values(1, 2, 3));
 // hole's walls at most, and the block stays where it is. The block is a nonconvex mesh: as its
 // convex hull it has no hole, and the peg stops on its top face (measured: at 0.175 m).
 TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
-  const std::filesystem::path block_file =
-      std::filesystem::path(::testing::TempDir()) /
-      ("tumble_holed_block_" + std::to_string(::getpid()) + ".obj");
   const double peg = 0.05, clearance = 1e-3, height = 0.1, peg_length = 0.15;
-  std::ofstream(block_file) << scenegen::holed_block_obj(0.2, peg + 2 * clearance, height);
+  const std::string block_file =
+      temporary_obj("holed_block", scenegen::holed_block_obj(0.2, peg + 2 * clearance, height));
   const nlohmann::json document = {
       {"time_step", 0.01},
       {"duration", 0.6},
@@ -169,7 +172,7 @@ TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
       {"ground", nlohmann::json::object()},
       {"bodies",
        {{{"name", "block"},
-         {"shape", {{"type", "mesh"}, {"file", block_file.string()}}},
+         {"shape", {{"type", "mesh"}, {"file", block_file}}},
          {"density", 1000},
          {"position", {0, 0, 0.5 * height + 1e-4}}},
         {{"name", "peg"},
@@ -197,15 +200,12 @@ TEST(PegInHole, APegSlidesThroughAHoleWithAMillimetreOfClearance) {
 class Bowl : public ::testing::TestWithParam<int> {};
 
 TEST_P(Bowl, SpheresAndBoxesSettleInside) {
-  const std::filesystem::path bowl_file = std::filesystem::path(::testing::TempDir()) /
-                                          ("tumble_bowl_" + std::to_string(::getpid()) + ".obj");
   const double outer = 0.3, inner = 0.27;
-  std::ofstream(bowl_file) << scenegen::bowl_obj(outer, inner);
+  const std::string bowl_file = temporary_obj("bowl", scenegen::bowl_obj(outer, inner));
   std::mt19937 rng(static_cast<unsigned>(GetParam()));
   std::uniform_real_distribution<double> unit(-1.0, 1.0), size(0.03, 0.06);
-  nlohmann::json bodies = {{{"name", "bowl"},
-                            {"shape", {{"type", "mesh"}, {"file", bowl_file.string()}}},
-                            {"fixed", true}}};
+  nlohmann::json bodies = {
+      {{"name", "bowl"}, {"shape", {{"type", "mesh"}, {"file", bowl_file}}}, {"fixed", true}}};
   for (int i = 0; i < 6; ++i) {
     nlohmann::json shape =
         i % 2 == 0 ? nlohmann::json{{"type", "sphere"}, {"radius", size(rng)}}
@@ -247,13 +247,9 @@ INSTANTIATE_TEST_SUITE_P(Seeds, Bowl, ::testing::Values(1, 2, 3));
 // damping: the large one turns the other way at 12/24 of the small one's rate (over 0.5-2.5 s,
 // once the backlash is taken up, within 1 %), with every gap positive.
 TEST(Gears, AMotorDrivenGearTurnsTheOtherAtTheToothRatio) {
-  const std::filesystem::path directory = std::filesystem::path(::testing::TempDir());
-  const std::string
-      small = (directory / ("tumble_gear12_" + std::to_string(::getpid()) + ".obj")).string(),
-      large = (directory / ("tumble_gear24_" + std::to_string(::getpid()) + ".obj")).string();
   const double module = 0.01, thickness = 0.02;
-  std::ofstream(small) << scenegen::gear_obj(12, module, thickness);
-  std::ofstream(large) << scenegen::gear_obj(24, module, thickness);
+  const std::string small = temporary_obj("gear12", scenegen::gear_obj(12, module, thickness)),
+                    large = temporary_obj("gear24", scenegen::gear_obj(24, module, thickness));
   const double centres = 0.5 * module * (12 + 24);
   const double pitch_large = 2.0 * std::numbers::pi / 24;
   const nlohmann::json document = {

@@ -88,4 +88,27 @@ Eigen::VectorXd CholmodSolver::solve(const Eigen::VectorXd& b) {
   return Eigen::Map<const Eigen::VectorXd>(x, b.size());
 }
 
+Eigen::MatrixXd CholmodSolver::solve_columns(const Eigen::MatrixXd& B) {
+  cholmod_common* c = &impl_->common;
+  // B's storage seen as a CHOLMOD dense matrix (CHOLMOD reads it and never frees it).
+  cholmod_dense rhs{};
+  rhs.nrow = static_cast<size_t>(B.rows());
+  rhs.ncol = static_cast<size_t>(B.cols());
+  rhs.nzmax = rhs.nrow * rhs.ncol;
+  rhs.d = rhs.nrow;
+  rhs.x = const_cast<double*>(B.data());
+  rhs.xtype = CHOLMOD_REAL;
+  rhs.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense* solution = nullptr;
+  if (!cholmod_solve2(CHOLMOD_A, impl_->factor, &rhs, nullptr, &solution, nullptr,
+                      &impl_->workspace_y, &impl_->workspace_e, c)) {
+    cholmod_free_dense(&solution, c);
+    throw std::runtime_error("CHOLMOD: solve failed");
+  }
+  Eigen::MatrixXd out = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution->x),
+                                                          B.rows(), B.cols());
+  cholmod_free_dense(&solution, c);
+  return out;
+}
+
 }  // namespace tumble

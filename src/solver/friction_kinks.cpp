@@ -1,5 +1,8 @@
 #include "solver/friction_kinks.hpp"
 
+#include "solver/delassus.hpp"
+#include "tumble/assert.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -153,48 +156,55 @@ void FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
     bounds.push_back(friction[i].bound());
   }
   const int m = static_cast<int>(contacts.size());
-  const Eigen::Index n = d.size();
-  // Jᵀ as dense columns, Y = H⁻¹ Jᵀ (one solve per column), W = J Y, b = u + J d.
-  Eigen::MatrixXd Y(n, 2 * m);
-  Eigen::VectorXd b(2 * m);
+  // Row 2k + r is row r of contact k's slip Jacobian; Y = H⁻¹ Jᵀ and W = J Y group by group
+  // (solver/delassus.hpp: contacts of bodies that the system does not couple are independent).
+  std::vector<ConstraintRow> rows(2 * static_cast<size_t>(m));
   for (int k = 0; k < m; ++k) {
     const ContactColumns& c = contacts[static_cast<size_t>(k)];
     for (int row = 0; row < 2; ++row) {
-      Eigen::VectorXd column = Eigen::VectorXd::Zero(n);
+      ConstraintRow& r = rows[2 * static_cast<size_t>(k) + static_cast<size_t>(row)];
       for (int side = 0; side < 2; ++side)
         if (c.offsets[static_cast<size_t>(side)] >= 0)
-          column.segment<6>(c.offsets[static_cast<size_t>(side)]) =
-              c.jacobian.row(row).segment<6>(6 * side).transpose();
-      Y.col(2 * k + row) = solver.solve(column);
+          r.blocks[static_cast<size_t>(side)] = c.offsets[static_cast<size_t>(side)] / 6;
+      r.values = c.jacobian.row(row).transpose();
     }
-    b.segment<2>(2 * k) = friction[c.term].slip(poses) + apply(c.jacobian, c.offsets, d);
   }
-  Eigen::MatrixXd W(2 * m, 2 * m);
-  for (int k = 0; k < m; ++k) {
-    const ContactColumns& c = contacts[static_cast<size_t>(k)];
-    for (int col = 0; col < 2 * m; ++col)
-      W.block<2, 1>(2 * k, col) = apply(c.jacobian, c.offsets, Y.col(col));
-  }
-  W = 0.5 * (W + W.transpose());
-  // The compliance ε/μλ of each contact (a Huber smoothing of width ε of its Coulomb term, the
-  // width of D's smooth zone) keeps the dual strictly convex where the contacts are redundant
-  // (four corners of a face give 8 rows for 3 tangential DOFs).
-  for (int k = 0; k < m; ++k) {
-    const double compliance = friction[contacts[static_cast<size_t>(k)].term].slip_distance /
-                              bounds[static_cast<size_t>(k)];
-    W(2 * k, 2 * k) += compliance;
-    W(2 * k + 1, 2 * k + 1) += compliance;
-  }
-  // Outside its zone a handled contact's force (its gradient in u) is μλ û. It starts the dual:
-  // at a stationary point of E it solves the dual exactly (b - W f = u - compliance f is
-  // parallel to f), so the prox step is zero there however few sweeps are done.
-  Eigen::VectorXd current(2 * m);
+  const DelassusGroups delassus(system, solver, rows);
+  Eigen::VectorXd step = Eigen::VectorXd::Zero(d.size());
+  Eigen::VectorXd current(2 * m);  // the handled contacts' forces μλ û, below
   for (int k = 0; k < m; ++k) {
     const Eigen::Vector2d u = friction[contacts[static_cast<size_t>(k)].term].slip(poses);
     current.segment<2>(2 * k) = bounds[static_cast<size_t>(k)] * u / u.norm();
   }
-  const Eigen::VectorXd f = solve_friction_dual(W, b, bounds, current);
-  d -= Y * f;
+  for (const DelassusGroups::Group& group : delassus.groups()) {
+    // A contact's two rows share their blocks, so they are adjacent in its group: contact
+    // group.rows[2j] / 2.
+    const int contacts_here = static_cast<int>(group.rows.size()) / 2;
+    TUMBLE_ASSERT(2 * contacts_here == static_cast<int>(group.rows.size()),
+                  "a contact's two rows are in one group");
+    std::vector<double> group_bounds(static_cast<size_t>(contacts_here));
+    Eigen::VectorXd b(2 * contacts_here), start(2 * contacts_here);
+    Eigen::MatrixXd W = 0.5 * (group.delassus + group.delassus.transpose());
+    for (int j = 0; j < contacts_here; ++j) {
+      const int k = group.rows[2 * static_cast<size_t>(j)] / 2;
+      const ContactColumns& c = contacts[static_cast<size_t>(k)];
+      b.segment<2>(2 * j) = friction[c.term].slip(poses) + apply(c.jacobian, c.offsets, d);
+      start.segment<2>(2 * j) = current.segment<2>(2 * k);
+      group_bounds[static_cast<size_t>(j)] = bounds[static_cast<size_t>(k)];
+      // The compliance ε/μλ of each contact (a Huber smoothing of width ε of its Coulomb term,
+      // the width of D's smooth zone) keeps the dual strictly convex where the contacts are
+      // redundant (four corners of a face give 8 rows for 3 tangential DOFs).
+      const double compliance = friction[c.term].slip_distance / bounds[static_cast<size_t>(k)];
+      W(2 * j, 2 * j) += compliance;
+      W(2 * j + 1, 2 * j + 1) += compliance;
+    }
+    // Outside its zone a handled contact's force (its gradient in u) is μλ û. It starts the
+    // dual: at a stationary point of E it solves the dual exactly (b - W f = u - compliance f is
+    // parallel to f), so the prox step is zero there however few sweeps are done.
+    const Eigen::VectorXd f = solve_friction_dual(W, b, group_bounds, start);
+    delassus.add_response(group, f, step);
+  }
+  d -= step;
   for (int k = 0; k < m; ++k) {
     const ContactColumns& c = contacts[static_cast<size_t>(k)];
     for (int side = 0; side < 2; ++side)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "solver/delassus.hpp"
 #include "solver/friction_kinks.hpp"
 #include "solver/motor_kinks.hpp"
 #include "tumble/assert.hpp"
@@ -86,37 +87,19 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
   configuration_terms.gap_rows(poses, trial, rows);
   if (rows.empty()) return false;
   // A row's gradient over the system's DOFs: two blocks of six (-1: the world or a fixed body).
-  struct SparseRow {
-    std::array<int, 2> blocks{-1, -1};
-    Eigen::Matrix<double, 12, 1> values;
-    double dot(const Eigen::VectorXd& v) const {
-      double sum = 0.0;
-      for (int side = 0; side < 2; ++side)
-        if (blocks[side] >= 0)
-          sum += values.segment<6>(6 * side).dot(v.segment<6>(6 * blocks[side]));
-      return sum;
-    }
-  };
-  auto sparse_row = [&](const ConfigurationTerms::GapRow& row) {
-    SparseRow r;
+  auto constraint_row = [&](const ConfigurationTerms::GapRow& row) {
+    ConstraintRow r;
     r.values = row.gradient;
     for (int side = 0; side < 2; ++side)
       if (row.bodies[side] != kWorld) r.blocks[side] = system.dof_block(row.bodies[side]);
     return r;
-  };
-  auto dense = [&](const SparseRow& r) {
-    Eigen::VectorXd v = Eigen::VectorXd::Zero(d.size());
-    for (int side = 0; side < 2; ++side)
-      if (r.blocks[side] >= 0) v.segment<6>(6 * r.blocks[side]) += r.values.segment<6>(6 * side);
-    return v;
   };
   const size_t n = rows.size();
   constexpr size_t kFree = static_cast<size_t>(-1);
   std::vector<size_t> slot(n, kFree);      // a constrained row's index in active
   std::vector<double> correction(n, 0.0);  // linear minus true gap at the last direction
   std::vector<size_t> active;              // rows with a constraint
-  std::vector<SparseRow> a;                // their gradients a_i
-  std::vector<Eigen::VectorXd> y;          // and H⁻¹ a_i
+  std::vector<ConstraintRow> a;            // their gradients a_i
   std::vector<double> lambda, gaps;
   Eigen::VectorXd limited = d;
   bool changed = false;
@@ -133,43 +116,47 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
           constrained && lambda[slot[i]] > 0.0 && gaps[i] > 2.0 * kKeptGapFraction * rows[i].gap;
       violated = violated || !keeps || loose;
       if (keeps && !constrained) continue;
-      const SparseRow r = sparse_row(rows[i]);
+      const ConstraintRow r = constraint_row(rows[i]);
       // The gap's nonlinearity at this direction (the linear gap minus the true one).
       correction[i] = std::max(0.0, rows[i].gap + r.dot(limited) - gaps[i]);
       if (constrained) continue;
       slot[i] = active.size();
       active.push_back(i);
-      y.push_back(solver.solve(dense(r)));
       a.push_back(r);
       lambda.push_back(0.0);
     }
     if (!violated) break;
     changed = true;
-    // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j.
-    const size_t m = active.size();
-    Eigen::MatrixXd delassus(m, m);
-    Eigen::VectorXd residual(m);
-    for (size_t i = 0; i < m; ++i) {
-      for (size_t j = 0; j < m; ++j) delassus(i, j) = a[i].dot(y[j]);
-      const size_t row = active[i];
-      residual(i) = a[i].dot(d) + (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
-    }
-    const double scale = 1.0 + residual.cwiseAbs().maxCoeff();
-    for (int sweep = 0; sweep < kGaussSeidelSweeps; ++sweep) {
-      double largest = 0.0;
-      for (size_t i = 0; i < m; ++i) {
-        if (!(delassus(i, i) > 0.0)) continue;  // a row the system does not move
-        const double w =
-            residual(i) + delassus.row(static_cast<Eigen::Index>(i))
-                              .dot(Eigen::Map<const Eigen::VectorXd>(lambda.data(), m));
-        const double next = std::max(0.0, lambda[i] - w / delassus(i, i));
-        largest = std::max(largest, std::abs(next - lambda[i]) * delassus(i, i));
-        lambda[i] = next;
-      }
-      if (largest <= kGaussSeidelTolerance * scale) break;
-    }
+    // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j,
+    // solved group by group (solver/delassus.hpp: W is block diagonal over them).
+    const DelassusGroups delassus(system, solver, a);
     limited = d;
-    for (size_t i = 0; i < m; ++i) limited += lambda[i] * y[i];
+    for (const DelassusGroups::Group& group : delassus.groups()) {
+      const Eigen::MatrixXd& W = group.delassus;
+      const Eigen::Index m = W.rows();
+      Eigen::VectorXd residual = delassus.apply(group, d);
+      Eigen::VectorXd x(m);
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const size_t row = active[static_cast<size_t>(group.rows[static_cast<size_t>(i)])];
+        residual(i) += (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
+        x(i) = lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])];
+      }
+      const double scale = 1.0 + residual.cwiseAbs().maxCoeff();
+      for (int sweep = 0; sweep < kGaussSeidelSweeps; ++sweep) {
+        double largest = 0.0;
+        for (Eigen::Index i = 0; i < m; ++i) {
+          if (!(W(i, i) > 0.0)) continue;  // a row the system does not move
+          const double w = residual(i) + W.row(i).dot(x);
+          const double next = std::max(0.0, x(i) - w / W(i, i));
+          largest = std::max(largest, std::abs(next - x(i)) * W(i, i));
+          x(i) = next;
+        }
+        if (largest <= kGaussSeidelTolerance * scale) break;
+      }
+      for (Eigen::Index i = 0; i < m; ++i)
+        lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])] = x(i);
+      delassus.add_response(group, x, limited);
+    }
   }
   if (changed) d = limited;
   return changed;

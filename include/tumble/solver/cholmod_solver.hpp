@@ -36,6 +36,8 @@ class CholmodSolver {
   bool factorize(const std::vector<double>& values, double shift = 0.0);
   // Solves A x = b with the last successful factorisation.
   Eigen::VectorXd solve(const Eigen::VectorXd& b);
+  // The same for every column of B at once (CHOLMOD's multi-column solve).
+  Eigen::MatrixXd solve_columns(const Eigen::MatrixXd& B);
 
   int symbolic_analyses() const { return symbolic_analyses_; }
 

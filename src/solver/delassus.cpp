@@ -1,0 +1,135 @@
+#include "solver/delassus.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+#include "tumble/assert.hpp"
+
+namespace tumble {
+
+namespace {
+
+// Right-hand sides per multi-column solve: bounds the scratch (n × this) when one group holds
+// many rows (a settled pile is one component), at no cost otherwise.
+constexpr int kColumnsPerSolve = 64;
+
+}  // namespace
+
+double ConstraintRow::dot(const Eigen::VectorXd& v) const {
+  double sum = 0.0;
+  for (int side = 0; side < 2; ++side)
+    if (blocks[static_cast<size_t>(side)] >= 0)
+      sum += values.segment<6>(6 * side).dot(v.segment<6>(6 * blocks[static_cast<size_t>(side)]));
+  return sum;
+}
+
+DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
+                               const std::vector<ConstraintRow>& rows)
+    : rows_(rows) {
+  const int blocks = system.blocks();
+  // Union-find over the blocks: the couplings of the pattern, then the blocks each row joins.
+  std::vector<int> parent(static_cast<size_t>(blocks));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int i) {
+    while (parent[static_cast<size_t>(i)] != i)
+      i = parent[static_cast<size_t>(i)] =
+          parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    return i;
+  };
+  auto unite = [&](int a, int b) { parent[static_cast<size_t>(root(a))] = root(b); };
+  const SparsePattern& pattern = system.pattern();
+  for (int column = 0; column < pattern.size; ++column)
+    for (int k = pattern.column_starts[static_cast<size_t>(column)];
+         k < pattern.column_starts[static_cast<size_t>(column) + 1]; ++k)
+      unite(column / 6, pattern.row_indices[static_cast<size_t>(k)] / 6);
+  for (const ConstraintRow& row : rows)
+    if (row.blocks[0] >= 0 && row.blocks[1] >= 0) unite(row.blocks[0], row.blocks[1]);
+
+  // Groups in the order of their first row; a row on no block (never emitted: the world against
+  // a fixed body) belongs to none and has no response.
+  std::vector<int> group_of_root(static_cast<size_t>(blocks), -1);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const int block = rows[i].blocks[0] >= 0 ? rows[i].blocks[0] : rows[i].blocks[1];
+    if (block < 0) continue;
+    int& g = group_of_root[static_cast<size_t>(root(block))];
+    if (g < 0) {
+      g = static_cast<int>(groups_.size());
+      groups_.emplace_back();
+    }
+    groups_[static_cast<size_t>(g)].rows.push_back(static_cast<int>(i));
+  }
+  if (groups_.empty()) return;
+  std::vector<int> local_offset(static_cast<size_t>(blocks), -1);  // DOF offset in its group
+  for (int b = 0; b < blocks; ++b) {
+    const int g = group_of_root[static_cast<size_t>(root(b))];
+    if (g < 0) continue;
+    Group& group = groups_[static_cast<size_t>(g)];
+    local_offset[static_cast<size_t>(b)] = 6 * static_cast<int>(group.blocks.size());
+    group.blocks.push_back(b);
+  }
+  size_t widest = 0;
+  for (Group& group : groups_) {
+    group.response.resize(6 * static_cast<Eigen::Index>(group.blocks.size()),
+                          static_cast<Eigen::Index>(group.rows.size()));
+    widest = std::max(widest, group.rows.size());
+  }
+
+  // Column t of a solve holds row t of every group that has one: the groups' DOFs are disjoint
+  // and H does not couple them, so each group's part of the solution is its own response.
+  const Eigen::Index n = 6 * static_cast<Eigen::Index>(blocks);
+  for (size_t first = 0; first < widest; first += kColumnsPerSolve) {
+    const size_t count = std::min<size_t>(kColumnsPerSolve, widest - first);
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(count));
+    for (const Group& group : groups_)
+      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t) {
+        const ConstraintRow& row = rows[static_cast<size_t>(group.rows[t])];
+        for (int side = 0; side < 2; ++side)
+          if (row.blocks[static_cast<size_t>(side)] >= 0)
+            rhs.col(static_cast<Eigen::Index>(t - first))
+                .segment<6>(6 * row.blocks[static_cast<size_t>(side)]) +=
+                row.values.segment<6>(6 * side);
+      }
+    const Eigen::MatrixXd solution = solver.solve_columns(rhs);
+    for (Group& group : groups_)
+      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t)
+        for (size_t k = 0; k < group.blocks.size(); ++k)
+          group.response.col(static_cast<Eigen::Index>(t))
+              .segment<6>(6 * static_cast<Eigen::Index>(k)) =
+              solution.col(static_cast<Eigen::Index>(t - first)).segment<6>(6 * group.blocks[k]);
+  }
+
+  for (Group& group : groups_) {
+    const Eigen::Index m = static_cast<Eigen::Index>(group.rows.size());
+    group.delassus.resize(m, m);
+    for (Eigen::Index s = 0; s < m; ++s) {
+      const ConstraintRow& row = rows[static_cast<size_t>(group.rows[static_cast<size_t>(s)])];
+      for (Eigen::Index t = 0; t < m; ++t) {
+        double sum = 0.0;
+        for (int side = 0; side < 2; ++side) {
+          const int block = row.blocks[static_cast<size_t>(side)];
+          if (block < 0) continue;
+          const int offset = local_offset[static_cast<size_t>(block)];
+          TUMBLE_ASSERT(offset >= 0, "a row's blocks belong to its group");
+          sum += row.values.segment<6>(6 * side).dot(group.response.col(t).segment<6>(offset));
+        }
+        group.delassus(s, t) = sum;
+      }
+    }
+  }
+}
+
+void DelassusGroups::add_response(const Group& group, const Eigen::VectorXd& x,
+                                  Eigen::VectorXd& d) const {
+  const Eigen::VectorXd local = group.response * x;
+  for (size_t k = 0; k < group.blocks.size(); ++k)
+    d.segment<6>(6 * group.blocks[k]) += local.segment<6>(6 * static_cast<Eigen::Index>(k));
+}
+
+Eigen::VectorXd DelassusGroups::apply(const Group& group, const Eigen::VectorXd& v) const {
+  Eigen::VectorXd out(static_cast<Eigen::Index>(group.rows.size()));
+  for (size_t t = 0; t < group.rows.size(); ++t)
+    out(static_cast<Eigen::Index>(t)) = rows_[static_cast<size_t>(group.rows[t])].dot(v);
+  return out;
+}
+
+}  // namespace tumble

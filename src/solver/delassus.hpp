@@ -1,0 +1,59 @@
+// Responses H⁻¹ aᵢ and the Delassus operator W = A H⁻¹ Aᵀ of constraint rows aᵢ over the Newton
+// system's DOFs, computed group by group. Both the friction prox step (friction_kinks.hpp) and
+// the gap-limited directions (newton.hpp) need them.
+//
+// H couples only the blocks that its terms join, so H is block diagonal over the connected
+// components of that coupling graph, and so are its factor and its inverse: H⁻¹ aᵢ vanishes
+// outside the components of aᵢ's (at most two) blocks, and W is block diagonal over the groups
+// of rows that share a component. Rows of different groups therefore share the right-hand
+// sides of one multi-column solve (column t holds the t-th row of every group), so a direction
+// costs as many back-substitutions as the largest group has rows, not as all rows together,
+// and each response is stored over its group's DOFs only. Before (one dense solve and one
+// dense n-vector per row, one dense m×m matrix for all rows) a pile of 1000 boxes landing in
+// separate columns spent 39 of its 53 s per step here (bench_pile BM_BoxPile/1000, 2026-12-24).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+#include "tumble/solver/cholmod_solver.hpp"
+#include "tumble/solver/newton_system.hpp"
+
+namespace tumble {
+
+// One constraint row aᵢ: the gradient of a scalar over at most two DOF blocks of six (-1: the
+// world or a fixed body).
+struct ConstraintRow {
+  std::array<int, 2> blocks{-1, -1};
+  Eigen::Matrix<double, 12, 1> values = Eigen::Matrix<double, 12, 1>::Zero();
+
+  // aᵢ · v for v over all of the system's DOFs.
+  double dot(const Eigen::VectorXd& v) const;
+};
+
+class DelassusGroups {
+ public:
+  struct Group {
+    std::vector<int> rows;     // indices into the rows given, ascending
+    std::vector<int> blocks;   // the DOF blocks where the responses can be nonzero, ascending
+    Eigen::MatrixXd response;  // 6·blocks × rows: H⁻¹ aᵢ on those blocks
+    Eigen::MatrixXd delassus;  // rows × rows: aᵢ · H⁻¹ aⱼ
+  };
+
+  // `solver` holds the factor of the system's Hessian (its current pattern).
+  DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
+                 const std::vector<ConstraintRow>& rows);
+
+  const std::vector<Group>& groups() const { return groups_; }
+  // d += Σ_t x_t H⁻¹ a_{rows[t]} over the group's rows (x indexed like group.rows).
+  void add_response(const Group& group, const Eigen::VectorXd& x, Eigen::VectorXd& d) const;
+  // a_{rows[t]} · v for every row of the group.
+  Eigen::VectorXd apply(const Group& group, const Eigen::VectorXd& v) const;
+
+ private:
+  const std::vector<ConstraintRow>& rows_;
+  std::vector<Group> groups_;
+};
+
+}  // namespace tumble

@@ -1,0 +1,147 @@
+// Responses and Delassus operator by groups (solver/delassus.hpp) against dense linear algebra:
+// random block-sparse SPD systems of several components, random rows within a component, across
+// two components and against the world.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "solver/delassus.hpp"
+
+namespace tumble {
+namespace {
+
+struct RandomSystem {
+  NewtonSystem system;
+  CholmodSolver solver;
+  std::vector<ConstraintRow> rows;
+};
+
+// `components` chains of `length` bodies each (body i coupled to i + 1 within a chain), an SPD
+// Hessian of random blocks, and `count` random rows.
+void make_system(RandomSystem& s, int components, int length, int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  std::uniform_int_distribution<int> body_of(0, components * length - 1);
+  const int bodies = components * length;
+  std::vector<int> blocks(static_cast<size_t>(bodies));
+  for (int i = 0; i < bodies; ++i) blocks[static_cast<size_t>(i)] = i;
+  std::vector<std::pair<int, int>> couplings;
+  for (int c = 0; c < components; ++c)
+    for (int k = 0; k + 1 < length; ++k) couplings.emplace_back(c * length + k, c * length + k + 1);
+  s.system.build(blocks, couplings);
+  auto random_spd = [&](int size, double diagonal) {
+    Eigen::MatrixXd a(size, size);
+    for (int i = 0; i < a.size(); ++i) a.data()[i] = normal(rng);
+    return Eigen::MatrixXd(a * a.transpose() + diagonal * Eigen::MatrixXd::Identity(size, size));
+  };
+  for (int i = 0; i < bodies; ++i) {
+    TermDerivatives t;
+    t.bodies = {i, kWorld};
+    t.hessian.topLeftCorner<6, 6>() = random_spd(6, 1.0);
+    s.system.add(t);
+  }
+  for (const auto& [a, b] : couplings) {
+    TermDerivatives t;
+    t.bodies = {a, b};
+    t.hessian = random_spd(12, 0.1);
+    s.system.add(t);
+  }
+  s.solver.set_pattern(s.system.pattern());
+  ASSERT_TRUE(s.solver.factorize(s.system.hessian_values()));
+  for (int r = 0; r < count; ++r) {
+    ConstraintRow row;
+    for (int i = 0; i < 12; ++i) row.values[i] = normal(rng);
+    // One body against the world, two of one component, or (row 2 only: it merges two groups)
+    // two of any.
+    const int kind = r == 2 ? 2 : r % 2;
+    row.blocks[0] = body_of(rng);
+    if (kind == 1) row.blocks[1] = (row.blocks[0] / length) * length + (r / 3) % length;
+    if (kind == 2) row.blocks[1] = body_of(rng);
+    if (row.blocks[0] == row.blocks[1]) row.blocks[1] = -1;
+    if (row.blocks[1] < 0) row.values.tail<6>().setZero();
+    s.rows.push_back(row);
+  }
+}
+
+Eigen::VectorXd dense_row(const ConstraintRow& row, Eigen::Index n) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(n);
+  for (int side = 0; side < 2; ++side)
+    if (row.blocks[static_cast<size_t>(side)] >= 0)
+      v.segment<6>(6 * row.blocks[static_cast<size_t>(side)]) += row.values.segment<6>(6 * side);
+  return v;
+}
+
+class DelassusGroupsRandom : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(DelassusGroupsRandom, MatchTheDenseOperator) {
+  RandomSystem s;
+  // 200 rows over 6 components: more rows than one multi-column solve takes for the larger groups.
+  make_system(s, 6, 5, 200, GetParam());
+  const Eigen::MatrixXd H = s.system.dense_hessian();
+  const Eigen::Index n = H.rows();
+  const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(s.rows.size()), n);
+  for (size_t i = 0; i < s.rows.size(); ++i)
+    A.row(static_cast<Eigen::Index>(i)) = dense_row(s.rows[i], n).transpose();
+  const Eigen::MatrixXd Y = llt.solve(A.transpose());  // n × rows
+  const Eigen::MatrixXd W = A * Y;
+
+  const DelassusGroups groups(s.system, s.solver, s.rows);
+  std::vector<int> group_of(s.rows.size(), -1);
+  for (size_t g = 0; g < groups.groups().size(); ++g)
+    for (int r : groups.groups()[g].rows) {
+      EXPECT_EQ(group_of[static_cast<size_t>(r)], -1) << "row " << r << " in two groups";
+      group_of[static_cast<size_t>(r)] = static_cast<int>(g);
+    }
+  const double scale = W.cwiseAbs().maxCoeff();
+  for (size_t i = 0; i < s.rows.size(); ++i) {
+    ASSERT_GE(group_of[i], 0) << "row " << i << " in no group";
+    for (size_t j = 0; j < s.rows.size(); ++j) {
+      if (group_of[i] == group_of[j]) continue;
+      // Rows of different groups do not interact: the dense operator has an exact zero.
+      EXPECT_NEAR(W(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)), 0.0, 1e-12 * scale)
+          << i << ", " << j;
+    }
+  }
+  ASSERT_GT(groups.groups().size(), 1u);
+  std::mt19937_64 rng(GetParam() + 100);
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd x_all = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(s.rows.size()));
+  Eigen::VectorXd summed = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd v = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
+  for (const DelassusGroups::Group& group : groups.groups()) {
+    const Eigen::Index m = static_cast<Eigen::Index>(group.rows.size());
+    ASSERT_EQ(group.delassus.rows(), m);
+    for (Eigen::Index s_ = 0; s_ < m; ++s_)
+      for (Eigen::Index t = 0; t < m; ++t)
+        EXPECT_NEAR(group.delassus(s_, t),
+                    W(group.rows[static_cast<size_t>(s_)], group.rows[static_cast<size_t>(t)]),
+                    1e-10 * scale);
+    Eigen::VectorXd x(m);
+    for (Eigen::Index t = 0; t < m; ++t) {
+      x(t) = normal(rng);
+      x_all(group.rows[static_cast<size_t>(t)]) = x(t);
+    }
+    groups.add_response(group, x, summed);
+    const Eigen::VectorXd applied = groups.apply(group, v);
+    for (Eigen::Index t = 0; t < m; ++t)
+      EXPECT_NEAR(applied(t), A.row(group.rows[static_cast<size_t>(t)]).dot(v),
+                  1e-12 * (1.0 + std::abs(applied(t))));
+  }
+  // Σ x_i H⁻¹ a_i over all groups is H⁻¹ Aᵀ x.
+  const Eigen::VectorXd expected = Y * x_all;
+  EXPECT_LT((summed - expected).cwiseAbs().maxCoeff(), 1e-10 * expected.cwiseAbs().maxCoeff());
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, DelassusGroupsRandom, ::testing::Values(1, 2, 3));
+
+TEST(DelassusGroups, NoRowsNoGroups) {
+  RandomSystem s;
+  make_system(s, 2, 3, 0, 4);
+  const DelassusGroups groups(s.system, s.solver, s.rows);
+  EXPECT_TRUE(groups.groups().empty());
+}
+
+}  // namespace
+}  // namespace tumble

@@ -41,6 +41,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(PkgConfig REQUIRED)
+# The parallel loops of a step (include/tumble/threads.hpp): GCC's libgomp.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 # Bullet in double precision, collision detection only: BulletCollision + LinearMath. The
 # BT_USE_DOUBLE_PRECISION define must match the library (a mismatch is a silent ABI break), so
 # take it from pkg-config together with the include path.
@@ -75,8 +77,11 @@ target_include_directories(tumble PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURC
 target_link_libraries(tumble
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE tumble_warnings CHOLMOD::CHOLMOD tinyobjloader::tinyobjloader
-          tumble_bullet)
+          tumble_bullet OpenMP::OpenMP_CXX)
 target_compile_definitions(tumble PUBLIC TUMBLE_VERSION="${PROJECT_VERSION}")
+# Only the loops of math/parallel.hpp run in parallel: Eigen would otherwise spread its own large
+# products over OpenMP threads too (its blocking, not ours, deciding their order).
+target_compile_definitions(tumble PRIVATE EIGEN_DONT_PARALLELIZE)
 if(TUMBLE_SANITIZE OR TUMBLE_FUZZ)
   # An instrumented library needs its consumers (an installed package's too) compiled and linked
   # alike: the sanitizer runtimes, and Eigen's allocation, which differs under AddressSanitizer

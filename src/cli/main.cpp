@@ -30,6 +30,7 @@
 #include "tumble/io/run.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
+#include "tumble/threads.hpp"
 #include "view.hpp"
 
 namespace {
@@ -394,6 +395,11 @@ int main(int argc, char** argv) {
                    "Write DIR/checkpoint every N steps, for tumble resume (overrides "
                    "output.checkpoint_every; 0: none)")
       ->check(CLI::Range(0L, 1000000000L));
+  int threads = 0;  // 0: every core (tumble::thread_count's default)
+  const std::string threads_help =
+      "Threads for collision queries, assembly and energies (default: every core); the results "
+      "are bitwise the same for any count";
+  run_command->add_option("--threads", threads, threads_help)->check(CLI::Range(1, 4096));
   run_command
       ->add_option(
           "--set", options.overrides.assignments,
@@ -436,6 +442,7 @@ int main(int argc, char** argv) {
       "resume", "Continue a run from DIR/checkpoint, in place (byte-identical output)");
   resume_command->add_option("dir", resume_options.directory, "Output directory of tumble run")
       ->required();
+  resume_command->add_option("--threads", threads, threads_help)->check(CLI::Range(1, 4096));
   auto* resume_steps = resume_command->add_option(
       "--steps", resume_options.steps, "Run up to this step count (default: the scene's)");
   resume_command
@@ -482,6 +489,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (threads > 0) tumble::set_thread_count(threads);
     if (run_command->parsed()) return run(options);
     if (report_command->parsed()) return tumble::cli::report(report_directory);
     if (sweep_command->parsed()) return tumble::cli::sweep(sweep_options);

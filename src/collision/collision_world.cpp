@@ -1,5 +1,7 @@
 #include "tumble/collision/collision_world.hpp"
 
+#include "math/parallel.hpp"
+
 #include <algorithm>
 #include <limits>
 #include <set>
@@ -199,61 +201,68 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
   const Impl& w = *impl_;
   w.check(poses);
   const std::vector<Placement> placements = w.placements(poses);
-  std::vector<Contact> out;
-  std::vector<PrimitivePair> found;
-  auto emit = [&](int a, int b, double radius) {
-    const Placement* pb = b == kWorld ? nullptr : &placements[static_cast<size_t>(b)];
-    const Eigen::Vector3d xb =
-        b == kWorld ? Eigen::Vector3d::Zero() : poses[static_cast<size_t>(b)].x;
-    for (const PrimitivePair& p : found)
-      out.push_back(to_contact(p, a, &placements[static_cast<size_t>(a)],
-                               poses[static_cast<size_t>(a)].x, b, pb, xb, radius));
-    found.clear();
-  };
-  if (w.ground) {
-    for (size_t i = 0; i < w.bodies.size(); ++i) {
-      const CollisionBody& body = w.bodies[i];
-      if (body.is_static) continue;
-      if (w.ground->normal.dot(poses[i].x) - w.ground->height - body.bounding_radius >=
-          activation_distance)
-        continue;
-      const ConvexCollisionShape& shape = body.ground_shape();
-      ground_primitive_pairs(shape.polytope, placements[i], shape.radius, *w.ground,
-                             activation_distance, found);
-      emit(static_cast<int>(i), kWorld, shape.radius);
+  // The bodies near the ground, then the candidate pairs: each task's pairs are found on any
+  // thread and concatenated in task order (threads.hpp).
+  std::vector<int> near_ground;
+  if (w.ground)
+    for (size_t i = 0; i < w.bodies.size(); ++i)
+      if (!w.bodies[i].is_static &&
+          w.ground->normal.dot(poses[i].x) - w.ground->height - w.bodies[i].bounding_radius <
+              activation_distance)
+        near_ground.push_back(static_cast<int>(i));
+  const std::vector<std::pair<int, int>> candidates =
+      w.pairs(w.boxes(placements), activation_distance);
+  std::vector<std::vector<Contact>> found(near_ground.size() + candidates.size());
+  parallel_for(found.size(), [&](size_t task) {
+    std::vector<PrimitivePair> primitives;
+    auto emit = [&](int a, int b, double radius) {
+      const Placement* pb = b == kWorld ? nullptr : &placements[static_cast<size_t>(b)];
+      const Eigen::Vector3d xb =
+          b == kWorld ? Eigen::Vector3d::Zero() : poses[static_cast<size_t>(b)].x;
+      for (const PrimitivePair& p : primitives)
+        found[task].push_back(to_contact(p, a, &placements[static_cast<size_t>(a)],
+                                         poses[static_cast<size_t>(a)].x, b, pb, xb, radius));
+    };
+    if (task < near_ground.size()) {
+      const int i = near_ground[task];
+      const ConvexCollisionShape& shape = w.bodies[static_cast<size_t>(i)].ground_shape();
+      ground_primitive_pairs(shape.polytope, placements[static_cast<size_t>(i)], shape.radius,
+                             *w.ground, activation_distance, primitives);
+      emit(i, kWorld, shape.radius);
+      return;
     }
-  }
-  const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
-  std::vector<int> triangles;
-  std::vector<TrianglePair> triangle_pairs;
-  for (auto pair : w.pairs(boxes, activation_distance)) {
-    const auto [a, b] = w.oriented(pair);
+    const auto [a, b] = w.oriented(candidates[task - near_ground.size()]);
     const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
     const Placement& pa = placements[static_cast<size_t>(a)];
     const Placement& pb = placements[static_cast<size_t>(b)];
     if (const CollisionMesh* mesh_a = w.bodies[static_cast<size_t>(a)].mesh()) {
-      triangle_pairs.clear();
+      std::vector<TrianglePair> triangle_pairs;
       nearby_triangle_pairs(*mesh_a, pa, *B.mesh(), pb, activation_distance, triangle_pairs);
       for (const TrianglePair& p : triangle_pairs)
         primitive_pairs(mesh_a->triangle(p.a).polytope, pa, B.mesh()->triangle(p.b).polytope, pb,
-                        0.0, activation_distance, found);
+                        0.0, activation_distance, primitives);
       emit(a, b, 0.0);
-      continue;
+      return;
     }
     const ConvexCollisionShape& A = *w.bodies[static_cast<size_t>(a)].convex();
     if (const CollisionMesh* mesh = B.mesh()) {
-      triangles.clear();
+      std::vector<int> triangles;
       nearby_triangles(A, pa, *mesh, pb, activation_distance, triangles);
       for (int t : triangles)
         primitive_pairs(A.polytope, pa, mesh->triangle(t).polytope, pb, A.radius,
-                        activation_distance, found);
+                        activation_distance, primitives);
       emit(a, b, A.radius);
     } else {
       const double radius = A.radius + B.convex()->radius;
-      primitive_pairs(A.polytope, pa, B.convex()->polytope, pb, radius, activation_distance, found);
+      primitive_pairs(A.polytope, pa, B.convex()->polytope, pb, radius, activation_distance,
+                      primitives);
       emit(a, b, radius);
     }
-  }
+  });
+  std::vector<Contact> out;
+  for (std::vector<Contact>& contacts : found)
+    out.insert(out.end(), std::make_move_iterator(contacts.begin()),
+               std::make_move_iterator(contacts.end()));
   return out;
 }
 
@@ -281,15 +290,16 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
       best = std::min(best, ground_distance(body.ground_shape(), placements[i], *w.ground));
     }
   }
-  const std::vector<Eigen::AlignedBox3d> boxes = w.boxes(placements);
-  for (auto pair : w.pairs(boxes, max_distance)) {
-    const auto [a, b] = w.oriented(pair);
-    const CollisionBody& A = w.bodies[static_cast<size_t>(a)];
-    const CollisionBody& B = w.bodies[static_cast<size_t>(b)];
-    const Placement& pa = placements[static_cast<size_t>(a)];
-    const Placement& pb = placements[static_cast<size_t>(b)];
-    best = std::min(best, pair_distance(A, pa, B, pb, max_distance));
-  }
+  // Each candidate pair's distance on any thread; the minimum is exact in any order.
+  const std::vector<std::pair<int, int>> candidates = w.pairs(w.boxes(placements), max_distance);
+  std::vector<double> distances(candidates.size());
+  parallel_for(candidates.size(), [&](size_t k) {
+    const auto [a, b] = w.oriented(candidates[k]);
+    distances[k] = pair_distance(
+        w.bodies[static_cast<size_t>(a)], placements[static_cast<size_t>(a)],
+        w.bodies[static_cast<size_t>(b)], placements[static_cast<size_t>(b)], max_distance);
+  });
+  for (double d : distances) best = std::min(best, d);
   return best;
 }
 

@@ -1,5 +1,7 @@
 #include "tumble/io/output_writer.hpp"
 
+#include "tumble/threads.hpp"
+
 #include <unistd.h>
 #include <Eigen/Geometry>
 
@@ -195,7 +197,8 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"euler_fallback_steps", totals.euler_fallback_steps},
                        {"restitution_impacts", totals.restitution_impacts},
                        {"symbolic_analyses", symbolic_analyses},
-                       {"wall_seconds", totals.wall_seconds}};
+                       {"wall_seconds", totals.wall_seconds},
+                       {"threads", thread_count()}};
   nlohmann::json failures = nlohmann::json::array();
   for (const FailedStep& f : totals.failures)
     failures.push_back({{"step", f.step}, {"time", f.time}, {"reason", f.reason}});

@@ -1,5 +1,7 @@
 #include "tumble/sim/contact_stage.hpp"
 
+#include "math/parallel.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -61,9 +63,10 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
 }
 
 std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
-  std::vector<BarrierTerm> out;
-  for (const Contact& c : collision_.barrier_pairs(poses, world_.contact.activation_distance))
-    out.push_back(barrier_term(c));
+  const std::vector<Contact> pairs =
+      collision_.barrier_pairs(poses, world_.contact.activation_distance);
+  std::vector<BarrierTerm> out(pairs.size());
+  parallel_for(pairs.size(), [&](size_t i) { out[i] = barrier_term(pairs[i]); });
   return out;
 }
 
@@ -238,12 +241,18 @@ void ContactStage::update(const Poses& poses, NewtonSystem& system) {
 
 void ContactStage::add_derivatives(const Poses& poses, HessianKind kind,
                                    NewtonSystem& system) const {
-  for (const BarrierTerm& term : terms_) system.add(term.derivatives(poses, kind));
+  std::vector<TermDerivatives> derivatives(terms_.size());
+  parallel_for(terms_.size(),
+               [&](size_t i) { derivatives[i] = terms_[i].derivatives(poses, kind); });
+  for (const TermDerivatives& d : derivatives) system.add(d);  // in pair order
 }
 
 double ContactStage::value(const Poses& poses) const {
+  const std::vector<BarrierTerm> terms = barrier_terms(poses);
+  std::vector<double> values(terms.size());
+  parallel_for(terms.size(), [&](size_t i) { values[i] = terms[i].value(poses); });
   double total = 0.0;
-  for (const BarrierTerm& term : barrier_terms(poses)) total += term.value(poses);
+  for (double v : values) total += v;  // in pair order
   return total;
 }
 

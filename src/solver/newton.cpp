@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "math/parallel.hpp"
 #include "solver/delassus.hpp"
 #include "solver/friction_kinks.hpp"
 #include "solver/motor_kinks.hpp"
@@ -54,8 +55,18 @@ double rotation_bound_step(const Eigen::Vector3d& w, const Eigen::Vector3d& d, d
 void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system,
               const std::vector<char>* skip_friction) {
   system.clear();
-  terms.for_each([&](const auto& term) { system.add(term.derivatives(poses, kind)); },
-                 skip_friction);
+  // Each term's derivatives on any thread, added to the system in term order (threads.hpp).
+  std::vector<TermDerivatives> derivatives;
+  terms.for_each_list(
+      [&](const auto& list, const std::vector<char>* skip) {
+        derivatives.resize(list.size());
+        parallel_for(list.size(), [&](size_t i) {
+          if (skip == nullptr || (*skip)[i] == 0) derivatives[i] = list[i].derivatives(poses, kind);
+        });
+        for (size_t i = 0; i < list.size(); ++i)
+          if (skip == nullptr || (*skip)[i] == 0) system.add(derivatives[i]);
+      },
+      skip_friction);
 }
 
 namespace {

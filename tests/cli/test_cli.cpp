@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <random>
 #include <set>
 #include <string>
 #include <thread>
@@ -520,6 +521,47 @@ TEST_F(Cli, TwoRunsGiveIdenticalOutputExceptStepSeconds) {
   for (size_t i = 1; i < ea.size(); ++i)
     EXPECT_EQ(drop_field(ea[i], seconds), drop_field(eb[i], seconds))
         << "energy.csv line " << i + 1;
+}
+
+// --threads (include/tumble/threads.hpp): the parallel loops write one result per item and
+// combine them in item order, so the trajectory is the same bytes for any thread count. The
+// scene is generated (seed 11): 576 boxes of random sizes, densities, yaws and spins resting
+// just above the ground, so that the parallel paths run (more than kMinParallelItems bodies near
+// the ground, barrier pairs and friction terms), and sliding, sticking and prox steps all occur.
+TEST_F(Cli, ThreadCountDoesNotChangeTheTrajectory) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> edge(0.05, 0.15), density(300.0, 3000.0),
+      yaw(0.0, 2.0 * std::numbers::pi), spin(-2.0, 2.0);
+  json bodies = json::array();
+  for (int i = 0; i < 24; ++i)
+    for (int j = 0; j < 24; ++j) {
+      const double size[3] = {edge(rng), edge(rng), edge(rng)};
+      bodies.push_back({{"name", "box" + std::to_string(bodies.size())},
+                        {"shape", {{"type", "box"}, {"size", {size[0], size[1], size[2]}}}},
+                        {"density", density(rng)},
+                        {"position", {0.25 * i, 0.25 * j, 0.5 * size[2] + 5e-4}},
+                        {"orientation", {{"axis", {0, 0, 1}}, {"angle", yaw(rng)}}},
+                        {"velocity", {0.5 * spin(rng), 0.5 * spin(rng), 0.0}},
+                        {"angular_velocity", {0.0, 0.0, spin(rng)}}});
+    }
+  const json pile = {{"time_step", 1.0 / 60.0},
+                     {"steps", 3},
+                     {"integrator", "implicit_euler"},
+                     {"ground", {{"height", 0.0}}},
+                     {"bodies", bodies}};
+  const fs::path path = root_ / "resting_boxes.json";
+  write_text(path, pile.dump());
+  const fs::path one = run_ok(path.string(), "one", {"--threads", "1"});
+  const fs::path two = run_ok(path.string(), "two", {"--threads", "2"});
+  const std::string trajectory = read_text(one / "trajectory.csv");
+  EXPECT_EQ(count_lines(trajectory), 1u + 4u * 576u);
+  EXPECT_EQ(trajectory, read_text(two / "trajectory.csv"));
+  EXPECT_EQ(read_json(one / "run.json")["totals"]["threads"], 1);
+  EXPECT_EQ(read_json(two / "run.json")["totals"]["threads"], 2);
+  EXPECT_EQ(read_json(one / "run.json")["totals"]["nonconverged_steps"], 0);
+  const Result bad = cli({"run", path.string(), "-o", (work_ / "bad").string(), "--threads", "0"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--threads"), std::string::npos) << bad.err;
 }
 
 // ---- overrides: --steps, --duration, --dt, --set --------------------------------------------

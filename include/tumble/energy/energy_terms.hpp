@@ -26,28 +26,35 @@ struct EnergyTerms {
   std::vector<JointMotorTerm> joint_motors;
   std::vector<JointSpringTerm> joint_springs;  // PD drives and joint damping
 
-  // skip_friction (one entry per friction term, or null): friction terms left out, those that
-  // Newton's prox step treats itself (solver/friction_kinks.hpp).
+  // visit(list, skip) for each list of terms in the order above. skip_friction (one entry per
+  // friction term, or null): friction terms left out (1), those that Newton's prox step treats
+  // itself (solver/friction_kinks.hpp); it is passed with the friction list, null with the others.
+  template <class Visitor>
+  void for_each_list(Visitor&& visit, const std::vector<char>* skip_friction = nullptr) const {
+    visit(inertia, nullptr);
+    visit(gravity, nullptr);
+    visit(forces, nullptr);
+    visit(springs, nullptr);
+    visit(friction, skip_friction);
+    visit(joints, nullptr);
+    visit(joint_limits, nullptr);
+    visit(joint_motors, nullptr);
+    visit(joint_springs, nullptr);
+  }
+  // visit(term) for each term in that order.
   template <class Visitor>
   void for_each(Visitor&& visit, const std::vector<char>* skip_friction = nullptr) const {
-    for (const InertiaTerm& term : inertia) visit(term);
-    for (const GravityTerm& term : gravity) visit(term);
-    for (const ForceTerm& term : forces) visit(term);
-    for (const SpringTerm& term : springs) visit(term);
-    for (size_t i = 0; i < friction.size(); ++i)
-      if (skip_friction == nullptr || (*skip_friction)[i] == 0) visit(friction[i]);
-    for (const JointConstraintTerm& term : joints) visit(term);
-    for (const JointLimitTerm& term : joint_limits) visit(term);
-    for (const JointMotorTerm& term : joint_motors) visit(term);
-    for (const JointSpringTerm& term : joint_springs) visit(term);
+    for_each_list(
+        [&](const auto& list, const std::vector<char>* skip) {
+          for (size_t i = 0; i < list.size(); ++i)
+            if (skip == nullptr || (*skip)[i] == 0) visit(list[i]);
+        },
+        skip_friction);
   }
 
-  // The incremental potential E(q) that Newton minimises.
-  double value(const Poses& poses) const {
-    double total = 0.0;
-    for_each([&](const auto& term) { total += term.value(poses); });
-    return total;
-  }
+  // The incremental potential E(q) that Newton minimises: the terms' values summed in the order
+  // above (each computed on any thread, threads.hpp).
+  double value(const Poses& poses) const;
 };
 
 }  // namespace tumble

@@ -1,0 +1,41 @@
+// parallel_for: body(i) for every i in [0, count), spread over tumble::thread_count() threads
+// (OpenMP, dynamic schedule), each index exactly once. Callers write one result per index and
+// combine them in index order, so results do not depend on the thread count (threads.hpp).
+// An exception thrown by a body is rethrown on the calling thread after the loop.
+#pragma once
+
+#include <cstddef>
+#include <exception>
+#include <mutex>
+
+#include "tumble/threads.hpp"
+
+namespace tumble {
+
+// Fewer items than this run on the calling thread: a parallel region costs a few microseconds,
+// about as much as this many of the cheapest items (one barrier term's value).
+inline constexpr std::size_t kMinParallelItems = 512;
+
+template <class Body>
+void parallel_for(std::size_t count, const Body& body) {
+  const int threads = thread_count();
+  if (threads <= 1 || count < kMinParallelItems) {
+    for (std::size_t i = 0; i < count; ++i) body(i);
+    return;
+  }
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  const long n = static_cast<long>(count);
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads)
+  for (long i = 0; i < n; ++i) {
+    try {
+      body(static_cast<std::size_t>(i));
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+}
+
+}  // namespace tumble

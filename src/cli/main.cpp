@@ -397,8 +397,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0L, 1000000000L));
   int threads = 0;  // 0: every core (tumble::thread_count's default)
   const std::string threads_help =
-      "Threads for collision queries, assembly and energies (default: every core); the results "
-      "are bitwise the same for any count";
+      "Threads for collision queries, assembly and energies (default: OMP_NUM_THREADS, else "
+      "every core); the trajectory is bitwise the same for any count";
   run_command->add_option("--threads", threads, threads_help)->check(CLI::Range(1, 4096));
   run_command
       ->add_option(

@@ -1,7 +1,8 @@
 // parallel_for: body(i) for every i in [0, count), spread over tumble::thread_count() threads
 // (OpenMP, dynamic schedule), each index exactly once. Callers write one result per index and
 // combine them in index order, so results do not depend on the thread count (threads.hpp).
-// An exception thrown by a body is rethrown on the calling thread after the loop.
+// An exception thrown by a body is rethrown on the calling thread after the loop: that of the
+// lowest index, as the serial loop would throw it, whatever the thread count.
 #pragma once
 
 #include <cstddef>
@@ -24,6 +25,7 @@ void parallel_for(std::size_t count, const Body& body) {
     return;
   }
   std::exception_ptr error;
+  long error_index = -1;
   std::mutex error_mutex;
   const long n = static_cast<long>(count);
 #pragma omp parallel for schedule(dynamic, 8) num_threads(threads)
@@ -32,7 +34,10 @@ void parallel_for(std::size_t count, const Body& body) {
       body(static_cast<std::size_t>(i));
     } catch (...) {
       const std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
+      if (error_index < 0 || i < error_index) {
+        error = std::current_exception();
+        error_index = i;
+      }
     }
   }
   if (error) std::rethrow_exception(error);

@@ -63,10 +63,9 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
 }
 
 std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
-  const std::vector<Contact> pairs =
-      collision_.barrier_pairs(poses, world_.contact.activation_distance);
-  std::vector<BarrierTerm> out(pairs.size());
-  parallel_for(pairs.size(), [&](size_t i) { out[i] = barrier_term(pairs[i]); });
+  std::vector<BarrierTerm> out;
+  for (const Contact& c : collision_.barrier_pairs(poses, world_.contact.activation_distance))
+    out.push_back(barrier_term(c));
   return out;
 }
 

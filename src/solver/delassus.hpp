@@ -42,8 +42,10 @@ class DelassusGroups {
   };
 
   // `solver` holds the factor of the system's Hessian (its current pattern).
+  // `rows` must outlive the groups (apply() reads them).
   DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
                  const std::vector<ConstraintRow>& rows);
+  DelassusGroups(const NewtonSystem&, CholmodSolver&, std::vector<ConstraintRow>&&) = delete;
 
   const std::vector<Group>& groups() const { return groups_; }
   // d += Σ_t x_t H⁻¹ a_{rows[t]} over the group's rows (x indexed like group.rows).

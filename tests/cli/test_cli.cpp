@@ -525,27 +525,35 @@ TEST_F(Cli, TwoRunsGiveIdenticalOutputExceptStepSeconds) {
 
 // --threads (include/tumble/threads.hpp): the parallel loops write one result per item and
 // combine them in item order, so the trajectory is the same bytes for any thread count. The
-// scene is generated (seed 11): 576 boxes of random sizes, densities, yaws and spins resting
-// just above the ground, so that the parallel paths run (more than kMinParallelItems bodies near
-// the ground, barrier pairs and friction terms), and sliding, sticking and prox steps all occur.
+// scene is generated (seed 11): 529 boxes of random sizes, densities, yaws and spins resting
+// just above the ground, each with a ball on it, so that every parallel path runs with more than
+// kMinParallelItems items (bodies near the ground, body pairs, barrier pairs, friction terms) and
+// sliding, sticking and prox steps all occur.
 TEST_F(Cli, ThreadCountDoesNotChangeTheTrajectory) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> edge(0.05, 0.15), density(300.0, 3000.0),
       yaw(0.0, 2.0 * std::numbers::pi), spin(-2.0, 2.0);
   json bodies = json::array();
-  for (int i = 0; i < 24; ++i)
-    for (int j = 0; j < 24; ++j) {
+  constexpr double kBall = 0.02;  // m
+  for (int i = 0; i < 23; ++i)
+    for (int j = 0; j < 23; ++j) {
       const double size[3] = {edge(rng), edge(rng), edge(rng)};
+      const json velocity = {0.5 * spin(rng), 0.5 * spin(rng), 0.0};
       bodies.push_back({{"name", "box" + std::to_string(bodies.size())},
                         {"shape", {{"type", "box"}, {"size", {size[0], size[1], size[2]}}}},
                         {"density", density(rng)},
                         {"position", {0.25 * i, 0.25 * j, 0.5 * size[2] + 5e-4}},
                         {"orientation", {{"axis", {0, 0, 1}}, {"angle", yaw(rng)}}},
-                        {"velocity", {0.5 * spin(rng), 0.5 * spin(rng), 0.0}},
+                        {"velocity", velocity},
                         {"angular_velocity", {0.0, 0.0, spin(rng)}}});
+      bodies.push_back({{"name", "ball" + std::to_string(bodies.size())},
+                        {"shape", {{"type", "sphere"}, {"radius", kBall}}},
+                        {"density", density(rng)},
+                        {"position", {0.25 * i, 0.25 * j, size[2] + kBall + 1e-3}},
+                        {"velocity", velocity}});
     }
   const json pile = {{"time_step", 1.0 / 60.0},
-                     {"steps", 3},
+                     {"steps", 2},
                      {"integrator", "implicit_euler"},
                      {"ground", {{"height", 0.0}}},
                      {"bodies", bodies}};
@@ -554,7 +562,7 @@ TEST_F(Cli, ThreadCountDoesNotChangeTheTrajectory) {
   const fs::path one = run_ok(path.string(), "one", {"--threads", "1"});
   const fs::path two = run_ok(path.string(), "two", {"--threads", "2"});
   const std::string trajectory = read_text(one / "trajectory.csv");
-  EXPECT_EQ(count_lines(trajectory), 1u + 4u * 576u);
+  EXPECT_EQ(count_lines(trajectory), 1u + 3u * 2u * 529u);
   EXPECT_EQ(trajectory, read_text(two / "trajectory.csv"));
   EXPECT_EQ(read_json(one / "run.json")["totals"]["threads"], 1);
   EXPECT_EQ(read_json(two / "run.json")["totals"]["threads"], 2);

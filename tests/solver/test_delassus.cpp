@@ -60,6 +60,11 @@ void make_system(RandomSystem& s, int components, int length, int count, std::ui
     if (kind == 2) row.blocks[1] = body_of(rng);
     if (row.blocks[0] == row.blocks[1]) row.blocks[1] = -1;
     if (row.blocks[1] < 0) row.values.tail<6>().setZero();
+    if (r % 7 == 0 && row.blocks[1] < 0) {  // the world (or a fixed body) on side a
+      std::swap(row.blocks[0], row.blocks[1]);
+      row.values.tail<6>() = row.values.head<6>();
+      row.values.head<6>().setZero();
+    }
     s.rows.push_back(row);
   }
 }

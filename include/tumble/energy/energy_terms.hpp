@@ -1,7 +1,7 @@
 // All energy terms of one step's incremental potential, stored flat by kind (no virtual
-// hierarchy): the Newton solver visits them with for_each. The inertia and friction terms are
-// rebuilt at every step; every other term keeps its parameters apart from what the steps write,
-// its nested `Data` (docs/architecture.md, "Model and per-step data").
+// hierarchy): the Newton solver visits them list by list with for_each_list. The inertia and
+// friction terms are rebuilt at every step; every other term keeps its parameters apart from what
+// the steps write, its nested `Data` (docs/architecture.md, "Model and per-step data").
 #pragma once
 
 #include <vector>
@@ -41,17 +41,6 @@ struct EnergyTerms {
     visit(joint_motors, nullptr);
     visit(joint_springs, nullptr);
   }
-  // visit(term) for each term in that order.
-  template <class Visitor>
-  void for_each(Visitor&& visit, const std::vector<char>* skip_friction = nullptr) const {
-    for_each_list(
-        [&](const auto& list, const std::vector<char>* skip) {
-          for (size_t i = 0; i < list.size(); ++i)
-            if (skip == nullptr || (*skip)[i] == 0) visit(list[i]);
-        },
-        skip_friction);
-  }
-
   // The incremental potential E(q) that Newton minimises: the terms' values summed in the order
   // above (each computed on any thread, threads.hpp).
   double value(const Poses& poses) const;

@@ -13,8 +13,10 @@
 
 namespace tumble {
 
-// Fewer items than this run on the calling thread: a parallel region costs a few microseconds,
-// about as much as this many of the cheapest items (one barrier term's value).
+// Fewer items than this run on the calling thread. Measured on two cores (2026-12-24): with 64, a
+// generated pile of 300 bodies (its first 14 steps) ran 12 % slower on two threads than on one,
+// 3.43 against 3.07 s (regions too short for their start-up and the idle threads' spinning);
+// with 512 as fast, 3.12 against 3.13 s, and a pile of 1000 boxes 1.23 times faster.
 inline constexpr std::size_t kMinParallelItems = 512;
 
 template <class Body>

@@ -24,7 +24,7 @@ double ConstraintRow::dot(const Eigen::VectorXd& v) const {
 }
 
 DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
-                               const std::vector<ConstraintRow>& rows)
+                               const std::vector<ConstraintRow>& rows, size_t max_rows)
     : rows_(rows) {
   const int blocks = system.blocks();
   // Union-find over the blocks: the couplings of the pattern, then the blocks each row joins.
@@ -69,6 +69,8 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
   }
   size_t widest = 0;
   for (Group& group : groups_) {
+    group.dense = group.rows.size() <= max_rows;
+    if (!group.dense) continue;
     group.response.resize(6 * static_cast<Eigen::Index>(group.blocks.size()),
                           static_cast<Eigen::Index>(group.rows.size()));
     widest = std::max(widest, group.rows.size());
@@ -81,7 +83,7 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
     const size_t count = std::min<size_t>(kColumnsPerSolve, widest - first);
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(count));
     for (const Group& group : groups_)
-      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t) {
+      for (size_t t = first; group.dense && t < std::min(first + count, group.rows.size()); ++t) {
         const ConstraintRow& row = rows[static_cast<size_t>(group.rows[t])];
         for (int side = 0; side < 2; ++side)
           if (row.blocks[static_cast<size_t>(side)] >= 0)
@@ -91,7 +93,7 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
       }
     const Eigen::MatrixXd solution = solver.solve_columns(rhs);
     for (Group& group : groups_)
-      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t)
+      for (size_t t = first; group.dense && t < std::min(first + count, group.rows.size()); ++t)
         for (size_t k = 0; k < group.blocks.size(); ++k)
           group.response.col(static_cast<Eigen::Index>(t))
               .segment<6>(6 * static_cast<Eigen::Index>(k)) =
@@ -99,6 +101,7 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
   }
 
   for (Group& group : groups_) {
+    if (!group.dense) continue;
     const Eigen::Index m = static_cast<Eigen::Index>(group.rows.size());
     group.delassus.resize(m, m);
     for (Eigen::Index s = 0; s < m; ++s) {
@@ -120,6 +123,7 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
 
 void DelassusGroups::add_response(const Group& group, const Eigen::VectorXd& x,
                                   Eigen::VectorXd& d) const {
+  TUMBLE_ASSERT(group.dense, "a response only of a group that was formed");
   const Eigen::VectorXd local = group.response * x;
   for (size_t k = 0; k < group.blocks.size(); ++k)
     d.segment<6>(6 * group.blocks[k]) += local.segment<6>(6 * static_cast<Eigen::Index>(k));

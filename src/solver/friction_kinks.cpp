@@ -145,7 +145,7 @@ bool FrictionKinks::flag_reversals(const std::vector<FrictionTerm>& friction, co
   return changed;
 }
 
-void FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const Poses& poses,
+bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const Poses& poses,
                               const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
                               Eigen::VectorXd& gradient) const {
   std::vector<ContactColumns> contacts;
@@ -170,6 +170,8 @@ void FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
     }
   }
   const DelassusGroups delassus(system, solver, rows);
+  for (const DelassusGroups::Group& group : delassus.groups())
+    if (!group.dense) return false;
   Eigen::VectorXd step = Eigen::VectorXd::Zero(d.size());
   Eigen::VectorXd current(2 * m);  // the handled contacts' forces μλ û, below
   for (int k = 0; k < m; ++k) {
@@ -212,6 +214,7 @@ void FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
         gradient.segment<6>(c.offsets[static_cast<size_t>(side)]) +=
             c.jacobian.middleCols<6>(6 * side).transpose() * current.segment<2>(2 * k);
   }
+  return true;
 }
 
 }  // namespace tumble

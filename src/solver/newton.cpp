@@ -137,12 +137,16 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
       lambda.push_back(0.0);
     }
     if (!violated) break;
-    changed = true;
     // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j,
-    // solved group by group (solver/delassus.hpp: W is block diagonal over them).
+    // solved group by group (solver/delassus.hpp: W is block diagonal over them). A group too
+    // large to form is left as it is: the time-of-impact bound and the exact check still guard
+    // its pairs.
     const DelassusGroups delassus(system, solver, a);
-    limited = d;
+    Eigen::VectorXd candidate = d;
+    bool solved = false;
     for (const DelassusGroups::Group& group : delassus.groups()) {
+      if (!group.dense) continue;
+      solved = true;
       const Eigen::MatrixXd& W = group.delassus;
       const Eigen::Index m = W.rows();
       Eigen::VectorXd residual = delassus.apply(group, d);
@@ -166,8 +170,11 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
       }
       for (Eigen::Index i = 0; i < m; ++i)
         lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])] = x(i);
-      delassus.add_response(group, x, limited);
+      delassus.add_response(group, x, candidate);
     }
+    if (!solved) break;
+    limited = std::move(candidate);
+    changed = true;
   }
   if (changed) d = limited;
   return changed;
@@ -269,12 +276,13 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     Eigen::VectorXd gradient = system.gradient();
     if (kinks.any_handled()) {
       const auto start = Clock::now();
-      kinks.prox_step(terms.friction, poses, system, solver, d, gradient);
+      const bool stepped = kinks.prox_step(terms.friction, poses, system, solver, d, gradient);
       result.timings.solve += seconds_since(start);
       ++result.prox_iterations;
-      // Rounding or an inexact dual can leave the prox step uphill; then the Newton step of the
-      // whole system (always a descent direction) is taken instead.
-      if (gradient.dot(d) >= 0.0) {
+      // Rounding or an inexact dual can leave the prox step uphill, and a group of contacts may
+      // be too large for its dual (solver/delassus.hpp); then the Newton step of the whole
+      // system (always a descent direction) is taken instead.
+      if (!stepped || gradient.dot(d) >= 0.0) {
         kinks.release();
         if (!assemble_and_factorize()) return result;
         d = newton_direction();

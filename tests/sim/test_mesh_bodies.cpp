@@ -68,6 +68,7 @@ TEST_P(RingChain, SwingsThreadedWithPositiveGapsAndNoEnergyGain) {
   settings.links = GetParam().links;
   settings.time_step = GetParam().time_step;
   settings.duration = 1.0;
+  settings.tilt = 0.5 * std::numbers::pi;  // released horizontally: it falls and swings
   settings.mesh = torus_file();
   Simulation sim(testing::scene_from_json(scenegen::ring_chain(settings)).world);
   // The polygonal tube lies inside the smooth one, so it threads with a little more room.
@@ -102,6 +103,53 @@ std::string chain_name(const ::testing::TestParamInfo<ChainCase>& param) {
 INSTANTIATE_TEST_SUITE_P(Links, RingChain,
                          ::testing::Values(ChainCase{4, 0.01}, ChainCase{4, 1.0 / 60.0}),
                          chain_name);
+
+// Rigid IPC's chain of ten links hung straight down from the fixed one (its 10-links.json):
+// released with its links 0.45 m apart, it drops about 0.3 m until each link hangs in the next
+// (centres up to 2R - 2r apart), jerks, sways and settles. Over 10 s the step must
+// converge, every gap stay positive, every link stay threaded, the energy never rise, and at the
+// end the chain must be at rest: kinetic energy below 1e-5 of its peak and no point of a link
+// faster than 1 cm/s (measured with this 256-triangle torus, 2026-12-24: 1.8e-6 of the peak and
+// 4.6 mm/s at h = 0.01, 7.2e-7 and 3.8 mm/s at 1/60; what is left is a sway of a few mm that
+// implicit Euler and the links' friction damp slowly).
+class HungChain : public ::testing::TestWithParam<double> {};
+
+TEST_P(HungChain, OfTenLinksSettlesThreaded) {
+  scenegen::RingChainSettings settings;
+  settings.links = 10;
+  settings.time_step = GetParam();
+  settings.duration = 10.0;
+  settings.mesh = torus_file();
+  Simulation sim(testing::scene_from_json(scenegen::ring_chain(settings)).world);
+  const double bound = 2.0 * settings.major - 2.0 * settings.minor + 0.01;
+  double previous = sim.energies().total(), peak_kinetic = 0.0, kinetic = 0.0;
+  const long steps = std::lround(settings.duration / settings.time_step);
+  step_validly(sim, steps, [&](long n, const EnergyReport& e) {
+    EXPECT_LE(e.total(), previous + 1e-9 * std::abs(previous)) << "step " << n;
+    previous = e.total();
+    peak_kinetic = std::max(peak_kinetic, e.kinetic);
+    kinetic = e.kinetic;
+    const std::vector<BodyState> states = sim.body_states();
+    for (size_t i = 1; i < states.size(); ++i)
+      EXPECT_LE((states[i].position - states[i - 1].position).norm(), bound)
+          << "step " << n << ": links " << i - 1 << " and " << i << " unthreaded";
+  });
+  if (HasFailure()) return;
+  // The fastest point of a link: its centre's speed plus |ω| times the ring's outer radius.
+  double fastest = 0.0;
+  for (const BodyState& state : sim.body_states())
+    fastest = std::max(fastest, state.velocity.norm() + state.angular_velocity.norm() *
+                                                            (settings.major + settings.minor));
+  EXPECT_LE(kinetic, 1e-5 * peak_kinetic) << "peak " << peak_kinetic << " J";
+  EXPECT_LE(fastest, 0.01) << "m/s";
+  std::printf("h = %.4f: kinetic %.3g J at %.1f s (peak %.4g J), fastest point %.3g m/s\n",
+              settings.time_step, kinetic, settings.duration, peak_kinetic, fastest);
+}
+
+INSTANTIATE_TEST_SUITE_P(Steps, HungChain, ::testing::Values(0.01, 1.0 / 60.0),
+                         [](const ::testing::TestParamInfo<double>& param) {
+                           return "h" + std::to_string(std::lround(1.0 / param.param));
+                         });
 
 TEST(MeshCollision, AsConvexHullsInterlockingRingsOverlap) {
   scenegen::RingChainSettings settings;

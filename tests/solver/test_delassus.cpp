@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <random>
 
 #include "solver/delassus.hpp"
@@ -140,6 +141,45 @@ TEST_P(DelassusGroupsRandom, MatchTheDenseOperator) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, DelassusGroupsRandom, ::testing::Values(1, 2, 3));
+
+// With a row bound just below the largest group, that group keeps its rows but is not formed,
+// and every other group is formed exactly as without the bound.
+TEST(DelassusGroups, AGroupAboveTheBoundIsNotFormed) {
+  RandomSystem s;
+  make_system(s, 6, 5, 200, 2);
+  const DelassusGroups all(s.system, s.solver, s.rows);
+  size_t largest = 0;
+  for (const DelassusGroups::Group& group : all.groups())
+    largest = std::max(largest, group.rows.size());
+  const DelassusGroups bounded(s.system, s.solver, s.rows, largest - 1);
+  ASSERT_EQ(bounded.groups().size(), all.groups().size());
+  int formed = 0, not_formed = 0;
+  for (size_t g = 0; g < all.groups().size(); ++g) {
+    const DelassusGroups::Group& a = all.groups()[g];
+    const DelassusGroups::Group& b = bounded.groups()[g];
+    EXPECT_TRUE(a.dense);
+    EXPECT_EQ(a.rows, b.rows);
+    EXPECT_EQ(a.blocks, b.blocks);
+    if (a.rows.size() > largest - 1) {
+      ++not_formed;
+      EXPECT_FALSE(b.dense);
+      EXPECT_EQ(b.response.size(), 0);
+      EXPECT_EQ(b.delassus.size(), 0);
+    } else {
+      ++formed;
+      EXPECT_TRUE(b.dense);
+      // The same solves, in fewer columns per multi-column solve: equal to rounding.
+      EXPECT_LE((a.delassus - b.delassus).cwiseAbs().maxCoeff(),
+                1e-12 * a.delassus.cwiseAbs().maxCoeff())
+          << "group " << g;
+      EXPECT_LE((a.response - b.response).cwiseAbs().maxCoeff(),
+                1e-12 * a.response.cwiseAbs().maxCoeff())
+          << "group " << g;
+    }
+  }
+  EXPECT_GE(not_formed, 1);
+  EXPECT_GE(formed, 1);
+}
 
 TEST(DelassusGroups, NoRowsNoGroups) {
   RandomSystem s;

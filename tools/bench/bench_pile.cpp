@@ -15,6 +15,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 
 #include "random_scenes.hpp"
 #include "tumble/body/mass_properties.hpp"
@@ -147,11 +148,18 @@ void BM_RingChain(benchmark::State& state) {
   std::ofstream(scratch.path / "torus.obj") << tumble::scenegen::torus_obj(0.3, 0.06, 32, 12);
   tumble::scenegen::RingChainSettings settings;
   settings.links = static_cast<int>(state.range(0));
+  settings.tilt = static_cast<double>(state.range(1)) * std::numbers::pi / 180.0;
   std::ofstream(scratch.path / "chain.json") << tumble::scenegen::ring_chain(settings).dump();
   measure(
       state, [&] { return tumble::load_scene((scratch.path / "chain.json").string()).world; }, 100);
 }
-BENCHMARK(BM_RingChain)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(1);
+// Links, tilt of the chain's line from the vertical in degrees: hung straight down (Rigid IPC's
+// fixture) and released horizontally (it swings).
+BENCHMARK(BM_RingChain)
+    ->Args({10, 0})
+    ->Args({10, 90})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 void BM_MeshPile(benchmark::State& state) {
   const ScratchDirectory scratch("tumble_bench_mesh_pile");

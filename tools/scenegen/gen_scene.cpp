@@ -3,10 +3,12 @@
 //                  [--no-walls] [--restitution] [--dt H] [--duration T]
 //   gen_scene articulation [--links N] [--seed S] [--tree] [--no-motors] [--integrator I] [--dt H]
 //                          [--duration T]
-//   gen_scene ring_chain [--links N] [--integrator I] [--dt H] [--duration T] (its mesh: torus.obj)
+//   gen_scene ring_chain [--links N] [--tilt DEG] [--integrator I] [--dt H] [--duration T]
+//                        (its mesh: torus.obj; --tilt from the downward vertical, default 0)
 //   gen_scene torus [--major R] [--minor r] [--around N] [--tube M]   (OBJ text)
 #include <cstdio>
 #include <iostream>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -19,7 +21,8 @@ const char* const kUsage =
     "H] "
     "[--duration T]\n       gen_scene articulation [--links N] [--seed S] [--tree] "
     "[--no-motors] [--integrator I] [--dt H] [--duration T]\n       gen_scene ring_chain "
-    "[--links N] [--integrator I] [--dt H] [--duration T]\n       gen_scene torus [--major R] "
+    "[--links N] [--tilt DEG] [--integrator I] [--dt H] [--duration T]\n       gen_scene torus "
+    "[--major R] "
     "[--minor r] [--around N] [--tube M]";
 
 }  // namespace
@@ -61,6 +64,8 @@ int main(int argc, char** argv) {
         pile.duration = articulation.duration = chain.duration = std::stod(value());
       else if (kind == "ring_chain" && flag == "--links")
         chain.links = std::stoi(value());
+      else if (kind == "ring_chain" && flag == "--tilt")
+        chain.tilt = std::stod(value()) * std::numbers::pi / 180.0;
       else if (kind == "ring_chain" && flag == "--integrator")
         chain.integrator = value();
       else if (kind == "pile" && flag == "--bodies")

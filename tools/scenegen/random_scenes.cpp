@@ -330,13 +330,22 @@ std::string torus_obj(double major, double minor, int around, int tube) {
 }
 
 json ring_chain(const RingChainSettings& s) {
+  // The torus lies in its x-y plane. Laid along x, link i is the identity (even) or turned 90°
+  // about x (odd); the turn about y by pi/2 - tilt then takes x onto the chain's line.
+  const Eigen::AngleAxisd onto_line(0.5 * std::numbers::pi - s.tilt, Eigen::Vector3d::UnitY());
+  const Eigen::Vector3d line = onto_line * Eigen::Vector3d::UnitX();
   json bodies = json::array();
   for (int i = 0; i < s.links; ++i) {
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(onto_line) *
+        Eigen::Quaterniond(
+            Eigen::AngleAxisd(i % 2 == 1 ? 0.5 * std::numbers::pi : 0.0, Eigen::Vector3d::UnitX()));
+    const Eigen::Vector3d position = s.spacing * i * line;
     json body = {{"name", "link" + std::to_string(i)},
                  {"shape", {{"type", "mesh"}, {"file", s.mesh}}},
                  {"density", 7800},
-                 {"position", {s.spacing * i, 0.0, 0.0}}};
-    if (i % 2 == 1) body["orientation"] = {{"axis", {1, 0, 0}}, {"angle", std::numbers::pi / 2}};
+                 {"position", {position.x(), position.y(), position.z()}},
+                 {"orientation", {{"quaternion", {q.w(), q.x(), q.y(), q.z()}}}}};
     if (i == 0) body["fixed"] = true;
     bodies.push_back(body);
   }

@@ -58,19 +58,23 @@ std::string torus_obj(double major, double minor, int around = 32, int tube = 12
 
 struct RingChainSettings {
   int links = 10;
-  double major = 0.3;              // m
-  double minor = 0.06;             // m
-  double spacing = 0.45;           // m, between neighbouring centres
+  double major = 0.3;     // m
+  double minor = 0.06;    // m
+  double spacing = 0.45;  // m, between neighbouring centres
+  // rad, the chain's line from the downward vertical, in the x-z plane: 0 hangs it straight down
+  // (Rigid IPC's fixtures/3D/chain/10-links.json, which drops until its links pull taut and
+  // settles), pi/2 lays it out horizontally (it falls and swings as a pendulum of 4 m).
+  double tilt = 0.0;
   std::string mesh = "torus.obj";  // the torus_obj file, relative to the scene
   std::string integrator = "implicit_euler";
   double time_step = 0.01;  // s
   double duration = 10.0;   // s
 };
 
-// A chain of interlocking rings (Rigid IPC's fixtures/3D/chain): link 0 fixed, the others in a
-// horizontal line along x, every other one turned 90° about x so that each passes through its
-// neighbours' holes, hanging from link 0 under gravity; steel (7800 kg/m³), on_failure
-// "continue", no ground.
+// A chain of interlocking rings (Rigid IPC's fixtures/3D/chain): link 0 fixed at the origin, the
+// others `spacing` apart along the line (sin tilt, 0, -cos tilt), every ring's plane containing
+// the line and every other one turned 90° about it so that each passes through its neighbours'
+// holes, hanging from link 0 under gravity; steel (7800 kg/m³), on_failure "continue", no ground.
 nlohmann::json ring_chain(const RingChainSettings& settings);
 
 // A closed L-shaped bar as OBJ text: the L of arms `a` (along x) and `b` (along y), both `t` thick,

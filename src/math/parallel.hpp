@@ -5,9 +5,11 @@
 // lowest index, as the serial loop would throw it, whatever the thread count.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <exception>
 #include <mutex>
+#include <vector>
 
 #include "tumble/threads.hpp"
 
@@ -43,6 +45,27 @@ void parallel_for(std::size_t count, const Body& body) {
     }
   }
   if (error) std::rethrow_exception(error);
+}
+
+// Results per pass of parallel_in_order: bounds its buffer (a TermDerivatives is 1.2 kB, so 4096 of
+// them are 5 MB) and is well above kMinParallelItems. A buffer of one result per item, allocated
+// afresh at each call, cost 10,000 resting boxes (bench_scaling BM_RestingStacks) 1 s of their
+// 2.1 s per step in assembly, most of it in page faults (2026-12-24).
+inline constexpr std::size_t kResultsPerPass = 4096;
+
+// produce(i, result) for every i in [0, count) on any thread (as parallel_for), then
+// consume(i, result) on the calling thread in index order, through `buffer` (kept by the caller
+// between calls; its contents are scratch).
+template <class T, class Produce, class Consume>
+void parallel_in_order(std::size_t count, std::vector<T>& buffer, const Produce& produce,
+                       const Consume& consume) {
+  if (buffer.size() < std::min(count, kResultsPerPass))
+    buffer.resize(std::min(count, kResultsPerPass));
+  for (std::size_t first = 0; first < count; first += kResultsPerPass) {
+    const std::size_t n = std::min(kResultsPerPass, count - first);
+    parallel_for(n, [&](std::size_t k) { produce(first + k, buffer[k]); });
+    for (std::size_t k = 0; k < n; ++k) consume(first + k, buffer[k]);
+  }
 }
 
 }  // namespace tumble

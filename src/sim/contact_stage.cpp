@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <tuple>
+#include <unordered_map>
+#include <vector>
 
 #include "tumble/sim/world.hpp"
 #include "tumble/so3.hpp"
@@ -107,7 +110,15 @@ std::vector<ContactForce> ContactStage::forces(const Poses& poses, double impuls
     row.force = row.normal_force * row.normal;
     out.push_back(row);
   }
-  const size_t pairs = out.size();
+  // The pairs of each (body_a, body_b), in order: a friction term adds to the nearest of its own
+  // bodies' pairs. (A scan of every pair per term made this quadratic: 79 % of a step of 10,000
+  // resting boxes in bench_scaling BM_RestingStacks, 2026-12-24.)
+  std::unordered_map<std::uint64_t, std::vector<size_t>> pairs_of;
+  auto key = [](int a, int b) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
+           static_cast<std::uint32_t>(b);
+  };
+  for (size_t i = 0; i < out.size(); ++i) pairs_of[key(out[i].body_a, out[i].body_b)].push_back(i);
   for (const FrictionTerm& term : friction) {
     if (!term.active()) continue;
     // D = μλ f0(|u|) with du/dx_a = Tᵀ: the force on a is -∂D/∂x_a, the slip Jacobian's first
@@ -119,12 +130,11 @@ std::vector<ContactForce> ContactStage::forces(const Poses& poses, double impuls
     const Eigen::Vector3d where = attachment_position(poses, term.a);
     ContactForce* nearest = nullptr;
     double best = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < pairs; ++i) {
-      ContactForce& row = out[i];
-      if (row.body_a != term.a.body || row.body_b != term.b.body) continue;
-      const double distance = (row.point - where).norm();
-      if (distance < best) best = distance, nearest = &row;
-    }
+    if (const auto found = pairs_of.find(key(term.a.body, term.b.body)); found != pairs_of.end())
+      for (size_t i : found->second) {
+        const double distance = (out[i].point - where).norm();
+        if (distance < best) best = distance, nearest = &out[i];
+      }
     if (nearest == nullptr) {
       ContactForce row;
       row.body_a = term.a.body;
@@ -240,10 +250,11 @@ void ContactStage::update(const Poses& poses, NewtonSystem& system) {
 
 void ContactStage::add_derivatives(const Poses& poses, HessianKind kind,
                                    NewtonSystem& system) const {
-  std::vector<TermDerivatives> derivatives(terms_.size());
-  parallel_for(terms_.size(),
-               [&](size_t i) { derivatives[i] = terms_[i].derivatives(poses, kind); });
-  for (const TermDerivatives& d : derivatives) system.add(d);  // in pair order
+  thread_local std::vector<TermDerivatives> buffer;
+  parallel_in_order(
+      terms_.size(), buffer,
+      [&](size_t i, TermDerivatives& d) { d = terms_[i].derivatives(poses, kind); },
+      [&](size_t, const TermDerivatives& d) { system.add(d); });  // in pair order
 }
 
 double ContactStage::value(const Poses& poses) const {

@@ -56,15 +56,18 @@ void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, Ne
               const std::vector<char>* skip_friction) {
   system.clear();
   // Each term's derivatives on any thread, added to the system in term order (threads.hpp).
-  std::vector<TermDerivatives> derivatives;
+  thread_local std::vector<TermDerivatives> buffer;
   terms.for_each_list(
       [&](const auto& list, const std::vector<char>* skip) {
-        derivatives.resize(list.size());
-        parallel_for(list.size(), [&](size_t i) {
-          if (skip == nullptr || (*skip)[i] == 0) derivatives[i] = list[i].derivatives(poses, kind);
-        });
-        for (size_t i = 0; i < list.size(); ++i)
-          if (skip == nullptr || (*skip)[i] == 0) system.add(derivatives[i]);
+        auto skipped = [&](size_t i) { return skip != nullptr && (*skip)[i] != 0; };
+        parallel_in_order(
+            list.size(), buffer,
+            [&](size_t i, TermDerivatives& d) {
+              if (!skipped(i)) d = list[i].derivatives(poses, kind);
+            },
+            [&](size_t i, const TermDerivatives& d) {
+              if (!skipped(i)) system.add(d);
+            });
       },
       skip_friction);
 }

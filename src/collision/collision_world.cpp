@@ -259,7 +259,10 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
       emit(a, b, radius);
     }
   });
+  size_t total = 0;
+  for (const std::vector<Contact>& contacts : found) total += contacts.size();
   std::vector<Contact> out;
+  out.reserve(total);  // one allocation, not a doubling series (10,000 boxes: megabytes)
   for (std::vector<Contact>& contacts : found)
     out.insert(out.end(), std::make_move_iterator(contacts.begin()),
                std::make_move_iterator(contacts.end()));

@@ -5,7 +5,9 @@
 //                  iteration, so the figures are the cost of an iteration, not of a hard step;
 //   SpringGrid     the spring grid of bench_springs (and the contacts of the boxes its springs
 //                  pull together), h = 0.01 s; 6 to 25 Newton iterations per step, so compare
-//                  per_newton_ms across sizes.
+//                  per_newton_ms across sizes;
+//   RestingColumns the same with N/5 columns of five boxes each (piled: every box but the top
+//                  one carries the weight of those above it), settled beforehand the same way.
 // The first steps, while the contacts settle, are not timed. Counters are per timed step (ms):
 // collision (contact queries, time of impact), assembly, factorisation, solve, line search
 // (without its collision filter, which is in collision), and the rest of the step (`other`:
@@ -56,11 +58,12 @@ using PartTimes = std::array<double, kParts.size()>;
 // scene -> N -> one entry per repetition.
 std::map<std::string, std::map<int, std::vector<PartTimes>>> g_results;
 
-// One stack of two boxes: `origin` is the position of its bottom box's centre of mass.
-void add_stack(tumble::World& world, const Eigen::Vector3d& origin) {
+// `origin` is the position of a stack's bottom box's centre of mass.
+// One stack of `levels` boxes, each turned 0.1 rad about z from the one below.
+void add_stack(tumble::World& world, const Eigen::Vector3d& origin, int levels) {
   const double size = 0.2;
   const double gap = 5e-4;  // within the 1 mm activation distance: in contact from the start
-  for (int level = 0; level < 2; ++level) {
+  for (int level = 0; level < levels; ++level) {
     tumble::RigidBody body =
         box_body("box" + std::to_string(world.bodies.size()), Eigen::Vector3d(size, size, size));
     body.position = origin + Eigen::Vector3d(0.0, 0.0, level * (size + gap));
@@ -78,28 +81,27 @@ tumble::World contact_world() {
   return world;
 }
 
-// The two boxes of one stack after it has settled on its barriers' equilibrium gaps (far below
-// the initial 0.5 mm): every stack of the scene starts from this state, so that the timed steps
-// are resting steps and not the landing.
-const std::vector<tumble::RigidBody>& settled_stack() {
-  static const std::vector<tumble::RigidBody> bodies = [] {
-    tumble::World world = contact_world();
-    add_stack(world, Eigen::Vector3d(0.0, 0.0, 0.1005));
-    tumble::add_gravity_terms(world);
-    tumble::Simulation sim(std::move(world));
-    for (int n = 0; n < 120; ++n) sim.step();
-    return sim.world().bodies;
-  }();
-  return bodies;
+// The boxes of one stack of `levels` after it has settled on its barriers' equilibrium gaps (far
+// below the initial 0.5 mm): every stack of the scene starts from this state, so that the timed
+// steps are resting steps and not the landing.
+std::vector<tumble::RigidBody> settle_stack(int levels) {
+  tumble::World world = contact_world();
+  add_stack(world, Eigen::Vector3d(0.0, 0.0, 0.1005), levels);
+  tumble::add_gravity_terms(world);
+  tumble::Simulation sim(std::move(world));
+  for (int n = 0; n < 120; ++n) sim.step();
+  return sim.world().bodies;
 }
 
-tumble::World resting_stacks(int bodies) {
+// N / levels copies of the settled stack, 0.3 m apart on a square grid.
+tumble::World stacks_of(int bodies, const std::vector<tumble::RigidBody>& stack) {
   tumble::World world = contact_world();
-  const int stacks = std::max(1, bodies / 2);
+  const int levels = static_cast<int>(stack.size());
+  const int stacks = std::max(1, bodies / levels);
   const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(stacks))));
-  for (int stack = 0; stack < stacks; ++stack) {
-    const Eigen::Vector3d offset(0.3 * (stack % side), 0.3 * (stack / side), 0.0);
-    for (tumble::RigidBody body : settled_stack()) {
+  for (int i = 0; i < stacks; ++i) {
+    const Eigen::Vector3d offset(0.3 * (i % side), 0.3 * (i / side), 0.0);
+    for (tumble::RigidBody body : stack) {
       body.name = "box" + std::to_string(world.bodies.size());
       body.position += offset;
       world.bodies.push_back(body);
@@ -107,6 +109,16 @@ tumble::World resting_stacks(int bodies) {
   }
   tumble::add_gravity_terms(world);
   return world;
+}
+
+tumble::World resting_stacks(int bodies) {
+  static const std::vector<tumble::RigidBody> stack = settle_stack(2);
+  return stacks_of(bodies, stack);
+}
+
+tumble::World resting_columns(int bodies) {
+  static const std::vector<tumble::RigidBody> stack = settle_stack(5);
+  return stacks_of(bodies, stack);
 }
 
 // Few timed steps at large N keep N = 10,000 affordable; each step is already 10^4 bodies' work.
@@ -163,6 +175,9 @@ void run_scene(benchmark::State& state, const std::string& scene, int warmup_ste
 void BM_RestingStacks(benchmark::State& state) {
   run_scene<resting_stacks>(state, "RestingStacks", 3);
 }
+void BM_RestingColumns(benchmark::State& state) {
+  run_scene<resting_columns>(state, "RestingColumns", 3);
+}
 void BM_SpringGrid(benchmark::State& state) {
   run_scene<spring_grid>(state, "SpringGrid", 1);
 }
@@ -172,6 +187,7 @@ void scaling_args(benchmark::internal::Benchmark* b) {
   b->Unit(benchmark::kMillisecond)->Iterations(1)->UseManualTime();
 }
 BENCHMARK(BM_RestingStacks)->Apply(scaling_args);
+BENCHMARK(BM_RestingColumns)->Apply(scaling_args);
 BENCHMARK(BM_SpringGrid)->Apply(scaling_args);
 
 double median(std::vector<double> v) {

@@ -66,9 +66,11 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
 }
 
 std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
+  const std::vector<Contact> contacts =
+      collision_.barrier_pairs(poses, world_.contact.activation_distance);
   std::vector<BarrierTerm> out;
-  for (const Contact& c : collision_.barrier_pairs(poses, world_.contact.activation_distance))
-    out.push_back(barrier_term(c));
+  out.reserve(contacts.size());
+  for (const Contact& c : contacts) out.push_back(barrier_term(c));
   return out;
 }
 
@@ -258,9 +260,12 @@ void ContactStage::add_derivatives(const Poses& poses, HessianKind kind,
 }
 
 double ContactStage::value(const Poses& poses) const {
-  const std::vector<BarrierTerm> terms = barrier_terms(poses);
-  std::vector<double> values(terms.size());
-  parallel_for(terms.size(), [&](size_t i) { values[i] = terms[i].value(poses); });
+  // Each pair's term built where its value is taken: the line search needs no list of terms.
+  const std::vector<Contact> contacts =
+      collision_.barrier_pairs(poses, world_.contact.activation_distance);
+  std::vector<double> values(contacts.size());
+  parallel_for(contacts.size(),
+               [&](size_t i) { values[i] = barrier_term(contacts[i]).value(poses); });
   double total = 0.0;
   for (double v : values) total += v;  // in pair order
   return total;

@@ -2,9 +2,11 @@
 // impulse, 10 and 50 iterations) and, when built with it, MuJoCo, on the same scenes.
 //
 // For every scene and engine the tool sweeps the time step down a geometric ladder (4/15 s
-// halved nine times to 1/1920 s) and stops at the first (largest) step at which the engine
-// meets the scene's quality criteria; at that step it reports the wall time per simulated
-// second, steps per second and the peak memory. Every run is a forked child process (a clean
+// halved nine times to 1/1920 s) to the first (largest) step at which the engine meets the
+// scene's quality criteria, and on past it while each smaller passing step is faster (an
+// implicit step's cost is not proportional to 1/h: a large step may take many Newton
+// iterations); it reports the fastest passing run's wall time per simulated second, steps per
+// second and peak memory. Every run is a forked child process (a clean
 // heap, its own peak RSS, a time limit). The criteria are defined once per scene (Criteria,
 // below) and applied by one Judge to every engine's stream of body states; penetration is
 // measured by Tumble's exact distance queries on each engine's poses, not by the engines' own
@@ -548,7 +550,7 @@ struct Outcome {
   const SceneSpec* scene;
   const EngineInfo* engine;
   std::vector<Attempt> attempts;  // largest h first
-  int passed = -1;                // index into attempts
+  int passed = -1;                // index into attempts: the fastest passing run
 };
 
 std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<SceneSpec>& scenes,
@@ -578,14 +580,18 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
   md << " s; time limit per run " << timeout << " s. Peak RSS is the run's child process"
      << " (an idle child: " << fixed(baseline, 1) << " MB).\n\n";
 
-  md << "| scene | engine | largest passing h | wall s per simulated s | steps/s | peak RSS (MB) "
+  md << "| scene | engine | fastest passing h | wall s per simulated s | steps/s | peak RSS (MB) "
         "| max penetration (mm) | max energy gain (J) | E(T) − E(0) (J) | max joint error (mm) "
-        "| at 2h it fails by |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "| at 2h |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Outcome& o : outcomes) {
     md << "| " << o.scene->title << " | " << o.engine->label << " | ";
-    // The first failure above the passing step (or the smallest step's failure).
+    // The run at twice the fastest passing step: its failure, or that it passed more slowly.
     std::string why;
-    if (o.passed > 0) why = o.attempts[static_cast<std::size_t>(o.passed - 1)].result.reason;
+    if (o.passed > 0) {
+      const RunResult& above = o.attempts[static_cast<std::size_t>(o.passed - 1)].result;
+      why = above.pass ? "(passes, slower: " + fixed(above.step_seconds, 2) + " s wall)"
+                       : std::string(above.reason);
+    }
     if (o.passed == 0) why = "(passes at the largest step tried)";
     if (o.passed < 0) {
       const Attempt& last = o.attempts.back();
@@ -607,8 +613,9 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
        << why << " |\n";
   }
 
-  md << "\nEvery run, largest step first (✓ passes; ✗ the first criterion violated; the sweep"
-        " stops at the first pass):\n\n| scene | engine | runs |\n|---|---|---|\n";
+  md << "\nEvery run, largest step first (✓ passes; ✗ the first criterion violated; past the"
+        " first pass the sweep goes on while each passing step is faster):\n\n| scene | engine |"
+        " runs |\n|---|---|---|\n";
   for (const Outcome& o : outcomes) {
     md << "| " << o.scene->title << " | " << o.engine->label << " | ";
     for (std::size_t i = 0; i < o.attempts.size(); ++i) {
@@ -669,9 +676,11 @@ int usage(const char* message) {
 
 const char* kIntro =
     "# Benchmarks: Tumble against Bullet and MuJoCo at equal quality\n\n"
-    "Time to solution at equal quality: for every scene and engine, the largest time step at"
-    " which the engine meets the scene's quality criteria, and at that step the wall time per"
-    " simulated second, steps per second and peak memory, measured in one run side by side by"
+    "Time to solution at equal quality: for every scene and engine, the time step down a"
+    " halving ladder at which the engine meets the scene's quality criteria fastest (the sweep"
+    " goes down to the first passing step, and on while each smaller passing step is faster;"
+    " before 2026-12-24 it stopped at the first, the largest), and at that step the wall time"
+    " per simulated second, steps per second and peak memory, measured in one run side by side by"
     " `tools/bench/compare_engines.cpp` (built as `compare_engines` with the benchmarks; Bullet's"
     " dynamics and MuJoCo are linked only into that tool, never into the product). Each run is"
     " a forked child process with its own heap and peak RSS.\n\n";
@@ -795,10 +804,13 @@ int main(int argc, char** argv) {
                   << fixed(r.setup_seconds + r.step_seconds, 2) << " s, " << r.steps << " steps)"
                   << std::endl;
         o.attempts.push_back({h, r});
-        if (r.pass) {
-          o.passed = static_cast<int>(o.attempts.size()) - 1;
+        const int index = static_cast<int>(o.attempts.size()) - 1;
+        // Past the first pass: on while each passing step is faster than the best so far.
+        if (o.passed >= 0 &&
+            (!r.pass ||
+             r.step_seconds >= o.attempts[static_cast<size_t>(o.passed)].result.step_seconds))
           break;
-        }
+        if (r.pass) o.passed = index;
       }
       outcomes.push_back(o);
     }

@@ -24,7 +24,8 @@ double ConstraintRow::dot(const Eigen::VectorXd& v) const {
 }
 
 DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
-                               const std::vector<ConstraintRow>& rows, size_t max_rows)
+                               const std::vector<ConstraintRow>& rows, size_t max_rows,
+                               OverBound over_bound)
     : rows_(rows) {
   const int blocks = system.blocks();
   // Union-find over the blocks: the couplings of the pattern, then the blocks each row joins.
@@ -67,9 +68,16 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
     local_offset[static_cast<size_t>(b)] = 6 * static_cast<int>(group.blocks.size());
     group.blocks.push_back(b);
   }
+  bool any_over = false;
+  for (Group& group : groups_) {
+    group.dense = group.rows.size() <= max_rows &&
+                  group.rows.size() * 6 * group.blocks.size() <= kMaxDenseResponseEntries;
+    any_over = any_over || !group.dense;
+  }
+  if (any_over && over_bound == OverBound::skip_all)
+    for (Group& group : groups_) group.dense = false;
   size_t widest = 0;
   for (Group& group : groups_) {
-    group.dense = group.rows.size() <= max_rows;
     if (!group.dense) continue;
     group.response.resize(6 * static_cast<Eigen::Index>(group.blocks.size()),
                           static_cast<Eigen::Index>(group.rows.size()));
@@ -82,8 +90,9 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
   for (size_t first = 0; first < widest; first += kColumnsPerSolve) {
     const size_t count = std::min<size_t>(kColumnsPerSolve, widest - first);
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(count));
-    for (const Group& group : groups_)
-      for (size_t t = first; group.dense && t < std::min(first + count, group.rows.size()); ++t) {
+    for (const Group& group : groups_) {
+      if (!group.dense) continue;
+      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t) {
         const ConstraintRow& row = rows[static_cast<size_t>(group.rows[t])];
         for (int side = 0; side < 2; ++side)
           if (row.blocks[static_cast<size_t>(side)] >= 0)
@@ -91,13 +100,16 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
                 .segment<6>(6 * row.blocks[static_cast<size_t>(side)]) +=
                 row.values.segment<6>(6 * side);
       }
+    }
     const Eigen::MatrixXd solution = solver.solve_columns(rhs);
-    for (Group& group : groups_)
-      for (size_t t = first; group.dense && t < std::min(first + count, group.rows.size()); ++t)
+    for (Group& group : groups_) {
+      if (!group.dense) continue;
+      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t)
         for (size_t k = 0; k < group.blocks.size(); ++k)
           group.response.col(static_cast<Eigen::Index>(t))
               .segment<6>(6 * static_cast<Eigen::Index>(k)) =
               solution.col(static_cast<Eigen::Index>(t - first)).segment<6>(6 * group.blocks[k]);
+    }
   }
 
   for (Group& group : groups_) {

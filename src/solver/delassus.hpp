@@ -37,29 +37,42 @@ struct ConstraintRow {
 // group of a whole pile does not fit: compare_engines' pile of 1000 boxes at h = 4/15 s merges
 // into one group of 1000 bodies and 2000-3300 rows (160 MB of responses, 87 MB of W, about 2 s of
 // Gauss-Seidel per round), and its first step had not ended after 10 minutes. Bounded, that step
-// took 40 s (65 Newton iterations) at 1024 rows, 42 s (98) at 512 and 22.5 s (93) at 256, one
-// thread, 2026-12-24; a generated pile of 300 bodies (30 steps) and the test suite, whose groups
-// stay below 256 rows, are unchanged. At 256 a group of 1000 bodies costs at most 12 MB and about
-// 10 ms per 200 sweeps. Callers treat a larger group without it (newton.hpp, friction_kinks.hpp).
+// took 40 s (65 Newton iterations) at 1024 rows, 42 s (98) at 512 and 22.5 s (93) at 256 (26 s, 93,
+// with the response bound below and the friction dual all or nothing), one thread, 2026-12-24; a
+// generated pile of 300 bodies (30 steps) and the test suite, whose groups stay below 256 rows, are
+// unchanged. Callers treat a larger group without it (newton.cpp's gap-limited direction,
+// friction_kinks.hpp).
 constexpr size_t kMaxDenseGroupRows = 256;
+// The most response entries (rows × 6·blocks) of a formed group: 12 MB, what 256 rows over 1000
+// bodies take. A group's blocks also join through the Hessian's couplings (springs, joints, the
+// other contacts), so a few rows can span a whole spring grid of 10,000 bodies (123 MB at 256
+// rows).
+constexpr size_t kMaxDenseResponseEntries = kMaxDenseGroupRows * 6 * 1000;
 
 class DelassusGroups {
  public:
   struct Group {
     std::vector<int> rows;     // indices into the rows given, ascending
     std::vector<int> blocks;   // the DOF blocks where the responses can be nonzero, ascending
-    bool dense = true;         // false above max_rows: response and delassus are left empty
+    bool dense = true;         // false above the bounds: response and delassus are left empty
     Eigen::MatrixXd response;  // 6·blocks × rows: H⁻¹ aᵢ on those blocks
     Eigen::MatrixXd delassus;  // rows × rows: aᵢ · H⁻¹ aⱼ
   };
 
+  // What a group above the bounds does to the others.
+  enum class OverBound {
+    skip_group,  // the others are formed
+    skip_all,    // none is formed (the caller cannot use part of the groups)
+  };
+
   // `solver` holds the factor of the system's Hessian (its current pattern).
-  // `rows` must outlive the groups (apply() reads them). Groups of more than `max_rows` rows are
-  // found but not formed (Group::dense false).
+  // `rows` must outlive the groups (apply() reads them). A group of more than `max_rows` rows or
+  // kMaxDenseResponseEntries response entries is found but not formed (Group::dense false).
   DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
-                 const std::vector<ConstraintRow>& rows, size_t max_rows = kMaxDenseGroupRows);
+                 const std::vector<ConstraintRow>& rows, size_t max_rows = kMaxDenseGroupRows,
+                 OverBound over_bound = OverBound::skip_group);
   DelassusGroups(const NewtonSystem&, CholmodSolver&, std::vector<ConstraintRow>&&,
-                 size_t = kMaxDenseGroupRows) = delete;
+                 size_t = kMaxDenseGroupRows, OverBound = OverBound::skip_group) = delete;
 
   const std::vector<Group>& groups() const { return groups_; }
   // d += Σ_t x_t H⁻¹ a_{rows[t]} over the group's rows (x indexed like group.rows); dense groups.

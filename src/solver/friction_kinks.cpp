@@ -169,7 +169,8 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
       r.values = c.jacobian.row(row).transpose();
     }
   }
-  const DelassusGroups delassus(system, solver, rows);
+  const DelassusGroups delassus(system, solver, rows, kMaxDenseGroupRows,
+                                DelassusGroups::OverBound::skip_all);
   for (const DelassusGroups::Group& group : delassus.groups())
     if (!group.dense) return false;
   Eigen::VectorXd step = Eigen::VectorXd::Zero(d.size());

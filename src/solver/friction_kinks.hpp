@@ -62,10 +62,9 @@ class FrictionKinks {
 
   // Given d = -H⁻¹ g of the system assembled without the handled contacts (factorised in
   // `solver`), replaces d by the prox step and adds the handled contacts' gradient to
-  // `gradient`, which becomes the gradient of E. False, with d and `gradient` unchanged, where
-  // a group of the handled contacts has more than kMaxDenseGroupRows rows, two per contact
-  // (solver/delassus.hpp: too large to form); the caller then takes the Newton step of the whole
-  // system.
+  // `gradient`, which becomes the gradient of E. False, with d and `gradient` unchanged and
+  // nothing formed, where a group of the handled contacts (two rows each) is above the bounds of
+  // solver/delassus.hpp; the caller then takes the Newton step of the whole system.
   bool prox_step(const std::vector<FrictionTerm>& friction, const Poses& poses,
                  const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
                  Eigen::VectorXd& gradient) const;

@@ -115,6 +115,9 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
   std::vector<size_t> active;              // rows with a constraint
   std::vector<ConstraintRow> a;            // their gradients a_i
   std::vector<double> lambda, gaps;
+  // Rows of a group too large to form (solver/delassus.hpp): left to the time-of-impact bound
+  // and the exact check for the rest of the rounds, unconstrained.
+  std::vector<char> left_to_bound(n, 0);
   Eigen::VectorXd limited = d;
   bool changed = false;
   for (int round = 0; round < kCorrectionRounds; ++round) {
@@ -124,6 +127,7 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
     // (its correction, from a longer direction, was too large).
     bool violated = false;
     for (size_t i = 0; i < n; ++i) {
+      if (left_to_bound[i] != 0) continue;
       const bool keeps = gaps[i] >= kKeptGapFraction * rows[i].gap;
       const bool constrained = slot[i] != kFree;
       const bool loose =
@@ -141,14 +145,18 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
     }
     if (!violated) break;
     // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j,
-    // solved group by group (solver/delassus.hpp: W is block diagonal over them). A group too
-    // large to form is left as it is: the time-of-impact bound and the exact check still guard
-    // its pairs.
+    // solved group by group (solver/delassus.hpp: W is block diagonal over them).
     const DelassusGroups delassus(system, solver, a);
     Eigen::VectorXd candidate = d;
     bool solved = false;
     for (const DelassusGroups::Group& group : delassus.groups()) {
-      if (!group.dense) continue;
+      if (!group.dense) {
+        for (int k : group.rows) {
+          lambda[static_cast<size_t>(k)] = 0.0;
+          left_to_bound[active[static_cast<size_t>(k)]] = 1;
+        }
+        continue;
+      }
       solved = true;
       const Eigen::MatrixXd& W = group.delassus;
       const Eigen::Index m = W.rows();

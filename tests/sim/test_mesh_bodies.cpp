@@ -121,6 +121,7 @@ TEST_P(HungChain, OfTenLinksSettlesThreaded) {
   settings.duration = 10.0;
   settings.mesh = torus_file();
   Simulation sim(testing::scene_from_json(scenegen::ring_chain(settings)).world);
+  // As above: the polygonal tube lies inside the smooth one, a little more room.
   const double bound = 2.0 * settings.major - 2.0 * settings.minor + 0.01;
   double previous = sim.energies().total(), peak_kinetic = 0.0, kinetic = 0.0;
   const long steps = std::lround(settings.duration / settings.time_step);
@@ -135,9 +136,16 @@ TEST_P(HungChain, OfTenLinksSettlesThreaded) {
           << "step " << n << ": links " << i - 1 << " and " << i << " unthreaded";
   });
   if (HasFailure()) return;
+  // Hanging straight: every link's centre near the vertical below link 0 (measured: 2.1 mm with
+  // the 768-triangle torus, docs/contact.md), and each below the one before.
+  const std::vector<BodyState> states = sim.body_states();
+  for (size_t i = 1; i < states.size(); ++i) {
+    EXPECT_LE((states[i].position - states[0].position).head<2>().norm(), 0.01) << "link " << i;
+    EXPECT_LT(states[i].position.z(), states[i - 1].position.z() - 0.4) << "link " << i;
+  }
   // The fastest point of a link: its centre's speed plus |ω| times the ring's outer radius.
   double fastest = 0.0;
-  for (const BodyState& state : sim.body_states())
+  for (const BodyState& state : states)
     fastest = std::max(fastest, state.velocity.norm() + state.angular_velocity.norm() *
                                                             (settings.major + settings.minor));
   EXPECT_LE(kinetic, 1e-5 * peak_kinetic) << "peak " << peak_kinetic << " J";
@@ -150,6 +158,26 @@ INSTANTIATE_TEST_SUITE_P(Steps, HungChain, ::testing::Values(0.01, 1.0 / 60.0),
                          [](const ::testing::TestParamInfo<double>& param) {
                            return "h" + std::to_string(std::lround(1.0 / param.param));
                          });
+
+// The generator's tilt: link i at spacing·i along (sin t, 0, -cos t), and the chain loads (its
+// links apart and threaded) at every tilt.
+TEST(RingChainScene, LinksLieAlongTheTiltedLine) {
+  for (double tilt : {0.0, 0.5, 0.5 * std::numbers::pi}) {
+    scenegen::RingChainSettings settings;
+    settings.links = 4;
+    settings.tilt = tilt;
+    settings.mesh = torus_file();
+    const nlohmann::json document = scenegen::ring_chain(settings);
+    for (int i = 0; i < settings.links; ++i) {
+      const nlohmann::json& p = document["bodies"][static_cast<size_t>(i)]["position"];
+      EXPECT_NEAR(p[0].get<double>(), settings.spacing * i * std::sin(tilt), 1e-12) << tilt;
+      EXPECT_NEAR(p[1].get<double>(), 0.0, 1e-12) << tilt;
+      EXPECT_NEAR(p[2].get<double>(), -settings.spacing * i * std::cos(tilt), 1e-12) << tilt;
+    }
+    Simulation sim(testing::scene_from_json(document).world);
+    EXPECT_GT(sim.energies().min_gap, 0.0) << tilt;
+  }
+}
 
 TEST(MeshCollision, AsConvexHullsInterlockingRingsOverlap) {
   scenegen::RingChainSettings settings;

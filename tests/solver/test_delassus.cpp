@@ -179,6 +179,15 @@ TEST(DelassusGroups, AGroupAboveTheBoundIsNotFormed) {
   }
   EXPECT_GE(not_formed, 1);
   EXPECT_GE(formed, 1);
+  // At the bound itself every group is formed; with skip_all one group above it forms none.
+  const DelassusGroups at_bound(s.system, s.solver, s.rows, largest);
+  for (const DelassusGroups::Group& group : at_bound.groups()) EXPECT_TRUE(group.dense);
+  const DelassusGroups none(s.system, s.solver, s.rows, largest - 1,
+                            DelassusGroups::OverBound::skip_all);
+  for (const DelassusGroups::Group& group : none.groups()) {
+    EXPECT_FALSE(group.dense);
+    EXPECT_EQ(group.response.size(), 0);
+  }
 }
 
 TEST(DelassusGroups, NoRowsNoGroups) {

@@ -5,7 +5,8 @@
 // random mixed piles of 50 and 300 bodies (BM_RandomPile), and the pile of 50 with random
 // restitution per material beside it (range(2) = 1: the restitution stage's cost and impacts).
 // Nonconvex moving meshes (issue 19): the chain of interlocking rings (BM_RingChain, range(0)
-// links of 768 triangles, h = 0.01, its first 100 steps as it swings down) and a random pile of
+// links of 768 triangles, its line range(1) degrees from the downward vertical: 0 hung straight
+// down, 90 released horizontally; h = 0.01, its first 100 steps) and a random pile of
 // rings and L-shaped bars (BM_MeshPile, range(0) bodies, seed 1, its first 60 steps at 1/60).
 //
 //   build/tools/bench/bench_pile --benchmark_repetitions=3 --benchmark_report_aggregates_only=true

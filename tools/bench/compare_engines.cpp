@@ -589,7 +589,8 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
     std::string why;
     if (o.passed > 0) {
       const RunResult& above = o.attempts[static_cast<std::size_t>(o.passed - 1)].result;
-      why = above.pass ? "(passes, slower: " + fixed(above.step_seconds, 2) + " s wall)"
+      why = above.pass ? "(passes, slower: " + num(above.step_seconds / above.simulated, 3) +
+                             " wall s per simulated s)"
                        : std::string(above.reason);
     }
     if (o.passed == 0) why = "(passes at the largest step tried)";

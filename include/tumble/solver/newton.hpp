@@ -131,7 +131,10 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
 // misses by about ρ θ²/2). Solved through the multipliers: d' = d + H⁻¹ Aᵀ λ, λ >= 0
 // complementary to the active constraints (projected Gauss-Seidel on A H⁻¹ Aᵀ). d = 0 is
 // feasible, so d' is a descent direction where λ is exact (the caller checks gᵀd' < 0). Returns
-// whether it limited d. Derivation and measurements: docs/contact.md, "Gap-limited directions".
+// whether it limited d. The pairs of a group of rows too large to form (solver/delassus.hpp,
+// kMaxDenseGroupRows) are not limited: the time-of-impact bound and the line search's exact
+// check guard them as any other. Derivation and measurements: docs/contact.md, "Gap-limited
+// directions".
 inline constexpr double kKeptGapFraction = 0.25;
 bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
                            const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d);

@@ -55,7 +55,8 @@ inline constexpr std::size_t kResultsPerPass = 4096;
 
 // produce(i, result) for every i in [0, count) on any thread (as parallel_for), then
 // consume(i, result) on the calling thread in index order, through `buffer` (kept by the caller
-// between calls; its contents are scratch).
+// between calls, e.g. thread_local as assemble() keeps it: at most kResultsPerPass results per
+// thread that calls, never freed; its contents are scratch).
 template <class T, class Produce, class Consume>
 void parallel_in_order(std::size_t count, std::vector<T>& buffer, const Produce& produce,
                        const Consume& consume) {

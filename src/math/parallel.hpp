@@ -47,6 +47,16 @@ void parallel_for(std::size_t count, const Body& body) {
   if (error) std::rethrow_exception(error);
 }
 
+// start + value(0) + value(1) + ... in index order (so the same bits for any thread count), each
+// value(i) computed on any thread.
+template <class Value>
+double parallel_sum(std::size_t count, const Value& value, double start = 0.0) {
+  std::vector<double> values(count);
+  parallel_for(count, [&](std::size_t i) { values[i] = value(i); });
+  for (double v : values) start += v;
+  return start;
+}
+
 // Results per pass of parallel_in_order: bounds its buffer (a TermDerivatives is 1.2 kB, so 4096 of
 // them are 5 MB) and is well above kMinParallelItems. A buffer of one result per item, allocated
 // afresh at each call, cost 10,000 resting boxes (bench_scaling BM_RestingStacks) 1 s of their

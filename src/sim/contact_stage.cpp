@@ -263,12 +263,8 @@ double ContactStage::value(const Poses& poses) const {
   // Each pair's term built where its value is taken: the line search needs no list of terms.
   const std::vector<Contact> contacts =
       collision_.barrier_pairs(poses, world_.contact.activation_distance);
-  std::vector<double> values(contacts.size());
-  parallel_for(contacts.size(),
-               [&](size_t i) { values[i] = barrier_term(contacts[i]).value(poses); });
-  double total = 0.0;
-  for (double v : values) total += v;  // in pair order
-  return total;
+  return parallel_sum(contacts.size(),
+                      [&](size_t i) { return barrier_term(contacts[i]).value(poses); });
 }
 
 void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) {

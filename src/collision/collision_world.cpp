@@ -41,6 +41,7 @@ Contact to_contact(const PrimitivePair& p, int body_a, const Placement* a,
   Contact c =
       to_contact(WorldContact{p.pa, p.pb, p.normal, p.gap}, body_a, a, x_a, body_b, b, x_b, radius);
   c.distance = p.distance;
+  c.multiplicity = p.multiplicity;
   for (int i = 0; i < c.distance.count(); ++i) {
     AttachedVector& v = c.distance.vectors[static_cast<size_t>(i)];
     const Placement* placement = v.side == 0 ? a : b;
@@ -214,8 +215,10 @@ std::vector<Contact> CollisionWorld::barrier_pairs(const Poses& poses,
       w.pairs(w.boxes(placements), activation_distance);
   std::vector<std::vector<Contact>> found(near_ground.size() + candidates.size());
   parallel_for(found.size(), [&](size_t task) {
-    std::vector<PrimitivePair> primitives;
+    thread_local std::vector<PrimitivePair> primitives;  // reused: no allocation per pair
+    primitives.clear();
     auto emit = [&](int a, int b, double radius) {
+      found[task].reserve(primitives.size());
       const Placement* pb = b == kWorld ? nullptr : &placements[static_cast<size_t>(b)];
       const Eigen::Vector3d xb =
           b == kWorld ? Eigen::Vector3d::Zero() : poses[static_cast<size_t>(b)].x;

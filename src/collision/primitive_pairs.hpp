@@ -14,10 +14,14 @@
 // The smallest of these distances is the exact distance of the two cores, so the barrier sees
 // every approach; pairs near a shared feature count it more than once (a vertex near an edge of a
 // box is near both faces), which is continuous: every pair enters at d̂, where its barrier and its
-// first two derivatives vanish. Gaps subtract the rounding radius (sphere, capsule).
+// first two derivatives vanish. Such a pair is found once per face or edge that leads to it and is
+// listed once, with that count as its multiplicity (the same energy, computed once: two face-
+// to-face boxes meet corner to corner 40 times, as 4 pairs). Gaps subtract the rounding radius
+// (sphere, capsule).
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "collision/collision_shape.hpp"
@@ -40,6 +44,12 @@ struct PrimitivePair {
   Eigen::Vector3d edge_a = Eigen::Vector3d::Zero();
   Eigen::Vector3d edge_b = Eigen::Vector3d::Zero();
   double mollifier_threshold = 0.0;
+  // The pair's features: its kind and side, then vertex, edge or face indices of the two
+  // polytopes; a pair whose features match an earlier one is that pair found again and is merged
+  // into it. -1 first: never merged (an edge–edge pair whose mollifier is below 1, which no other
+  // pair's energy equals).
+  std::array<int, 4> features{-1, -1, -1, -1};
+  int multiplicity = 1;  // how many times the barrier counts the pair
 };
 
 // Every primitive pair of the cores of A and B (convex collision shapes at their placements)

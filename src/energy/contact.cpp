@@ -107,13 +107,13 @@ double edge_cross_squared(const Poses& poses, const BarrierTerm& t) {
 }  // namespace
 
 double BarrierTerm::value(const Poses& poses) const {
-  const double v = log_barrier(gap(poses), barrier);
+  const double v = multiplicity * log_barrier(gap(poses), barrier);
   if (mollifier_threshold <= 0.0 || v == 0.0) return v;
   return edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold).value * v;
 }
 
 double BarrierTerm::normal_force(const Poses& poses) const {
-  const double f = -log_barrier_derivative(gap(poses), barrier);
+  const double f = -multiplicity * log_barrier_derivative(gap(poses), barrier);
   if (mollifier_threshold <= 0.0) return f;
   return edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold).value * f;
 }
@@ -121,8 +121,8 @@ double BarrierTerm::normal_force(const Poses& poses) const {
 TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) const {
   // b(d(q)): ∇b = b' ∇d, ∇²b = b'' ∇d ∇dᵀ + b' ∇²d.
   const double d = gap(poses);
-  const double b1 = log_barrier_derivative(d, barrier);
-  const double b2 = log_barrier_second_derivative(d, barrier);
+  const double b1 = multiplicity * log_barrier_derivative(d, barrier);
+  const double b2 = multiplicity * log_barrier_second_derivative(d, barrier);
   TermDerivatives out = distance.derivatives(poses, bodies);
   const Eigen::Matrix<double, 12, 1> gd = out.gradient;
   out.gradient = b1 * gd;
@@ -133,7 +133,7 @@ TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) c
     // ∇x = -2c ∇c and ∇²x = -2 (∇c ∇cᵀ + c ∇²c).
     const EdgeCosine c = edge_cosine(poses, *this);
     const Mollifier m = edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold);
-    const double bv = log_barrier(d, barrier);
+    const double bv = multiplicity * log_barrier(d, barrier);
     const Eigen::Matrix<double, 12, 1> gx = -2.0 * c.value * c.gradient;
     const Eigen::Matrix<double, 12, 12> Hx =
         -2.0 * (c.gradient * c.gradient.transpose() + c.value * c.hessian);

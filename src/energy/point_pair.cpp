@@ -40,7 +40,8 @@ TermDerivatives point_pair_derivatives(const Poses& poses, const PointAttachment
   // quadratic convergence; projecting the whole 12x12 block instead slowed Newton to a linear
   // rate on a stretched spring grid.
   const Eigen::Matrix3d Hs = 0.5 * (H + H.transpose());
-  out.hessian += J.transpose() * (project ? project_psd<3>(Hs) : Hs) * J;
+  const Eigen::Matrix<double, 3, 12> HJ = (project ? project_psd<3>(Hs) : Hs).lazyProduct(J);
+  out.hessian += J.transpose().lazyProduct(HJ);  // fixed-size, not Eigen's blocked GEMM
   out.hessian = 0.5 * (out.hessian + out.hessian.transpose());
   return out;
 }

@@ -213,23 +213,30 @@ TermDerivatives PrimitiveDistance::derivatives(const Poses& poses,
     y[static_cast<size_t>(i)] = k[static_cast<size_t>(i)].world;
   }
   const WorldDerivatives f = world_derivatives(*this, y);
-  // J: world vectors (3n) -> DOFs (12).
-  Eigen::Matrix<double, 12, 12> J = Eigen::Matrix<double, 12, 12>::Zero();
+  // ∇ = Jᵀ∇f and ∇² = Jᵀ ∇²f J + second-order kinematics, with J (world vectors, 3n rows -> 12
+  // DOFs) taken block by block: vector i moves the 6 DOFs of its own side only. As 12x12 products
+  // these were a fifth of a tower of boxes' step (Eigen's blocked GEMM on mostly zero blocks).
   TermDerivatives out;
   out.bodies = bodies;
+  Eigen::Matrix<double, 12, 12> HJ = Eigen::Matrix<double, 12, 12>::Zero();  // ∇²f J
   for (int i = 0; i < n; ++i) {
     const VectorKinematics& ki = k[static_cast<size_t>(i)];
     if (!ki.moves) continue;
     const int slot = 6 * vectors[static_cast<size_t>(i)].side;
-    J.block<3, 6>(3 * i, slot) = ki.jacobian;
+    HJ.middleCols<6>(slot) += f.hessian.middleCols<3>(3 * i).lazyProduct(ki.jacobian);
+  }
+  for (int i = 0; i < n; ++i) {
+    const VectorKinematics& ki = k[static_cast<size_t>(i)];
+    if (!ki.moves) continue;
+    const int slot = 6 * vectors[static_cast<size_t>(i)].side;
+    out.gradient.segment<6>(slot) += ki.jacobian.transpose() * f.gradient.segment<3>(3 * i);
+    out.hessian.middleRows<6>(slot) += ki.jacobian.transpose().lazyProduct(HJ.middleRows<3>(3 * i));
     // Second-order kinematics: Σ_c ∂f/∂y_ic ∂²y_ic/∂w².
     Eigen::Matrix3d second = Eigen::Matrix3d::Zero();
     for (int c = 0; c < 3; ++c)
       second += f.gradient[3 * i + c] * ki.hessian[static_cast<size_t>(c)];
     out.hessian.block<3, 3>(slot + 3, slot + 3) += 0.5 * (second + second.transpose());
   }
-  out.gradient = J.transpose() * f.gradient;
-  out.hessian += J.transpose() * f.hessian * J;
   out.hessian = 0.5 * (out.hessian + out.hessian.transpose());
   for (int s = 0; s < 2; ++s)
     if (bodies[static_cast<size_t>(s)] == kWorld) {

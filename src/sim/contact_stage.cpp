@@ -55,6 +55,7 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
   term.edge_a = contact.edge_a;
   term.edge_b = contact.edge_b;
   term.mollifier_threshold = contact.mollifier_threshold;
+  term.multiplicity = contact.multiplicity;
   term.barrier.activation_distance = settings.activation_distance;
   // The stiffness rule of docs/contact.md.
   term.barrier.stiffness =

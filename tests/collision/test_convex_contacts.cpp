@@ -203,6 +203,65 @@ TEST(BoxContacts, BoxesTouchingAtZeroGapGiveAFiniteNormal) {
   }
 }
 
+// A pair of features reached from several faces and edges is listed once, with that count as its
+// multiplicity (the barrier's energy is the same, computed once). Counted by hand: two equal boxes
+// face to face, aligned, meet where each corner of A's bottom face is over a corner of B's top
+// face. Each corner of either face is over the other's face (a vertex–face pair, 8 in all) and in
+// the planes of the other's two side faces at that corner (vertex–face pairs whose closest point
+// is the other's corner: 2 from each side); the 3 edges at A's corner and the 3 at B's corner
+// give the same corner pair wherever they are not parallel (6 of the 9). So 4 corner pairs of
+// multiplicity 2 + 2 + 6 = 10, and 8 vertex–face pairs of 1: 48 before merging, as before.
+TEST(BoxContacts, AFeaturePairReachedSeveralWaysIsOnePairWithItsMultiplicity) {
+  const Eigen::Vector3d size(0.2, 0.2, 0.2);
+  const double gap = 2e-4;
+  const CollisionWorld boxes({body_with(BoxShape{size}), body_with(BoxShape{size})},
+                             std::nullopt);
+  const Poses stacked{pose_at(Eigen::Vector3d(0.1, -0.3, 0.2)),
+                      pose_at(Eigen::Vector3d(0.1, -0.3, 0.2 + size.z() + gap))};
+  int faces = 0, corners = 0, counted = 0;
+  for (const Contact& c : boxes.barrier_pairs(stacked, kActivation)) {
+    EXPECT_NEAR(c.gap, gap, 1e-15);
+    counted += c.multiplicity;
+    if (c.distance.kind == PairKind::point_face) {
+      ++faces;
+      EXPECT_EQ(c.multiplicity, 1);
+    } else {
+      ASSERT_EQ(c.distance.kind, PairKind::point_point);
+      ++corners;
+      EXPECT_EQ(c.multiplicity, 10);
+    }
+  }
+  EXPECT_EQ(faces, 8);
+  EXPECT_EQ(corners, 4);
+  EXPECT_EQ(counted, 48);
+
+  // A sphere off a box corner is in the reach of the corner's three faces (one corner pair of
+  // multiplicity 3), off an edge in that of its two faces (one point–edge pair of 2).
+  const double r = 0.05;
+  const CollisionWorld sphere_box({body_with(BoxShape{size}), body_with(SphereShape{r})},
+                                  std::nullopt);
+  const BodyPose box = pose_at(Eigen::Vector3d(0.1, -0.1, 0.2), rot(Eigen::Vector3d(1, 2, 3), 0.7));
+  const struct {
+    Eigen::Vector3d anchor, direction;
+    PairKind kind;
+    int multiplicity;
+  } cases[] = {{Eigen::Vector3d(0.1, 0.1, 0.1), Eigen::Vector3d(1, 1, 1).normalized(),
+                PairKind::point_point, 3},
+               {Eigen::Vector3d(0.1, 0.03, 0.1), Eigen::Vector3d(1, 0, 1).normalized(),
+                PairKind::point_edge, 2},
+               {Eigen::Vector3d(0.05, -0.04, 0.1), Eigen::Vector3d(0, 0, 1), PairKind::point_face,
+                1}};
+  for (const auto& test : cases) {
+    const Eigen::Vector3d centre =
+        box.x + box.rotation() * (test.anchor + test.direction * (r + gap));
+    const auto pairs = sphere_box.barrier_pairs({box, pose_at(centre)}, kActivation);
+    ASSERT_EQ(pairs.size(), 1u);
+    EXPECT_EQ(pairs[0].distance.kind, test.kind);
+    EXPECT_EQ(pairs[0].multiplicity, test.multiplicity);
+    EXPECT_NEAR(pairs[0].gap, gap, 1e-15);
+  }
+}
+
 TEST(CylinderContacts, CylinderStandingOnABox) {
   const double r = 0.05, h = 0.2;
   const CollisionWorld world(

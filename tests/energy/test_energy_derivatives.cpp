@@ -152,6 +152,17 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
         term.barrier = {0.1, 50.0};
         term.radius = d.value(poses, bodies) - 0.04;
         check_derivatives(term, poses);
+        // A pair found three times (PrimitivePair::multiplicity) is three times the barrier.
+        BarrierTerm thrice = term;
+        thrice.multiplicity = 3.0;
+        check_derivatives(thrice, poses);
+        const TermDerivatives once = term.derivatives(poses, HessianKind::exact);
+        const TermDerivatives three = thrice.derivatives(poses, HessianKind::exact);
+        EXPECT_NEAR(thrice.value(poses), 3.0 * term.value(poses), 1e-12 * thrice.value(poses));
+        EXPECT_NEAR(thrice.normal_force(poses), 3.0 * term.normal_force(poses),
+                    1e-12 * thrice.normal_force(poses));
+        EXPECT_LE((three.gradient - 3.0 * once.gradient).norm(), 1e-12 * three.gradient.norm());
+        EXPECT_LE((three.hessian - 3.0 * once.hessian).norm(), 1e-12 * three.hessian.norm());
       }
     }
     FrictionTerm friction;

@@ -66,6 +66,10 @@ struct Contact {
   Eigen::Vector3d edge_a = Eigen::Vector3d::Zero();
   Eigen::Vector3d edge_b = Eigen::Vector3d::Zero();
   double mollifier_threshold = 0.0;
+  // How many times the barrier counts the pair: the same pair of features reached from several
+  // faces or edges (a corner of a box meets the other box's corner from each of its faces and
+  // edges) is listed once.
+  int multiplicity = 1;
 };
 
 class CollisionWorld {

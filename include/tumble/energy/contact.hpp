@@ -64,6 +64,9 @@ struct BarrierTerm {
   Eigen::Vector3d edge_a = Eigen::Vector3d::Zero();
   Eigen::Vector3d edge_b = Eigen::Vector3d::Zero();
   double mollifier_threshold = 0.0;
+  // The barrier counts the pair this many times (Contact::multiplicity): value, derivatives and
+  // normal force are scaled by it.
+  double multiplicity = 1.0;
 
   double gap(const Poses& poses) const { return distance.value(poses, bodies) - radius; }
   double value(const Poses& poses) const;

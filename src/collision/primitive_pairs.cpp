@@ -19,11 +19,16 @@ struct WorldCore {
   std::vector<Eigen::Vector3d> vertices;
   std::vector<std::vector<Eigen::Vector3d>> faces;
   std::vector<Eigen::Vector3d> normals;
+  Eigen::AlignedBox3d box;  // of the vertices
 
   void place(const ConvexPolytope& p, const Placement& placement) {
     polytope = &p;
     vertices.clear();
-    for (const Eigen::Vector3d& v : p.vertices) vertices.push_back(placement.to_world(v));
+    box.setEmpty();
+    for (const Eigen::Vector3d& v : p.vertices) {
+      vertices.push_back(placement.to_world(v));
+      box.extend(vertices.back());
+    }
     // A flat polytope's back face is its front face seen from behind: the same distances.
     const size_t face_count = p.flat ? std::min<size_t>(1, p.faces.size()) : p.faces.size();
     faces.resize(face_count);
@@ -33,6 +38,11 @@ struct WorldCore {
       for (int v : p.faces[f].vertices) faces[f].push_back(vertices[static_cast<size_t>(v)]);
       normals.push_back(placement.rotation * p.faces[f].normal);
     }
+  }
+  // The box grown by `reach` on every side: a point or segment outside it is farther than
+  // `reach` from every feature of the core (they all lie in the box).
+  Eigen::AlignedBox3d reach_box(double reach) const {
+    return {box.min().array() - reach, box.max().array() + reach};
   }
   bool vertex_active(size_t i) const {
     return polytope->vertex_active.empty() || polytope->vertex_active[i];
@@ -156,9 +166,11 @@ std::pair<PrimitiveDistance, std::array<int, 4>> point_segment(int p_side, int v
 void vertex_face_pairs(const WorldCore& from, const WorldCore& to, int side, double radius,
                        double activation, std::vector<PrimitivePair>& out) {
   const double reach = activation + radius;
+  const Eigen::AlignedBox3d near = to.reach_box(reach);
   for (size_t v = 0; v < from.vertices.size(); ++v) {
     if (!from.vertex_active(v)) continue;
     const Eigen::Vector3d& p = from.vertices[v];
+    if (!near.contains(p)) continue;
     for (size_t f = 0; f < to.faces.size(); ++f) {
       // The distance to the polygon is at least the distance to its plane.
       if (std::abs(to.normals[f].dot(p - to.faces[f][0])) >= reach) continue;
@@ -213,13 +225,24 @@ void vertex_edge_pairs(const WorldCore& from, const WorldCore& to, int side, dou
 void edge_edge_pairs(const WorldCore& a, const WorldCore& b, double radius, double activation,
                      std::vector<PrimitivePair>& out) {
   const double reach = activation + radius;
-  for (size_t i = 0; i < a.polytope->edges.size(); ++i) {
-    if (!a.edge_active(i)) continue;
+  // The edges of each core that come within `reach` of the other's box (a cylinder has 96 edges:
+  // all 96 × 96 pairs were 40 % of a pile of cylinders' step).
+  thread_local std::vector<size_t> near_a, near_b;
+  auto near_edges = [](const WorldCore& core, const Eigen::AlignedBox3d& other,
+                       std::vector<size_t>& near) {
+    near.clear();
+    for (size_t i = 0; i < core.polytope->edges.size(); ++i)
+      if (core.edge_active(i) &&
+          other.intersects(Eigen::AlignedBox3d(core.edge_start(i)).extend(core.edge_end(i))))
+        near.push_back(i);
+  };
+  near_edges(a, b.reach_box(reach), near_a);
+  near_edges(b, a.reach_box(reach), near_b);
+  for (size_t i : near_a) {
     const Eigen::Vector3d a0 = a.edge_start(i);
     const Eigen::Vector3d a1 = a.edge_end(i);
     const Eigen::Vector3d ea = a1 - a0;
-    for (size_t j = 0; j < b.polytope->edges.size(); ++j) {
-      if (!b.edge_active(j)) continue;
+    for (size_t j : near_b) {
       const Eigen::Vector3d b0 = b.edge_start(j);
       const Eigen::Vector3d b1 = b.edge_end(j);
       const Eigen::Vector3d eb = b1 - b0;

@@ -183,29 +183,42 @@ double FrictionTerm::value(const Poses& poses) const {
   return bound() * friction_potential(slip(poses).norm(), slip_distance);
 }
 
+namespace {
+
+// ∇_u D and ∇²_u D of D(u) = μλ f0(|u|) (`scale` = μλ). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
+// f1/y = 2/ε - y/ε², and ∇²_u D = μλ [(f1/y) I - (y/ε²) û ûᵀ] (eigenvalues 2/ε - 2y/ε² and
+// 2/ε - y/ε², both >= 0); for y >= ε, ∇_u D = μλ û and ∇²_u D = μλ/y (I - û ûᵀ). Convex in u.
+Eigen::Vector2d slip_gradient(const Eigen::Vector2d& u, double scale, double eps,
+                              Eigen::Matrix2d* hessian) {
+  const double y = u.norm();
+  if (y < eps) {
+    const double eps2 = eps * eps;
+    const double f1_over_y = 2.0 / eps - y / eps2;
+    if (hessian != nullptr) {
+      *hessian = scale * f1_over_y * Eigen::Matrix2d::Identity();
+      if (y > 0.0) *hessian -= scale / (y * eps2) * u * u.transpose();
+    }
+    return scale * f1_over_y * u;
+  }
+  const Eigen::Vector2d direction = u / y;
+  if (hessian != nullptr)
+    *hessian = scale / y * (Eigen::Matrix2d::Identity() - direction * direction.transpose());
+  return scale * direction;
+}
+
+}  // namespace
+
 TermDerivatives FrictionTerm::derivatives(const Poses& poses, HessianKind kind) const {
   if (!active()) return {};
-  // D(u) = μλ f0(|u|), u = Tᵀ(s - s_t). For y = |u| < ε, ∇_u D = μλ (f1/y) u with
-  // f1/y = 2/ε - y/ε², and ∇²_u D = μλ [(f1/y) I - (y/ε²) û ûᵀ] (eigenvalues 2/ε - 2y/ε² and
-  // 2/ε - y/ε², both >= 0); for y >= ε, ∇_u D = μλ û and ∇²_u D = μλ/y (I - û ûᵀ). Convex in u.
-  const Eigen::Vector2d u = slip(poses);
-  const double y = u.norm();
-  const double scale = bound();
-  Eigen::Vector2d g_u;
   Eigen::Matrix2d H_u;
-  if (y < slip_distance) {
-    const double eps2 = slip_distance * slip_distance;
-    const double f1_over_y = 2.0 / slip_distance - y / eps2;
-    g_u = scale * f1_over_y * u;
-    H_u = scale * f1_over_y * Eigen::Matrix2d::Identity();
-    if (y > 0.0) H_u -= scale / (y * eps2) * u * u.transpose();
-  } else {
-    const Eigen::Vector2d direction = u / y;
-    g_u = scale * direction;
-    H_u = scale / y * (Eigen::Matrix2d::Identity() - direction * direction.transpose());
-  }
+  const Eigen::Vector2d g_u = slip_gradient(slip(poses), bound(), slip_distance, &H_u);
   return point_pair_derivatives(poses, a, b, tangent * g_u, tangent * H_u * tangent.transpose(),
                                 kind);
+}
+
+Eigen::Vector3d FrictionTerm::force(const Poses& poses) const {
+  if (!active()) return Eigen::Vector3d::Zero();
+  return -tangent * slip_gradient(slip(poses), bound(), slip_distance, nullptr);
 }
 
 }  // namespace tumble

@@ -124,12 +124,7 @@ std::vector<ContactForce> ContactStage::forces(const Poses& poses, double impuls
   for (size_t i = 0; i < out.size(); ++i) pairs_of[key(out[i].body_a, out[i].body_b)].push_back(i);
   for (const FrictionTerm& term : friction) {
     if (!term.active()) continue;
-    // D = μλ f0(|u|) with du/dx_a = Tᵀ: the force on a is -∂D/∂x_a, the slip Jacobian's first
-    // three columns (a kWorld side a has none: then it is +∂D/∂x_b).
-    const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
-    const Eigen::Vector3d force =
-        mean * (term.a.body != kWorld ? Eigen::Vector3d(-d.gradient.head<3>())
-                                      : Eigen::Vector3d(d.gradient.segment<3>(6)));
+    const Eigen::Vector3d force = mean * term.force(poses);
     const Eigen::Vector3d where = attachment_position(poses, term.a);
     ContactForce* nearest = nullptr;
     double best = std::numeric_limits<double>::infinity();

@@ -178,10 +178,20 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
       friction.start_separation =
           separation - slip * friction.slip_distance * friction.tangent.col(0);
       check_derivatives(friction, poses);
+      // The force on a's point is minus the gradient in a's position, b's the opposite.
+      const TermDerivatives d = friction.derivatives(poses, HessianKind::exact);
+      EXPECT_LE((friction.force(poses) + d.gradient.head<3>()).norm(), 1e-14 * d.gradient.norm());
+      EXPECT_LE((friction.force(poses) - d.gradient.segment<3>(6)).norm(),
+                1e-14 * d.gradient.norm());
     }
     FrictionTerm to_ground = friction;
     to_ground.b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};
     check_derivatives(to_ground, poses);
+    FrictionTerm from_ground = to_ground;  // the world on side a: b's force is -force()
+    std::swap(from_ground.a, from_ground.b);
+    const TermDerivatives g = from_ground.derivatives(poses, HessianKind::exact);
+    EXPECT_LE((from_ground.force(poses) - g.gradient.segment<3>(6)).norm(),
+              1e-14 * g.gradient.norm());
   }
 }
 

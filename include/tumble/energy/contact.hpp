@@ -98,6 +98,9 @@ struct FrictionTerm {
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  // The friction force on a's material point (world, N): -∂D/∂p_a = -T ∇_u D; b receives the
+  // opposite. The gradient of `derivatives` without its Hessian.
+  Eigen::Vector3d force(const Poses& poses) const;
 };
 
 // An orthonormal basis of the plane orthogonal to the unit vector n (deterministic in n).

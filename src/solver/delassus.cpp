@@ -130,6 +130,9 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
         group.delassus(s, t) = sum;
       }
     }
+    // a_s H⁻¹ a_t and a_t H⁻¹ a_s differ by rounding only: exactly symmetric, the solvers can
+    // read W by columns (contiguous) where they mean its rows.
+    group.delassus = (0.5 * (group.delassus + group.delassus.transpose())).eval();
   }
 }
 

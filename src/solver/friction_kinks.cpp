@@ -6,6 +6,8 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 namespace tumble {
 
@@ -23,31 +25,44 @@ constexpr int kSecularIterations = 60;
 // argmin ½ fᵀ A f - cᵀ f over |f| <= R, A 2x2 symmetric positive definite: the unconstrained
 // minimiser if it lies in the disk, else f(ν) = (A + ν I)⁻¹ c with |f(ν)| = R, ν > 0, found by
 // Newton on the secular equation 1/R - 1/|f(ν)| = 0 (Moré & Sorensen 1983), which is concave
-// in ν and so converges monotonically from ν = 0.
-Eigen::Vector2d disk_minimizer(const Eigen::Matrix2d& A, const Eigen::Vector2d& c, double R) {
-  const Eigen::Vector2d free = A.llt().solve(c);
-  if (free.norm() <= R) return free;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(A);
-  const Eigen::Vector2d a = eig.eigenvalues();
-  const Eigen::Vector2d ct = eig.eigenvectors().transpose() * c;
-  // In A's eigenbasis f_k(ν) = c_k / (a_k + ν).
-  auto solution = [&](double nu) { return Eigen::Vector2d(ct.array() / (a.array() + nu)); };
-  double nu = 0.0;
-  for (int iteration = 0; iteration < kSecularIterations; ++iteration) {
+// in ν and so converges monotonically from ν = 0. A is a contact's diagonal block of W, the same
+// at every sweep of the dual: its factor and eigenbasis are computed once (the eigensolver at
+// every sweep had been a tenth of the dual's time).
+class DiskMinimizer {
+ public:
+  explicit DiskMinimizer(const Eigen::Matrix2d& A) : A_(A), llt_(A) {}
+
+  Eigen::Vector2d operator()(const Eigen::Vector2d& c, double R) {
+    const Eigen::Vector2d free = llt_.solve(c);
+    if (free.norm() <= R) return free;
+    if (!eigen_) eigen_.emplace(A_);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>& eig = *eigen_;
+    const Eigen::Vector2d a = eig.eigenvalues();
+    const Eigen::Vector2d ct = eig.eigenvectors().transpose() * c;
+    // In A's eigenbasis f_k(ν) = c_k / (a_k + ν).
+    auto solution = [&](double nu) { return Eigen::Vector2d(ct.array() / (a.array() + nu)); };
+    double nu = 0.0;
+    for (int iteration = 0; iteration < kSecularIterations; ++iteration) {
+      const Eigen::Vector2d q = solution(nu);
+      const double norm = q.norm();
+      if (std::abs(norm - R) <= 1e-14 * R) break;
+      // d|f|/dν = -Σ c_k² / (a_k + ν)³ / |f|; φ = 1/R - 1/|f|, φ' = (d|f|/dν) / |f|².
+      double dnorm = 0.0;
+      for (int k = 0; k < 2; ++k) dnorm -= q[k] * q[k] / (a[k] + nu);
+      dnorm /= norm;
+      nu = std::max(0.0, nu - (1.0 / R - 1.0 / norm) / (dnorm / (norm * norm)));
+    }
     const Eigen::Vector2d q = solution(nu);
-    const double norm = q.norm();
-    if (std::abs(norm - R) <= 1e-14 * R) break;
-    // d|f|/dν = -Σ c_k² / (a_k + ν)³ / |f|; φ = 1/R - 1/|f|, φ' = (d|f|/dν) / |f|².
-    double dnorm = 0.0;
-    for (int k = 0; k < 2; ++k) dnorm -= q[k] * q[k] / (a[k] + nu);
-    dnorm /= norm;
-    nu = std::max(0.0, nu - (1.0 / R - 1.0 / norm) / (dnorm / (norm * norm)));
+    const Eigen::Vector2d f = eig.eigenvectors() * q;
+    const double norm = f.norm();
+    return norm > R ? Eigen::Vector2d(f * (R / norm)) : f;
   }
-  const Eigen::Vector2d q = solution(nu);
-  const Eigen::Vector2d f = eig.eigenvectors() * q;
-  const double norm = f.norm();
-  return norm > R ? Eigen::Vector2d(f * (R / norm)) : f;
-}
+
+ private:
+  Eigen::Matrix2d A_;
+  Eigen::LLT<Eigen::Matrix2d> llt_;
+  std::optional<Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>> eigen_;
+};
 
 // The handled contacts' DOF columns: for each side with a DOF block, its first global index.
 struct ContactColumns {
@@ -82,16 +97,25 @@ Eigen::VectorXd solve_friction_dual(const Eigen::MatrixXd& W, const Eigen::Vecto
                                     const std::vector<double>& bounds, Eigen::VectorXd f) {
   const int m = static_cast<int>(bounds.size());
   const double largest = bounds.empty() ? 0.0 : *std::max_element(bounds.begin(), bounds.end());
+  std::vector<DiskMinimizer> disks;
+  disks.reserve(static_cast<size_t>(m));
+  for (int i = 0; i < m; ++i) disks.emplace_back(W.block<2, 2>(2 * i, 2 * i));
+  // g = W f, kept up to date by the two columns of each contact whose force changes (W is
+  // symmetric, solver/delassus.hpp), instead of a product with its two rows at every sweep.
+  Eigen::VectorXd g = W * f;
   for (int sweep = 0; sweep < kDualSweeps; ++sweep) {
     double change = 0.0;
     for (int i = 0; i < m; ++i) {
       // c_i = b_i - Σ_{j≠i} W_ij f_j
-      const Eigen::Vector2d c = b.segment<2>(2 * i) - W.middleRows<2>(2 * i) * f +
+      const Eigen::Vector2d c = b.segment<2>(2 * i) - g.segment<2>(2 * i) +
                                 W.block<2, 2>(2 * i, 2 * i) * f.segment<2>(2 * i);
       const Eigen::Vector2d next =
-          disk_minimizer(W.block<2, 2>(2 * i, 2 * i), c, bounds[static_cast<size_t>(i)]);
-      change = std::max(change, (next - f.segment<2>(2 * i)).norm());
+          disks[static_cast<size_t>(i)](c, bounds[static_cast<size_t>(i)]);
+      const Eigen::Vector2d delta = next - f.segment<2>(2 * i);
+      if (delta.isZero(0.0)) continue;
+      change = std::max(change, delta.norm());
       f.segment<2>(2 * i) = next;
+      g += W.middleCols<2>(2 * i) * delta;
     }
     if (change <= kDualTolerance * largest) break;
   }

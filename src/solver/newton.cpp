@@ -168,14 +168,20 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
         x(i) = lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])];
       }
       const double scale = 1.0 + residual.cwiseAbs().maxCoeff();
+      // w = residual + W x, kept up to date by the column of each x_i that changes (W is
+      // symmetric): a row that stays at zero costs nothing, where a dot product with its row of W
+      // at every sweep had been a quarter of a landing pile's step (compare_engines' pile of 100).
+      Eigen::VectorXd w = residual + W * x;
       for (int sweep = 0; sweep < kGaussSeidelSweeps; ++sweep) {
         double largest = 0.0;
         for (Eigen::Index i = 0; i < m; ++i) {
           if (!(W(i, i) > 0.0)) continue;  // a row the system does not move
-          const double w = residual(i) + W.row(i).dot(x);
-          const double next = std::max(0.0, x(i) - w / W(i, i));
-          largest = std::max(largest, std::abs(next - x(i)) * W(i, i));
+          const double next = std::max(0.0, x(i) - w(i) / W(i, i));
+          const double change = next - x(i);
+          if (change == 0.0) continue;
+          largest = std::max(largest, std::abs(change) * W(i, i));
           x(i) = next;
+          w += change * W.col(i);
         }
         if (largest <= kGaussSeidelTolerance * scale) break;
       }

@@ -1,5 +1,7 @@
 #include "tumble/solver/cholmod_solver.hpp"
 
+#include "tumble/assert.hpp"
+
 #include <cholmod.h>
 
 #include <algorithm>
@@ -15,6 +17,10 @@ struct CholmodSolver::Impl {
   cholmod_dense* solution = nullptr;
   cholmod_dense* workspace_y = nullptr;
   cholmod_dense* workspace_e = nullptr;
+  // solve_columns' own: its widths differ from solve's single column.
+  cholmod_dense* column_solution = nullptr;
+  cholmod_dense* column_y = nullptr;
+  cholmod_dense* column_e = nullptr;
   SparsePattern pattern;
   bool has_pattern = false;
 
@@ -38,6 +44,9 @@ struct CholmodSolver::Impl {
     cholmod_free_dense(&solution, &common);
     cholmod_free_dense(&workspace_y, &common);
     cholmod_free_dense(&workspace_e, &common);
+    cholmod_free_dense(&column_solution, &common);
+    cholmod_free_dense(&column_y, &common);
+    cholmod_free_dense(&column_e, &common);
   }
 };
 
@@ -88,27 +97,51 @@ Eigen::VectorXd CholmodSolver::solve(const Eigen::VectorXd& b) {
   return Eigen::Map<const Eigen::VectorXd>(x, b.size());
 }
 
-Eigen::MatrixXd CholmodSolver::solve_columns(const Eigen::MatrixXd& B) {
+namespace {
+
+// `*handle` shaped as rows x cols with leading dimension d, in its own storage when that is large
+// enough. cholmod_solve2 reallocates a dense argument whose nrow, ncol or d differ from what it
+// needs (cholmod_ensure_dense), so the shape is set here and the storage kept at its largest.
+void shape_dense(cholmod_dense** handle, size_t rows, size_t cols, size_t d, cholmod_common* c) {
+  cholmod_dense* m = *handle;
+  if (m != nullptr && m->nzmax >= d * cols) {
+    m->nrow = rows;
+    m->ncol = cols;
+    m->d = d;
+    return;
+  }
+  cholmod_free_dense(handle, c);
+  *handle = cholmod_allocate_dense(rows, cols, d, CHOLMOD_REAL, c);
+  if (*handle == nullptr) throw std::runtime_error("CHOLMOD: cannot allocate a dense matrix");
+}
+
+}  // namespace
+
+void CholmodSolver::solve_columns(const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                  Eigen::Ref<Eigen::MatrixXd> X) {
+  TUMBLE_ASSERT(X.rows() == B.rows() && X.cols() == B.cols(), "X is shaped as B");
   cholmod_common* c = &impl_->common;
+  const size_t n = static_cast<size_t>(B.rows());
+  const size_t columns = static_cast<size_t>(B.cols());
   // B's storage seen as a CHOLMOD dense matrix (CHOLMOD reads it and never frees it).
   cholmod_dense rhs{};
-  rhs.nrow = static_cast<size_t>(B.rows());
-  rhs.ncol = static_cast<size_t>(B.cols());
-  rhs.nzmax = rhs.nrow * rhs.ncol;
-  rhs.d = rhs.nrow;
+  rhs.nrow = n;
+  rhs.ncol = columns;
+  rhs.d = static_cast<size_t>(B.outerStride());
+  rhs.nzmax = rhs.d * columns;
   rhs.x = const_cast<double*>(B.data());
   rhs.xtype = CHOLMOD_REAL;
   rhs.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* solution = nullptr;
-  if (!cholmod_solve2(CHOLMOD_A, impl_->factor, &rhs, nullptr, &solution, nullptr,
-                      &impl_->workspace_y, &impl_->workspace_e, c)) {
-    cholmod_free_dense(&solution, c);
+  // The shapes cholmod_solve2 asks of a supernodal factor: X and Y n x columns, E columns x
+  // maxesize (CHOLMOD/Cholesky/cholmod_solve.c).
+  shape_dense(&impl_->column_solution, n, columns, n, c);
+  shape_dense(&impl_->column_y, n, columns, n, c);
+  shape_dense(&impl_->column_e, columns, impl_->factor->maxesize, columns, c);
+  if (!cholmod_solve2(CHOLMOD_A, impl_->factor, &rhs, nullptr, &impl_->column_solution, nullptr,
+                      &impl_->column_y, &impl_->column_e, c))
     throw std::runtime_error("CHOLMOD: solve failed");
-  }
-  Eigen::MatrixXd out = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(solution->x),
-                                                          B.rows(), B.cols());
-  cholmod_free_dense(&solution, c);
-  return out;
+  X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(impl_->column_solution->x),
+                                        B.rows(), B.cols());
 }
 
 }  // namespace tumble

@@ -87,9 +87,17 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
   // Column t of a solve holds row t of every group that has one: the groups' DOFs are disjoint
   // and H does not couple them, so each group's part of the solution is its own response.
   const Eigen::Index n = 6 * static_cast<Eigen::Index>(blocks);
+  // Reused: n x 64 doubles each, allocated afresh at every call had cost page faults worth a
+  // tenth of a landing pile's step.
+  thread_local Eigen::MatrixXd rhs_buffer, solution_buffer;
+  if (rhs_buffer.rows() != n) {
+    rhs_buffer.resize(n, kColumnsPerSolve);
+    solution_buffer.resize(n, kColumnsPerSolve);
+  }
   for (size_t first = 0; first < widest; first += kColumnsPerSolve) {
     const size_t count = std::min<size_t>(kColumnsPerSolve, widest - first);
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(count));
+    auto rhs = rhs_buffer.leftCols(static_cast<Eigen::Index>(count));
+    rhs.setZero();
     for (const Group& group : groups_) {
       if (!group.dense) continue;
       for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t) {
@@ -101,7 +109,8 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
                 row.values.segment<6>(6 * side);
       }
     }
-    const Eigen::MatrixXd solution = solver.solve_columns(rhs);
+    auto solution = solution_buffer.leftCols(static_cast<Eigen::Index>(count));
+    solver.solve_columns(rhs, solution);
     for (Group& group : groups_) {
       if (!group.dense) continue;
       for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t)

@@ -36,8 +36,10 @@ class CholmodSolver {
   bool factorize(const std::vector<double>& values, double shift = 0.0);
   // Solves A x = b with the last successful factorisation.
   Eigen::VectorXd solve(const Eigen::VectorXd& b);
-  // The same for every column of B at once (CHOLMOD's multi-column solve).
-  Eigen::MatrixXd solve_columns(const Eigen::MatrixXd& B);
+  // The same for every column of B at once (CHOLMOD's multi-column solve), into X (as many rows
+  // and columns as B). CHOLMOD's solution and workspaces keep the largest width asked so far, so
+  // that repeated solves of a few dozen columns allocate (and page-fault) nothing.
+  void solve_columns(const Eigen::Ref<const Eigen::MatrixXd>& B, Eigen::Ref<Eigen::MatrixXd> X);
 
   int symbolic_analyses() const { return symbolic_analyses_; }
 

@@ -149,10 +149,10 @@ void merge_repeated_pairs(std::vector<PrimitivePair>& out, size_t first) {
 // The distance function of the closest pair of a point (side p_side, vertex `vertex`) and a
 // segment (other side, its vertices e0 and e1), with its features.
 std::pair<PrimitiveDistance, std::array<int, 4>> point_segment(int p_side, int vertex,
-                                                                const Eigen::Vector3d& p,
-                                                                const Eigen::Vector3d& e0, int i0,
-                                                                const Eigen::Vector3d& e1, int i1,
-                                                                const SegmentClosest& c) {
+                                                               const Eigen::Vector3d& p,
+                                                               const Eigen::Vector3d& e0, int i0,
+                                                               const Eigen::Vector3d& e1, int i1,
+                                                               const SegmentClosest& c) {
   auto point_point_pair = [&](const Eigen::Vector3d& q, int other) {
     return std::pair{point_point(p_side, p, q),
                      p_side == 0 ? point_point_key(vertex, other) : point_point_key(other, vertex)};
@@ -263,8 +263,8 @@ void edge_edge_pairs(const WorldCore& a, const WorldCore& b, double radius, doub
         d.kind = PairKind::edge_edge;
         d.vectors = {point_on(0, a0), direction_on(0, ea), point_on(1, b0), direction_on(1, eb)};
         d.sign = (c.p - c.q).dot(w) >= 0.0 ? 1.0 : -1.0;
-        features = {static_cast<int>(PairKind::edge_edge), static_cast<int>(i),
-                    static_cast<int>(j), -1};
+        features = {static_cast<int>(PairKind::edge_edge), static_cast<int>(i), static_cast<int>(j),
+                    -1};
       } else if (a_inside) {
         d = point_edge(1, c.q, a0, a1);
         features = point_edge_key(1, end_b, ends_a[0], ends_a[1]);

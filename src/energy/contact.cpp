@@ -128,8 +128,7 @@ TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) c
   out.gradient = b1 * gd;
   out.hessian = b2 * gd * gd.transpose() + b1 * out.hessian;
   // Beyond its band the mollifier is 1 with zero derivatives: m b(d) = b(d) there, to the bit.
-  if (mollifier_threshold > 0.0 &&
-      edge_cross_squared(poses, *this) < mollifier_threshold) {
+  if (mollifier_threshold > 0.0 && edge_cross_squared(poses, *this) < mollifier_threshold) {
     // m(x) b(d): g = m g_b + b m' ∇x,
     // H = m H_b + m' (g_b ∇xᵀ + ∇x g_bᵀ) + b (m'' ∇x ∇xᵀ + m' ∇²x), with x = |e_a|²|e_b|² - c²,
     // ∇x = -2c ∇c and ∇²x = -2 (∇c ∇cᵀ + c ∇²c).

@@ -109,8 +109,7 @@ Eigen::VectorXd solve_friction_dual(const Eigen::MatrixXd& W, const Eigen::Vecto
       // c_i = b_i - Σ_{j≠i} W_ij f_j
       const Eigen::Vector2d c = b.segment<2>(2 * i) - g.segment<2>(2 * i) +
                                 W.block<2, 2>(2 * i, 2 * i) * f.segment<2>(2 * i);
-      const Eigen::Vector2d next =
-          disks[static_cast<size_t>(i)](c, bounds[static_cast<size_t>(i)]);
+      const Eigen::Vector2d next = disks[static_cast<size_t>(i)](c, bounds[static_cast<size_t>(i)]);
       const Eigen::Vector2d delta = next - f.segment<2>(2 * i);
       if (delta.isZero(0.0)) continue;
       change = std::max(change, delta.norm());

@@ -214,8 +214,7 @@ TEST(BoxContacts, BoxesTouchingAtZeroGapGiveAFiniteNormal) {
 TEST(BoxContacts, AFeaturePairReachedSeveralWaysIsOnePairWithItsMultiplicity) {
   const Eigen::Vector3d size(0.2, 0.2, 0.2);
   const double gap = 2e-4;
-  const CollisionWorld boxes({body_with(BoxShape{size}), body_with(BoxShape{size})},
-                             std::nullopt);
+  const CollisionWorld boxes({body_with(BoxShape{size}), body_with(BoxShape{size})}, std::nullopt);
   const Poses stacked{pose_at(Eigen::Vector3d(0.1, -0.3, 0.2)),
                       pose_at(Eigen::Vector3d(0.1, -0.3, 0.2 + size.z() + gap))};
   int faces = 0, corners = 0, counted = 0;
@@ -245,12 +244,12 @@ TEST(BoxContacts, AFeaturePairReachedSeveralWaysIsOnePairWithItsMultiplicity) {
     Eigen::Vector3d anchor, direction;
     PairKind kind;
     int multiplicity;
-  } cases[] = {{Eigen::Vector3d(0.1, 0.1, 0.1), Eigen::Vector3d(1, 1, 1).normalized(),
-                PairKind::point_point, 3},
-               {Eigen::Vector3d(0.1, 0.03, 0.1), Eigen::Vector3d(1, 0, 1).normalized(),
-                PairKind::point_edge, 2},
-               {Eigen::Vector3d(0.05, -0.04, 0.1), Eigen::Vector3d(0, 0, 1), PairKind::point_face,
-                1}};
+  } cases[] = {
+      {Eigen::Vector3d(0.1, 0.1, 0.1), Eigen::Vector3d(1, 1, 1).normalized(), PairKind::point_point,
+       3},
+      {Eigen::Vector3d(0.1, 0.03, 0.1), Eigen::Vector3d(1, 0, 1).normalized(), PairKind::point_edge,
+       2},
+      {Eigen::Vector3d(0.05, -0.04, 0.1), Eigen::Vector3d(0, 0, 1), PairKind::point_face, 1}};
   for (const auto& test : cases) {
     const Eigen::Vector3d centre =
         box.x + box.rotation() * (test.anchor + test.direction * (r + gap));

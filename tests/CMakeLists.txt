@@ -8,7 +8,8 @@ list(FILTER TUMBLE_TEST_SOURCES EXCLUDE REGEX "/tests/fuzz/")  # its own binary 
 add_executable(tumble_tests ${TUMBLE_TEST_SOURCES})
 target_link_libraries(tumble_tests PRIVATE tumble tumble_warnings GTest::gtest GTest::gtest_main
                                            CHOLMOD::CHOLMOD tumble_bullet nlohmann_json::nlohmann_json
-                                           tumble_scenegen TinyGLTF::TinyGLTF ZLIB::ZLIB)
+                                           tumble_scenegen TinyGLTF::TinyGLTF ZLIB::ZLIB
+                                           OpenMP::OpenMP_CXX)
 target_compile_definitions(tumble_tests PRIVATE
   TUMBLE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   TUMBLE_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes"

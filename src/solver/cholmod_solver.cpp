@@ -1,8 +1,10 @@
 #include "tumble/solver/cholmod_solver.hpp"
 
 #include "tumble/assert.hpp"
+#include "tumble/threads.hpp"
 
 #include <cholmod.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <stdexcept>
@@ -82,7 +84,16 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
   cholmod_common* c = &impl_->common;
   std::copy(values.begin(), values.end(), static_cast<double*>(impl_->matrix->x));
   double beta[2] = {shift, 0.0};
+  // CHOLMOD's supernodal factorisation opens OpenMP teams of CHOLMOD_OMP_NUM_THREADS (4, fixed
+  // when Debian built it) for supernodes wider than 32 columns, whatever OMP_NUM_THREADS says:
+  // a run asked to use one thread had four, whose wake-ups (about 50 futex calls per step of
+  // the tower of 10) cost 5 % of the pyramid of 55 and took the other core. With one thread
+  // asked, every OpenMP region of the factorisation is made inactive (max active levels 0).
+  const bool serial = thread_count() == 1;
+  const int levels = omp_get_max_active_levels();
+  if (serial) omp_set_max_active_levels(0);
   cholmod_factorize_p(impl_->matrix, beta, nullptr, 0, impl_->factor, c);
+  if (serial) omp_set_max_active_levels(levels);
   return c->status == CHOLMOD_OK && impl_->factor->minor == impl_->factor->n;
 }
 

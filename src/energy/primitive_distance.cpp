@@ -157,13 +157,6 @@ VectorKinematics kinematics_of(const AttachedVector& v, const Poses& poses, int 
   return k;
 }
 
-Eigen::Vector3d world_of(const AttachedVector& v, const Poses& poses, int body) {
-  if (body == kWorld) return v.local;
-  const BodyPose& pose = poses[static_cast<size_t>(body)];
-  const Eigen::Vector3d r = pose.rotation() * v.local;
-  return v.direction ? r : Eigen::Vector3d(pose.x + r);
-}
-
 WorldDerivatives world_derivatives(const PrimitiveDistance& pd,
                                    const std::array<Eigen::Vector3d, 4>& y) {
   switch (pd.kind) {
@@ -182,10 +175,23 @@ WorldDerivatives world_derivatives(const PrimitiveDistance& pd,
 }  // namespace
 
 double PrimitiveDistance::value(const Poses& poses, const std::array<int, 2>& bodies) const {
+  // Each side's rotation once (an exponential map each), not once per vector.
+  std::array<Eigen::Matrix3d, 2> rotation;
+  for (int side = 0; side < 2; ++side)
+    if (bodies[static_cast<size_t>(side)] != kWorld)
+      rotation[static_cast<size_t>(side)] =
+          poses[static_cast<size_t>(bodies[static_cast<size_t>(side)])].rotation();
   std::array<Eigen::Vector3d, 4> y;
   for (int i = 0; i < count(); ++i) {
     const AttachedVector& v = vectors[static_cast<size_t>(i)];
-    y[static_cast<size_t>(i)] = world_of(v, poses, bodies[static_cast<size_t>(v.side)]);
+    const int body = bodies[static_cast<size_t>(v.side)];
+    if (body == kWorld) {
+      y[static_cast<size_t>(i)] = v.local;
+      continue;
+    }
+    const Eigen::Vector3d r = rotation[static_cast<size_t>(v.side)] * v.local;
+    y[static_cast<size_t>(i)] =
+        v.direction ? r : Eigen::Vector3d(poses[static_cast<size_t>(body)].x + r);
   }
   switch (kind) {
     case PairKind::point_point:

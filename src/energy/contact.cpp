@@ -127,13 +127,15 @@ TermDerivatives BarrierTerm::derivatives(const Poses& poses, HessianKind kind) c
   const Eigen::Matrix<double, 12, 1> gd = out.gradient;
   out.gradient = b1 * gd;
   out.hessian = b2 * gd * gd.transpose() + b1 * out.hessian;
-  // Beyond its band the mollifier is 1 with zero derivatives: m b(d) = b(d) there, to the bit.
-  if (mollifier_threshold > 0.0 && edge_cross_squared(poses, *this) < mollifier_threshold) {
+  // Beyond its band the mollifier is 1 with zero derivatives: m b(d) = b(d) there, to the bit
+  // (x is measured for edge–edge pairs only; 0 < 0 skips every other pair).
+  const double x = mollifier_threshold > 0.0 ? edge_cross_squared(poses, *this) : 0.0;
+  if (x < mollifier_threshold) {
     // m(x) b(d): g = m g_b + b m' ∇x,
     // H = m H_b + m' (g_b ∇xᵀ + ∇x g_bᵀ) + b (m'' ∇x ∇xᵀ + m' ∇²x), with x = |e_a|²|e_b|² - c²,
     // ∇x = -2c ∇c and ∇²x = -2 (∇c ∇cᵀ + c ∇²c).
     const EdgeCosine c = edge_cosine(poses, *this);
-    const Mollifier m = edge_mollifier(edge_cross_squared(poses, *this), mollifier_threshold);
+    const Mollifier m = edge_mollifier(x, mollifier_threshold);
     const double bv = multiplicity * log_barrier(d, barrier);
     const Eigen::Matrix<double, 12, 1> gx = -2.0 * c.value * c.gradient;
     const Eigen::Matrix<double, 12, 12> Hx =

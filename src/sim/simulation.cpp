@@ -541,9 +541,43 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       if (had_friction) ++report.friction_lag_capped;
       return;
     }
+    const std::vector<FrictionTerm> used = world_.terms.friction;
     contacts_->relag(poses, stage, solves == 1, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
+    if (solve.iterations > 0 && relag_keeps_solution(poses, used)) return;
   }
+}
+
+// The solve that follows a re-lag starts with the Newton step -H⁻¹ (g_new(q)) at its start q, the
+// last solution, where g_used(q) vanishes to the tolerance: so its step is -H⁻¹ (g_new - g_used),
+// the friction terms' gradients alone, with H the Hessian at q. The factor of the last iteration
+// stands in for it (its iterate is within the tolerance of q; where contacts at their kink were
+// in the prox step, that factor lacks their friction curvature, which makes the step larger, not
+// smaller). When that step is within the tolerance, the next solve would have converged at its
+// first iteration: the lag is consistent, and the assembly and factorisation that solve would
+// spend to find it (half of each resting step's work: scenes/tower_10.json 1260 Newton
+// iterations in 600 steps) are saved.
+bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<FrictionTerm>& used) {
+  Eigen::VectorXd change = Eigen::VectorXd::Zero(6 * static_cast<Eigen::Index>(system_.blocks()));
+  auto add = [&](const std::vector<FrictionTerm>& terms, double sign) {
+    for (const FrictionTerm& term : terms) {
+      if (!term.active()) continue;
+      const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+      for (int side = 0; side < 2; ++side) {
+        const int block = system_.dof_block(d.bodies[static_cast<size_t>(side)]);
+        if (block >= 0) change.segment<6>(6 * block) += sign * d.gradient.segment<6>(6 * side);
+      }
+    }
+  };
+  add(world_.terms.friction, 1.0);
+  add(used, -1.0);
+  const Eigen::VectorXd step = solver_.solve(-change);
+  const NewtonSettings& newton = world_.settings.newton;
+  for (int b = 0; b < system_.blocks(); ++b)
+    if (step.segment<3>(6 * b).norm() / newton.length_scale > newton.tolerance ||
+        step.segment<3>(6 * b + 3).norm() > newton.tolerance)
+      return false;
+  return true;
 }
 
 std::vector<BodyState> Simulation::body_states() const {

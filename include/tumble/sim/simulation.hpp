@@ -155,6 +155,10 @@ class Simulation {
   // Predict, lag friction, and the joints' multiplier rounds of Newton solves from `poses`.
   void solve_stage(Poses& poses, StageState& stage, StepReport& report);
   void solve(Poses& poses, const StageState& stage, StepReport& report);
+  // Whether a solve with the re-lagged friction would start at its own solution `poses`: the
+  // Newton step of the change the re-lag makes to the gradient there (against `used`, the lag
+  // of the solve that ended there), through that solve's last factor.
+  bool relag_keeps_solution(const Poses& poses, const std::vector<FrictionTerm>& used);
   bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
   double joint_tolerance() const;  // of the integrator, in joint_error's units

@@ -536,6 +536,26 @@ TEST(Contact, TowerOfTenBoxesStands) {
   EXPECT_LT(moved, 1e-3);
 }
 
+// Once the tower rests, a step's friction lag is consistent at its first solution: the re-lag's
+// Newton step through the last factor (Simulation::relag_keeps_solution) is within the tolerance,
+// so the step is one solve of one Newton iteration. Before, every such step spent a second solve
+// (an assembly and a factorisation) to find that it started at its own solution.
+TEST(Contact, RestingTowerTakesOneSolvePerStep) {
+  Scene scene = shipped("tower_10.json");
+  Simulation sim(std::move(scene.world));
+  int resting = 0, one_solve = 0;
+  for (long n = 0; n < 300; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n;
+    if (n < 150) continue;  // the first second and a half: the tower settles on its barriers
+    ++resting;
+    one_solve += report.solves == 1 && report.newton.iterations == 1 ? 1 : 0;
+  }
+  std::printf("tower: %d of %d resting steps took one solve of one Newton iteration\n", one_solve,
+              resting);
+  EXPECT_GE(one_solve, resting * 9 / 10);
+}
+
 TEST(Contact, PyramidOfFiftyFiveBoxesStands) {
   const Scene scene = shipped("pyramid_55.json");
   std::vector<Eigen::Vector3d> start;

@@ -66,9 +66,21 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
   return term;
 }
 
+const std::vector<Contact>& ContactStage::pairs_at(const Poses& poses) const {
+  auto same = [](const BodyPose& a, const BodyPose& b) {
+    return a.x == b.x && a.R0 == b.R0 && a.omega == b.omega;
+  };
+  if (has_pairs_ && std::equal(poses.begin(), poses.end(), pairs_poses_.begin(),
+                               pairs_poses_.end(), same))
+    return pairs_;
+  pairs_ = collision_.barrier_pairs(poses, world_.contact.activation_distance);
+  pairs_poses_ = poses;
+  has_pairs_ = true;
+  return pairs_;
+}
+
 std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
-  const std::vector<Contact> contacts =
-      collision_.barrier_pairs(poses, world_.contact.activation_distance);
+  const std::vector<Contact>& contacts = pairs_at(poses);
   std::vector<BarrierTerm> out;
   out.reserve(contacts.size());
   for (const Contact& c : contacts) out.push_back(barrier_term(c));
@@ -100,8 +112,7 @@ std::vector<ContactForce> ContactStage::forces(const Poses& poses, double impuls
   // is delivered in the stage τ = h/2, so the mean force of the step is τ/h of the stage's.
   const double mean = impulse_share;
   std::vector<ContactForce> out;
-  for (const Contact& contact :
-       collision_.barrier_pairs(poses, world_.contact.activation_distance)) {
+  for (const Contact& contact : pairs_at(poses)) {
     const auto [a, b] = surface_points(contact, poses);
     ContactForce row;
     row.body_a = contact.body_a;
@@ -216,8 +227,7 @@ void ContactStage::lag(const Poses& poses, const StageState& stage,
   };
   friction.clear();
   base_couplings_.resize(persistent_couplings_);
-  for (const Contact& contact :
-       collision_.barrier_pairs(poses, world_.contact.activation_distance)) {
+  for (const Contact& contact : pairs_at(poses)) {
     const double mu = std::sqrt(friction_of(contact.body_a) * friction_of(contact.body_b));
     const double force = barrier_term(contact).normal_force(poses);
     if (mu <= 0.0 || force <= 0.0) continue;

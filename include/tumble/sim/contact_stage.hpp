@@ -96,6 +96,10 @@ class ContactStage final : public ConfigurationTerms {
 
  private:
   BarrierTerm barrier_term(const Contact& contact) const;
+  // The primitive pairs within d̂ at `poses`; the last answer again when asked at bitwise the same
+  // poses. A step's solution is asked for by the re-lag, BDF2's stop forces and the next step's
+  // lag (scenes/tower_10.json: three of the five queries of a resting step).
+  const std::vector<Contact>& pairs_at(const Poses& poses) const;
   // The material contact points of a pair: its closest core points moved onto the surfaces
   // (shape frame; world for kWorld).
   std::pair<PointAttachment, PointAttachment> surface_points(const Contact& contact,
@@ -117,6 +121,9 @@ class ContactStage final : public ConfigurationTerms {
   double relaxation_ = 1.0;
   std::vector<double> lag_residual_;
   mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
+  mutable Poses pairs_poses_;                // of the last pairs_at
+  mutable std::vector<Contact> pairs_;
+  mutable bool has_pairs_ = false;
 };
 
 }  // namespace tumble

@@ -219,6 +219,11 @@ TermDerivatives FrictionTerm::derivatives(const Poses& poses, HessianKind kind) 
                                 kind);
 }
 
+TermDerivatives FrictionTerm::gradient(const Poses& poses) const {
+  if (!active()) return {};
+  return point_pair_gradient(poses, a, b, -force(poses));
+}
+
 Eigen::Vector3d FrictionTerm::force(const Poses& poses) const {
   if (!active()) return Eigen::Vector3d::Zero();
   return -tangent * slip_gradient(slip(poses), bound(), slip_distance, nullptr);

@@ -1,6 +1,7 @@
 #include "tumble/energy/point_pair.hpp"
 
 #include "math/psd_projection.hpp"
+#include "tumble/so3.hpp"
 
 namespace tumble {
 
@@ -43,6 +44,26 @@ TermDerivatives point_pair_derivatives(const Poses& poses, const PointAttachment
   const Eigen::Matrix<double, 3, 12> HJ = (project ? project_psd<3>(Hs) : Hs).lazyProduct(J);
   out.hessian += J.transpose().lazyProduct(HJ);  // fixed-size, not Eigen's blocked GEMM
   out.hessian = 0.5 * (out.hessian + out.hessian.transpose());
+  return out;
+}
+
+TermDerivatives point_pair_gradient(const Poses& poses, const PointAttachment& a,
+                                    const PointAttachment& b, const Eigen::Vector3d& g) {
+  TermDerivatives out;
+  const std::array<const PointAttachment*, 2> sides{&a, &b};
+  for (int side = 0; side < 2; ++side) {
+    const PointAttachment& attachment = *sides[static_cast<size_t>(side)];
+    if (attachment.body == kWorld) continue;
+    const double sign = side == 0 ? 1.0 : -1.0;  // d = p_a - p_b
+    const BodyPose& pose = poses[static_cast<size_t>(attachment.body)];
+    const Eigen::Vector3d r0 = pose.R0 * attachment.point;
+    const Eigen::Matrix3d rotation_jacobian = pose.at_identity()
+                                                  ? so3::rotate_gradient_at_identity(r0)
+                                                  : so3::rotate_gradient(pose.omega, r0);
+    out.bodies[static_cast<size_t>(side)] = attachment.body;
+    out.gradient.segment<3>(6 * side) = sign * g;
+    out.gradient.segment<3>(6 * side + 3) = sign * (rotation_jacobian.transpose() * g);
+  }
   return out;
 }
 

@@ -562,7 +562,7 @@ bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<Fric
   auto add = [&](const std::vector<FrictionTerm>& terms, double sign) {
     for (const FrictionTerm& term : terms) {
       if (!term.active()) continue;
-      const TermDerivatives d = term.derivatives(poses, HessianKind::exact);
+      const TermDerivatives d = term.gradient(poses);
       for (int side = 0; side < 2; ++side) {
         const int block = system_.dof_block(d.bodies[static_cast<size_t>(side)]);
         if (block >= 0) change.segment<6>(6 * block) += sign * d.gradient.segment<6>(6 * side);

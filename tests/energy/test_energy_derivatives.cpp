@@ -183,6 +183,11 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
       EXPECT_LE((friction.force(poses) + d.gradient.head<3>()).norm(), 1e-14 * d.gradient.norm());
       EXPECT_LE((friction.force(poses) - d.gradient.segment<3>(6)).norm(),
                 1e-14 * d.gradient.norm());
+      // The gradient alone (the re-lag's test, Simulation::relag_keeps_solution) is the same.
+      const TermDerivatives alone = friction.gradient(poses);
+      EXPECT_EQ(alone.bodies, d.bodies);
+      EXPECT_LE((alone.gradient - d.gradient).norm(), 1e-14 * d.gradient.norm());
+      EXPECT_TRUE(alone.hessian.isZero(0.0));
     }
     FrictionTerm to_ground = friction;
     to_ground.b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};
@@ -192,6 +197,7 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
     const TermDerivatives g = from_ground.derivatives(poses, HessianKind::exact);
     EXPECT_LE((from_ground.force(poses) - g.gradient.segment<3>(6)).norm(),
               1e-14 * g.gradient.norm());
+    EXPECT_LE((from_ground.gradient(poses).gradient - g.gradient).norm(), 1e-14 * g.gradient.norm());
   }
 }
 

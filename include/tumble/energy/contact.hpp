@@ -98,6 +98,8 @@ struct FrictionTerm {
 
   double value(const Poses& poses) const;
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
+  // The gradient of `derivatives` alone (its Hessian left zero).
+  TermDerivatives gradient(const Poses& poses) const;
   // The friction force on a's material point (world, N): -∂D/∂p_a = -T ∇_u D; b receives the
   // opposite. The gradient of `derivatives` without its Hessian.
   Eigen::Vector3d force(const Poses& poses) const;

@@ -27,5 +27,8 @@ Eigen::Vector3d attachment_position(const Poses& poses, const PointAttachment& a
 TermDerivatives point_pair_derivatives(const Poses& poses, const PointAttachment& a,
                                        const PointAttachment& b, const Eigen::Vector3d& g,
                                        const Eigen::Matrix3d& H, HessianKind kind);
+// The gradient of point_pair_derivatives alone (its Hessian left zero): Jᵀ g.
+TermDerivatives point_pair_gradient(const Poses& poses, const PointAttachment& a,
+                                    const PointAttachment& b, const Eigen::Vector3d& g);
 
 }  // namespace tumble

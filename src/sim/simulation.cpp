@@ -552,8 +552,10 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
 // last solution, where g_used(q) vanishes to the tolerance: so its step is -H⁻¹ (g_new - g_used),
 // the friction terms' gradients alone, with H the Hessian at q. The factor of the last iteration
 // stands in for it (its iterate is within the tolerance of q; where contacts at their kink were
-// in the prox step, that factor lacks their friction curvature, which makes the step larger, not
-// smaller). When that step is within the tolerance, the next solve would have converged at its
+// in the prox step, that factor lacks their friction curvature). Checked against the solve it
+// replaces, run anyway on piles, the pyramid and a random tree: equal to 1-3 % above 1e-10
+// (docs/contact.md, "The last solve is not run"). When that step is within the tolerance, the
+// next solve would have converged at its
 // first iteration: the lag is consistent, and the assembly and factorisation that solve would
 // spend to find it (half of each resting step's work: scenes/tower_10.json 1260 Newton
 // iterations in 600 steps) are saved.

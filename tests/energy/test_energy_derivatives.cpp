@@ -197,7 +197,8 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
     const TermDerivatives g = from_ground.derivatives(poses, HessianKind::exact);
     EXPECT_LE((from_ground.force(poses) - g.gradient.segment<3>(6)).norm(),
               1e-14 * g.gradient.norm());
-    EXPECT_LE((from_ground.gradient(poses).gradient - g.gradient).norm(), 1e-14 * g.gradient.norm());
+    EXPECT_LE((from_ground.gradient(poses).gradient - g.gradient).norm(),
+              1e-14 * g.gradient.norm());
   }
 }
 

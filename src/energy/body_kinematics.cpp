@@ -19,6 +19,15 @@ PointKinematics point_kinematics(const BodyPose& pose, const Eigen::Vector3d& r)
   return k;
 }
 
+Matrix36d point_jacobian(const BodyPose& pose, const Eigen::Vector3d& r) {
+  const Eigen::Vector3d r0 = pose.R0 * r;
+  Matrix36d jacobian;
+  jacobian.leftCols<3>().setIdentity();
+  jacobian.rightCols<3>() = pose.at_identity() ? so3::rotate_gradient_at_identity(r0)
+                                               : so3::rotate_gradient(pose.omega, r0);
+  return jacobian;
+}
+
 RotationKinematics rotation_kinematics(const BodyPose& pose) {
   RotationKinematics k;
   const bool identity = pose.at_identity();

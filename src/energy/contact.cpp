@@ -166,7 +166,7 @@ Eigen::Matrix<double, 2, 12> FrictionTerm::slip_jacobian(const Poses& poses) con
     const double sign = side == 0 ? 1.0 : -1.0;  // u grows with p_a - p_b
     J.middleCols<6>(6 * side) =
         sign * tangent.transpose() *
-        point_kinematics(poses[static_cast<size_t>(attachment.body)], attachment.point).jacobian;
+        point_jacobian(poses[static_cast<size_t>(attachment.body)], attachment.point);
   }
   return J;
 }

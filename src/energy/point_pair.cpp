@@ -1,7 +1,6 @@
 #include "tumble/energy/point_pair.hpp"
 
 #include "math/psd_projection.hpp"
-#include "tumble/so3.hpp"
 
 namespace tumble {
 
@@ -55,14 +54,11 @@ TermDerivatives point_pair_gradient(const Poses& poses, const PointAttachment& a
     const PointAttachment& attachment = *sides[static_cast<size_t>(side)];
     if (attachment.body == kWorld) continue;
     const double sign = side == 0 ? 1.0 : -1.0;  // d = p_a - p_b
-    const BodyPose& pose = poses[static_cast<size_t>(attachment.body)];
-    const Eigen::Vector3d r0 = pose.R0 * attachment.point;
-    const Eigen::Matrix3d rotation_jacobian = pose.at_identity()
-                                                  ? so3::rotate_gradient_at_identity(r0)
-                                                  : so3::rotate_gradient(pose.omega, r0);
     out.bodies[static_cast<size_t>(side)] = attachment.body;
-    out.gradient.segment<3>(6 * side) = sign * g;
-    out.gradient.segment<3>(6 * side + 3) = sign * (rotation_jacobian.transpose() * g);
+    out.gradient.segment<6>(6 * side) =
+        sign *
+        (point_jacobian(poses[static_cast<size_t>(attachment.body)], attachment.point).transpose() *
+         g);
   }
   return out;
 }

@@ -70,12 +70,10 @@ const std::vector<Contact>& ContactStage::pairs_at(const Poses& poses) const {
   auto same = [](const BodyPose& a, const BodyPose& b) {
     return a.x == b.x && a.R0 == b.R0 && a.omega == b.omega;
   };
-  if (has_pairs_ &&
-      std::equal(poses.begin(), poses.end(), pairs_poses_.begin(), pairs_poses_.end(), same))
+  if (std::equal(poses.begin(), poses.end(), pairs_poses_.begin(), pairs_poses_.end(), same))
     return pairs_;
   pairs_ = collision_.barrier_pairs(poses, world_.contact.activation_distance);
   pairs_poses_ = poses;
-  has_pairs_ = true;
   return pairs_;
 }
 

@@ -555,10 +555,9 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
 // in the prox step, that factor lacks their friction curvature). Checked against the solve it
 // replaces, run anyway on piles, the pyramid and a random tree: equal to 1-3 % above 1e-10
 // (docs/contact.md, "The last solve is not run"). When that step is within the tolerance, the
-// next solve would have converged at its
-// first iteration: the lag is consistent, and the assembly and factorisation that solve would
-// spend to find it (half of each resting step's work: scenes/tower_10.json 1260 Newton
-// iterations in 600 steps) are saved.
+// next solve would have converged at its first iteration: the lag is consistent, and the
+// assembly and factorisation that solve would spend to find it (half of each resting step's
+// work: scenes/tower_10.json 1260 Newton iterations in 600 steps) are saved.
 bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<FrictionTerm>& used) {
   Eigen::VectorXd change = Eigen::VectorXd::Zero(6 * static_cast<Eigen::Index>(system_.blocks()));
   auto add = [&](const std::vector<FrictionTerm>& terms, double sign) {
@@ -573,13 +572,8 @@ bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<Fric
   };
   add(world_.terms.friction, 1.0);
   add(used, -1.0);
-  const Eigen::VectorXd step = solver_.solve(-change);
   const NewtonSettings& newton = world_.settings.newton;
-  for (int b = 0; b < system_.blocks(); ++b)
-    if (step.segment<3>(6 * b).norm() / newton.length_scale > newton.tolerance ||
-        step.segment<3>(6 * b + 3).norm() > newton.tolerance)
-      return false;
-  return true;
+  return scaled_step_size(solver_.solve(-change), system_.blocks(), newton) <= newton.tolerance;
 }
 
 std::vector<BodyState> Simulation::body_states() const {

@@ -84,6 +84,14 @@ bool finite_system(const NewtonSystem& system) {
 
 }  // namespace
 
+double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettings& settings) {
+  double size = 0.0;
+  for (int b = 0; b < blocks; ++b)
+    size = std::max(
+        {size, d.segment<3>(6 * b).norm() / settings.length_scale, d.segment<3>(6 * b + 3).norm()});
+  return size;
+}
+
 bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
                            const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d) {
   // Rounds of the correction: each measures the pairs' gaps at the full step of the last
@@ -322,10 +330,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     }
     result.gradient_norm = gradient.norm();
 
-    double step_size = 0.0;
-    for (int b = 0; b < system.blocks(); ++b)
-      step_size = std::max({step_size, d.segment<3>(6 * b).norm() / settings.length_scale,
-                            d.segment<3>(6 * b + 3).norm()});
+    const double step_size = scaled_step_size(d, system.blocks(), settings);
     result.step_sizes.push_back(step_size);
 
     // Backtracking (Armijo) on the true energy. Near the solution the energy decrease is at the

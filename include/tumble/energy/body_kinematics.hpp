@@ -42,6 +42,8 @@ struct PointKinematics {
 };
 
 PointKinematics point_kinematics(const BodyPose& pose, const Eigen::Vector3d& r);
+// Its Jacobian alone, dp/dq = [I | d(R r)/dw] (no second derivatives computed).
+Matrix36d point_jacobian(const BodyPose& pose, const Eigen::Vector3d& r);
 
 // R(w) = exp(w) R0 and its derivatives in w.
 struct RotationKinematics {

@@ -121,9 +121,8 @@ class ContactStage final : public ConfigurationTerms {
   double relaxation_ = 1.0;
   std::vector<double> lag_residual_;
   mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
-  mutable Poses pairs_poses_;               // of the last pairs_at
+  mutable Poses pairs_poses_;               // of the last pairs_at (none yet: no bodies, no pairs)
   mutable std::vector<Contact> pairs_;
-  mutable bool has_pairs_ = false;
 };
 
 }  // namespace tumble

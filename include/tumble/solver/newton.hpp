@@ -115,6 +115,10 @@ class ConfigurationTerms {
   virtual void row_gaps(const Poses& poses, std::vector<double>& gaps) const = 0;
 };
 
+// The convergence measure of a step d over `blocks` DOF blocks: max over the blocks of
+// max(|δx| / length_scale, |δw|).
+double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettings& settings);
+
 // Minimises terms.value (+ configuration_terms->value) over the DOFs of the bodies with
 // system.dof_block(b) >= 0, starting from and updating `poses`. The system's pattern must cover
 // every coupling of `terms` (configuration terms extend it themselves).

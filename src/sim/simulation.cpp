@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -461,6 +462,7 @@ void Simulation::end_bdf2_step(const StageState& stage, const StepReport& report
 void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report) {
   predict(stage);
   contacts_->begin_step(poses, stage, world_.terms.friction);
+  start_from_prediction(poses);
   // Augmented Lagrangian for the joints (docs/joints.md): solve, measure the joint error, update
   // the multipliers; done when the error is below the integrator's joint tolerance. The updated
   // multipliers also warm-start the next step, so one round usually suffices. The trapezoidal
@@ -803,6 +805,35 @@ void Simulation::load_state(const std::string& bytes) {
   world_.terms = std::move(t);
   forces_ = std::move(forces);
   history_ = std::move(history);
+}
+
+// Newton starts where the inertia terms put each body (x̃, Q̃: the step's motion without forces)
+// when the whole way there from the stage start is clear: no pair closes below the separation
+// floor of the start (conservative advancement, as the line search's bound) and the end state is
+// valid. A body that rests or moves steadily then starts within the step's change of velocity of
+// its solution: a creeping pyramid (scenes/pyramid_55.json) had started each step 1.7e-7 m (its
+// creep per step, the friction's smooth zone ε_v h) from it, where the friction's curvature
+// changes over ε, and took four Newton iterations per resting step at a linear rate. IPC starts
+// from q_t; a prediction that collides is not taken, so nothing else changes there. The fixed
+// reference parametrization keeps its references: it starts from q_t.
+void Simulation::start_from_prediction(Poses& poses) const {
+  if (world_.settings.newton.parametrization == Parametrization::fixed_reference) return;
+  Poses candidate = poses;
+  for (const InertiaTerm& term : world_.terms.inertia) {
+    // BDF2's Q̃ is a combination of two rotations, not one: its nearest rotation (polar factor).
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(term.predicted_rotation,
+                                                Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d rotation = svd.matrixU() * svd.matrixV().transpose();
+    if (rotation.determinant() < 0.0 || !so3::is_rotation(rotation)) return;
+    candidate[static_cast<size_t>(term.body)] = {term.predicted_position, rotation,
+                                                 Eigen::Vector3d::Zero()};
+  }
+  const double activation = world_.contact.activation_distance;
+  const double nearest = std::min(activation, collision_.min_distance(poses, activation));
+  const double floor = kSeparationFloorFraction * std::max(nearest, 0.0);
+  if (collision_.time_of_impact(poses, candidate, floor) < 1.0) return;
+  if (!(collision_.min_distance(candidate, activation) > floor) || !valid_state(candidate)) return;
+  poses = std::move(candidate);
 }
 
 bool Simulation::valid_state(const Poses& poses) const {

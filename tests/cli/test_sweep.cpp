@@ -220,8 +220,10 @@ TEST_F(Sweep, BadSpecsExitTwoNamingTheJsonPath) {
 }
 
 TEST_F(Sweep, AFailedTaskIsListedWithItsLogAndExitsThree) {
-  // One Newton iteration cannot converge: under on_failure "stop" that run fails at step 1.
-  const fs::path path = spec("failing.json", {{"scene", (kScenes / "tumbling_box.json").string()},
+  // One Newton iteration cannot converge on the pendulum (a joint and gravity; the tumbling box,
+  // free and without gravity, is solved at its inertial prediction, where Newton starts): under
+  // on_failure "stop" that run fails at step 1.
+  const fs::path path = spec("failing.json", {{"scene", (kScenes / "pendulum.json").string()},
                                               {"grid", {{"solver.max_iterations", {50, 1}}}},
                                               {"run", {{"steps", 20}}}});
   const fs::path out = root_ / "failing";

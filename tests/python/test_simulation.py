@@ -176,7 +176,9 @@ def test_scene_errors_name_the_json_path(scenes, tmp_path):
 
 
 def test_step_stops_at_a_failed_step_under_stop(scenes):
-    sim = tumble.Simulation.from_file(os.path.join(scenes, "tumbling_box.json"),
+    # A pendulum: the tumbling box (free, no gravity) is solved at its inertial prediction, where
+    # Newton starts, so one iteration converges there.
+    sim = tumble.Simulation.from_file(os.path.join(scenes, "pendulum.json"),
                                       overrides={"solver.max_iterations": 1})
     report = sim.step(50)
     assert not report.converged and report.failure == "newton"

@@ -29,6 +29,7 @@ Scene shipped(const std::string& name, const SceneOverrides& overrides = {}) {
 struct RunChecks {
   bool passive = true;  // no energy input: the total energy must not rise (below)
   std::function<void(const Simulation&, long)> each_step;
+  std::function<void(const StepReport&, long)> each_report;
 };
 
 // Runs the scene to its end, asserting convergence, min_gap > 0 and (passive) no energy gain:
@@ -53,6 +54,7 @@ std::unique_ptr<Simulation> run(Scene scene, const RunChecks& checks = {}) {
     }
     previous = e.total();
     if (checks.each_step) checks.each_step(sim, n);
+    if (checks.each_report) checks.each_report(report, n);
     if (::testing::Test::HasFailure()) break;
   }
   return simulation;
@@ -556,16 +558,30 @@ TEST(Contact, RestingTowerTakesOneSolvePerStep) {
   EXPECT_GE(one_solve, resting * 9 / 10);
 }
 
+// It stands, and once it rests (after its first second) a step takes one Newton iteration: Newton
+// starts at the inertial prediction (Simulation::start_from_prediction). From q_t it took four, at
+// a linear rate, across the friction's smooth zone (docs/performance.md, "stop 41").
 TEST(Contact, PyramidOfFiftyFiveBoxesStands) {
   const Scene scene = shipped("pyramid_55.json");
   std::vector<Eigen::Vector3d> start;
   for (const RigidBody& body : scene.world.bodies) start.push_back(body.position);
-  const auto sim = run(scene);
+  RunChecks checks;
+  int resting = 0, one_iteration = 0;
+  checks.each_report = [&](const StepReport& report, long n) {
+    if (n <= 60) return;
+    ++resting;
+    one_iteration += report.newton.iterations == 1 ? 1 : 0;
+  };
+  const auto sim = run(scene, checks);
   double worst = 0.0;
   for (size_t i = 0; i < start.size(); ++i)
     worst = std::max(worst, (sim->world().bodies[i].position - start[i]).norm());
-  std::printf("pyramid: largest displacement %.3e m in %.3g s\n", worst, sim->world().time);
+  std::printf(
+      "pyramid: largest displacement %.3e m in %.3g s; %d of %d resting steps took one "
+      "Newton iteration\n",
+      worst, sim->world().time, one_iteration, resting);
   EXPECT_LT(worst, 1e-3);
+  EXPECT_GE(one_iteration, resting * 9 / 10);
 }
 
 TEST(Contact, ThousandToOneMassRatioStackHolds) {

@@ -95,9 +95,9 @@ TEST(FailureMessage, RealStepAtTheIterationLimit) {
 
 constexpr int kSplitSceneIterations = 4;
 
-// Split steps (IntegrationSettings::max_step_splits): a spinning box beside a pendulum on a ball
-// joint, with too few Newton iterations for a step of h but enough for h/2 (found by a scan of
-// iteration caps, tolerances and spins).
+// Split steps (IntegrationSettings::max_step_splits): a spinning box on a stiff spring beside a
+// pendulum on a ball joint, with too few Newton iterations for a step of h but enough for h/2
+// (found by a scan of iteration caps, tolerances, spins and spring stiffness).
 nlohmann::json split_scene(double h, int steps, int max_step_splits) {
   return {{"time_step", h},
           {"steps", steps},
@@ -116,6 +116,18 @@ nlohmann::json split_scene(double h, int steps, int max_step_splits) {
              {"position", {2, 0, -0.2}},
              {"velocity", {1, 0, 0}},
              {"density", 1000}}}},
+          // A free box alone converges in two Newton iterations from its inertial prediction
+          // (Simulation::start_from_prediction: one step for gravity, one to confirm); on a stiff
+          // spring from its corner (ω h = 0.7 for 5000 N/m and 1 kg) each step's turn makes the
+          // problem nonlinear. A scan of stiffness found 4000 to 6000 N/m giving every case below;
+          // 5000 is the middle.
+          {"springs",
+           {{{"body_a", "box"},
+             {"point_a", {0.05, 0.1, 0.15}},
+             {"body_b", "world"},
+             {"point_b", {0.4, 0, 0}},
+             {"stiffness", 5000},
+             {"rest_length", 0.1}}}},
           {"joints",
            {{{"type", "ball"},
              {"body_a", "link"},

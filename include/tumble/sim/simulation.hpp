@@ -155,6 +155,9 @@ class Simulation {
   // Predict, lag friction, and the joints' multiplier rounds of Newton solves from `poses`.
   void solve_stage(Poses& poses, StageState& stage, StepReport& report);
   void solve(Poses& poses, const StageState& stage, StepReport& report);
+  // Newton's first iterate: the inertia terms' prediction where the whole way there from `poses`
+  // is clear, else `poses` as they are.
+  void start_from_prediction(Poses& poses) const;
   // Whether a solve with the re-lagged friction would start at its own solution `poses`: the
   // Newton step of the change the re-lag makes to the gradient there (against `used`, the lag
   // of the solve that ended there), through that solve's last factor.

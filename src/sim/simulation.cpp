@@ -820,10 +820,17 @@ void Simulation::start_from_prediction(Poses& poses) const {
   if (world_.settings.newton.parametrization == Parametrization::fixed_reference) return;
   Poses candidate = poses;
   for (const InertiaTerm& term : world_.terms.inertia) {
-    // BDF2's Q̃ is a combination of two rotations, not one: its nearest rotation (polar factor).
+    // A body whose prediction is where it is (at rest) keeps its pose bit for bit: a rounded
+    // copy of it would change nothing but the rounding, which a hard landing step amplifies
+    // (the first step of compare_engines' pile of 1000 at h = 1/15 took 436 Newton iterations
+    // from the polar factor of its own rotation, 127 from q_t).
+    const BodyPose& now = poses[static_cast<size_t>(term.body)];
+    if (term.predicted_position == now.x && term.predicted_rotation == now.rotation()) continue;
+    // Q̃ is a rotation only at rest (implicit Euler's 2R - exp(-τω)R, BDF2's blend of two):
+    // its nearest rotation, the polar factor.
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(term.predicted_rotation,
                                                 Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d rotation = svd.matrixU() * svd.matrixV().transpose();
+    const Eigen::Matrix3d rotation = svd.matrixU() * svd.matrixV().transpose();
     if (rotation.determinant() < 0.0 || !so3::is_rotation(rotation)) return;
     candidate[static_cast<size_t>(term.body)] = {term.predicted_position, rotation,
                                                  Eigen::Vector3d::Zero()};
@@ -831,8 +838,10 @@ void Simulation::start_from_prediction(Poses& poses) const {
   const double activation = world_.contact.activation_distance;
   const double nearest = std::min(activation, collision_.min_distance(poses, activation));
   const double floor = kSeparationFloorFraction * std::max(nearest, 0.0);
-  if (collision_.time_of_impact(poses, candidate, floor) < 1.0) return;
+  // The end first: one pass over the pairs near the end poses rejects a prediction into contact
+  // (most of a landing pile's) before the sweep, whose cost grows with the distance swept.
   if (!(collision_.min_distance(candidate, activation) > floor) || !valid_state(candidate)) return;
+  if (collision_.time_of_impact(poses, candidate, floor) < 1.0) return;
   poses = std::move(candidate);
 }
 

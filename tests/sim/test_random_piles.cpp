@@ -127,7 +127,8 @@ TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
 // Issue 12: a generated mixed pile settles under the default integrator (BDF2): every step
 // converges, every gap stays positive, and the kinetic energy falls below 1e-4 of its peak.
 // Measured over 5 s at 1/60 (docs/integrators.md, "BDF2 as the default"): seeds 1-4 settle at
-// 2.4, 1.5, 3.4 and 4.2 s; this one, seed 2, ends its 2.5 s at 5.6e-6 of its peak.
+// 2.4, 1.5, 3.4 and 4.2 s; this one, seed 2, ends its 2.5 s at 3.6e-5 of its peak (5.6e-6 before
+// Newton started at the prediction: a chaotic pile, whose bodies settle in another order).
 TEST(RandomPile, MixedPileSettlesUnderTheDefaultIntegrator) {
   Scene scene = mixed_pile(2, 12, 2.5);
   ASSERT_EQ(scene.world.settings.integrator, Integrator::bdf2);

@@ -271,12 +271,27 @@ double ContactStage::value(const Poses& poses) const {
                       [&](size_t i) { return barrier_term(contacts[i]).value(poses); });
 }
 
+double ContactStage::separation_floor(const Poses& poses) const {
+  const double activation = world_.contact.activation_distance;
+  const double nearest = std::min(activation, collision_.min_distance(poses, activation));
+  return kSeparationFloorFraction * std::max(nearest, 0.0);
+}
+
+bool ContactStage::clear_path(const Poses& from, const Poses& to) const {
+  const auto start = Clock::now();
+  const double floor = separation_floor(from);
+  // The end first: one pass over the pairs near `to` rejects a move into contact (most of a
+  // landing pile's predictions) before the sweep, whose cost grows with the distance swept.
+  const bool clear = collision_.min_distance(to, world_.contact.activation_distance) > floor &&
+                     collision_.time_of_impact(from, to, floor) >= 1.0;
+  collision_seconds_ += seconds_since(start);
+  return clear;
+}
+
 void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) {
   const auto start = Clock::now();
-  const double activation = world_.contact.activation_distance;
-  const double nearest = std::min(activation, collision_.min_distance(from, activation));
   std::vector<std::pair<int, int>> groups = couplings_;
-  floor_ = kSeparationFloorFraction * std::max(nearest, 0.0);
+  floor_ = separation_floor(from);
   const std::vector<double> times = collision_.times_of_impact(from, to, floor_, &groups, true);
   // Groups: union-find over the couplings and the candidate pairs (kWorld and fixed bodies join
   // nothing).

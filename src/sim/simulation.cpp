@@ -835,14 +835,8 @@ void Simulation::start_from_prediction(Poses& poses) const {
     candidate[static_cast<size_t>(term.body)] = {term.predicted_position, rotation,
                                                  Eigen::Vector3d::Zero()};
   }
-  const double activation = world_.contact.activation_distance;
-  const double nearest = std::min(activation, collision_.min_distance(poses, activation));
-  const double floor = kSeparationFloorFraction * std::max(nearest, 0.0);
-  // The end first: one pass over the pairs near the end poses rejects a prediction into contact
-  // (most of a landing pile's) before the sweep, whose cost grows with the distance swept.
-  if (!(collision_.min_distance(candidate, activation) > floor) || !valid_state(candidate)) return;
-  if (collision_.time_of_impact(poses, candidate, floor) < 1.0) return;
-  poses = std::move(candidate);
+  if (contacts_->clear_path(poses, candidate) && valid_state(candidate))
+    poses = std::move(candidate);
 }
 
 bool Simulation::valid_state(const Poses& poses) const {

@@ -78,6 +78,10 @@ class ContactStage final : public ConfigurationTerms {
   void step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) override;
   // The trial keeps every exact distance (min_distance) above the floor of the last bound.
   bool admissible(const Poses& trial) const override;
+  // Whether the whole move from -> to keeps every pair above the separation floor of `from`:
+  // the gaps at `to`, then conservative advancement along the way (the line search's test and
+  // bound, for one move). Timed as collision.
+  bool clear_path(const Poses& from, const Poses& to) const;
   // The pairs within d̂ plus the farthest any point moves from -> to (|Δx| + |θ| × bounding
   // radius, at most the largest bounding radius of a moving body and 10 d̂: farther pairs are
   // left to the time-of-impact bound).
@@ -96,6 +100,8 @@ class ContactStage final : public ConfigurationTerms {
 
  private:
   BarrierTerm barrier_term(const Contact& contact) const;
+  // kSeparationFloorFraction of the smallest gap within d̂ at `poses` (of d̂ where none is), m.
+  double separation_floor(const Poses& poses) const;
   // The primitive pairs within d̂ at `poses`; the last answer again when asked at bitwise the same
   // poses. A step's solution is asked for by the re-lag, BDF2's stop forces and the next step's
   // lag (scenes/tower_10.json: three of the five queries of a resting step).

@@ -66,6 +66,7 @@ void write_checkpoint(const fs::path& file, const Checkpoint& c) {
                  {"split_steps", c.totals.split_steps},
                  {"euler_fallback_steps", c.totals.euler_fallback_steps},
                  {"restitution_impacts", c.totals.restitution_impacts},
+                 {"landing_restart_steps", c.totals.landing_restart_steps},
                  {"wall_seconds", c.totals.wall_seconds},
                  {"failures", json::array()}};
   for (const FailedStep& f : c.totals.failures)
@@ -126,8 +127,9 @@ Checkpoint read_checkpoint(const fs::path& file) {
     c.totals.nonconverged_steps = totals.at("nonconverged_steps").get<long>();
     c.totals.friction_lag_capped_steps = totals.at("friction_lag_capped_steps").get<long>();
     c.totals.split_steps = totals.value("split_steps", 0L);  // absent before 2026-12-21
-    c.totals.restitution_impacts = totals.value("restitution_impacts", 0L);    // 2026-12-22
-    c.totals.euler_fallback_steps = totals.value("euler_fallback_steps", 0L);  // 2026-12-22
+    c.totals.restitution_impacts = totals.value("restitution_impacts", 0L);      // 2026-12-22
+    c.totals.euler_fallback_steps = totals.value("euler_fallback_steps", 0L);    // 2026-12-22
+    c.totals.landing_restart_steps = totals.value("landing_restart_steps", 0L);  // 2026-12-24
     c.totals.wall_seconds = totals.at("wall_seconds").get<double>();
     for (const json& f : totals.at("failures"))
       c.totals.failures.push_back({f.at("step").get<long>(), f.at("time").get<double>(),

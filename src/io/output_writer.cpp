@@ -196,6 +196,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"split_steps", totals.split_steps},
                        {"euler_fallback_steps", totals.euler_fallback_steps},
                        {"restitution_impacts", totals.restitution_impacts},
+                       {"landing_restart_steps", totals.landing_restart_steps},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds},
                        {"threads", thread_count()}};

@@ -382,6 +382,8 @@ PYBIND11_MODULE(_tumble, m) {
                              [](const PyStepReport& r) { return r.report.joint_iterations; })
       .def_property_readonly("friction_lag_capped",
                              [](const PyStepReport& r) { return r.report.friction_lag_capped > 0; })
+      .def_property_readonly("landing_restart",
+                             [](const PyStepReport& r) { return r.report.landing_restarts > 0; })
       .def_property_readonly("step_splits",
                              [](const PyStepReport& r) { return r.report.step_splits; })
       .def_property_readonly("euler_fallbacks",

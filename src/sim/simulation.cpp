@@ -47,6 +47,24 @@ constexpr int kFirstStallCheck = 4;
 constexpr double kMultiplierStepFloor = 1e-2;
 // ε_v of the motor's smoothed effort bound (J5): the motor holds its target rate within this.
 constexpr double kMotorSlipSpeed = 1e-3;  // rad/s or m/s
+// A landing step (dimensionless): when the friction lag taken at a step's first solution carries
+// more than this many times the total normal force of the lag that solve used, most of the
+// contacts at that solution closed during the step and the solve ran without their friction, so
+// its solution slides where the consistent one sticks. The next solve then starts again at the
+// step's first iterate (Simulation::solve), where the slips are what the step started with,
+// instead of dragging the bodies back across the friction's kink (about 2.7 µm wide at h = 4/15).
+// Measured on compare_engines' pile of 100 boxes at h = 4/15, implicit Euler: its first step's
+// second solve took 25 Newton iterations from the first iterate against 48 from the first
+// solution, and the run 0.74 s instead of 1.41 s; the pile of 1000 at 2/15 14.2 s instead of 27.7
+// s. Any ratio of 1.5 to 10 gave that; 10 keeps the generated mixed piles within 2 % of their
+// iterations (1.5 restarted steps of theirs whose first solution slid little, +1-5 %).
+constexpr double kLandingForceRatio = 10.0;
+
+double total_normal_force(const std::vector<FrictionTerm>& friction) {
+  double sum = 0.0;
+  for (const FrictionTerm& term : friction) sum += term.normal_force;
+  return sum;
+}
 
 // The world's integrator set to another for a scope (a step made again by implicit Euler) and
 // restored when it ends, so that every setting derived from it follows (IntegrationSettings).
@@ -107,6 +125,7 @@ void add_work(const StepReport& part, StepReport& total) {
   total.multiplier_iterations += part.multiplier_iterations;
   total.multiplier_fallbacks += part.multiplier_fallbacks;
   total.friction_lag_capped += part.friction_lag_capped;
+  total.landing_restarts += part.landing_restarts;
   total.bdf2_restarts += part.bdf2_restarts;
   total.step_splits += part.step_splits;
   total.euler_fallbacks += part.euler_fallbacks;
@@ -525,9 +544,11 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
 // Newton on the stage's incremental potential, the barrier on the true geometry; then friction
 // lagged again at the solution (normal forces, tangent bases and material points of its pairs)
 // and solved again, until a solve starts at its own solution (one iteration), at most
-// contact.max_solves solves (docs/contact.md, "Friction").
+// contact.max_solves solves (docs/contact.md, "Friction"). After a landing (kLandingForceRatio)
+// the second solve starts at the first one's start.
 void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report) {
   NewtonResult& total = report.newton;
+  const Poses first_iterate = poses;
   for (int solves = 1;; ++solves) {
     ++report.solves;
     const NewtonResult solve =
@@ -546,6 +567,12 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
     const std::vector<FrictionTerm> used = world_.terms.friction;
     contacts_->relag(poses, stage, solves == 1, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
+    if (solves == 1 &&
+        total_normal_force(world_.terms.friction) > kLandingForceRatio * total_normal_force(used)) {
+      ++report.landing_restarts;
+      poses = first_iterate;
+      continue;
+    }
     if (solve.iterations > 0 && relag_keeps_solution(poses, used)) return;
   }
 }

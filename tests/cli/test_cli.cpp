@@ -450,7 +450,8 @@ TEST_F(Cli, RunJsonRecordsTheSettingsInForceWithDefaults) {
   EXPECT_EQ(totals["friction_lag_capped_steps"], 0);  // no friction in this scene
   EXPECT_EQ(totals["split_steps"], 0);
   EXPECT_EQ(totals["euler_fallback_steps"], 0);
-  EXPECT_EQ(totals["restitution_impacts"], 0);  // no restitution in this scene
+  EXPECT_EQ(totals["restitution_impacts"], 0);    // no restitution in this scene
+  EXPECT_EQ(totals["landing_restart_steps"], 0);  // no friction in this scene
   for (const char* key : {"line_search_steps", "symbolic_analyses", "wall_seconds"})
     EXPECT_TRUE(totals.contains(key)) << key;
 }

@@ -120,8 +120,9 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
       // The totals carry over the checkpoint (the articulation's trapezoidal steps fall back to
       // implicit Euler at most steps, the piles split some).
       const json all = json::parse(read_text(whole / "run.json"))["totals"];
-      for (const char* key : {"steps", "newton_iterations", "nonconverged_steps", "split_steps",
-                              "euler_fallback_steps", "restitution_impacts"})
+      for (const char* key :
+           {"steps", "newton_iterations", "nonconverged_steps", "split_steps",
+            "euler_fallback_steps", "restitution_impacts", "landing_restart_steps"})
         EXPECT_EQ(resumed["totals"][key], all[key]) << name << " " << fraction << " " << key;
       if (name == "articulation") {
         EXPECT_GT(all["euler_fallback_steps"].get<long>(), 0);

@@ -227,6 +227,28 @@ def test_step_report_counts_restitution_impacts():
     assert abs(sim.velocities[0, 2] - 0.5 * (2 * 9.81 * 0.5) ** 0.5) < 1e-3
 
 
+def test_step_report_says_when_a_landing_restarted_the_friction_solve():
+    # A box dropped 2 cm onto a rough ground: the step in which it lands started with no contact,
+    # so its second solve (friction lagged at the landing) starts again at the first iterate;
+    # no step before or after does.
+    scene = {"time_step": 1 / 60, "steps": 30, "ground": {"material": "rough"},
+             "materials": {"rough": {"friction": 0.5}},
+             "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.2, 0.2, 0.2]},
+                         "material": "rough", "position": [0, 0, 0.12],
+                         "velocity": [0.3, 0, 0]}]}
+    sim = tumble.Simulation.from_dict(scene)
+    restarts = []
+    for _ in range(30):
+        report = sim.step()
+        assert report.converged
+        if report.landing_restart:
+            restarts.append(sim.step_index)
+    assert len(restarts) == 1
+    landed = restarts[0]
+    assert 2 <= landed <= 5  # 2 cm of free fall take 0.064 s: the fourth step of 1/60
+    assert sim.energy()["contacts"] > 0
+
+
 def test_ctrl_c_interrupts_step_and_run(scenes, tmp_path):
     path = os.path.join(scenes, "tumbling_box.json")
     previous = signal.signal(signal.SIGALRM, signal.default_int_handler)  # raises KeyboardInterrupt

@@ -584,6 +584,48 @@ TEST(Contact, PyramidOfFiftyFiveBoxesStands) {
   EXPECT_GE(one_iteration, resting * 9 / 10);
 }
 
+// compare_engines' pile of 100 boxes (tools/bench/compare_engines.cpp, `pile`: 0.2 m boxes, 3 x 3
+// per layer, each layer shifted and turned, 1 mm apart) at h = 4/15: all of it lands in the first
+// step. That step's first solve runs with the friction of the start's pairs, 1 mm apart and
+// carrying almost nothing, so its solution slides; the lag taken there carries the pile's weight.
+// The second solve starts again at the first iterate (kLandingForceRatio in sim/simulation.cpp):
+// 56 Newton iterations in that step, 81 when it started at the sliding solution. Later steps,
+// resting, do not restart.
+TEST(Contact, LandingPileSolvesItsFrictionFromTheFirstIterate) {
+  const std::string path = ::testing::TempDir() + "/landing_pile.json";
+  {
+    std::ofstream out(path);
+    out << R"({"time_step": 0.26666666666666666, "steps": 4, "integrator": "implicit_euler",
+      "materials": {"m": {"friction": 0.5}}, "ground": {"material": "m"}, "bodies": [)";
+    for (int i = 0; i < 100; ++i) {
+      const int layer = i / 9, in_layer = i % 9;
+      out << (i > 0 ? "," : "") << R"({"name": "b)" << i << R"(", )"
+          << R"("shape": {"type": "box", "size": [0.2, 0.2, 0.2]},)"
+          << R"("density": 1000, "material": "m", "position": [)"
+          << 0.3 * (in_layer % 3) + 0.05 * (layer % 2) << ", "
+          << 0.3 * (in_layer / 3) + 0.03 * (layer % 3) << ", " << 0.101 + 0.201 * layer
+          << R"(], "orientation": {"axis": [0, 0, 1], "angle": )" << 0.2 * layer << "}}";
+    }
+    out << "]}";
+  }
+  Scene scene = load_scene(path);
+  Simulation sim(std::move(scene.world));
+  const StepReport landing = sim.step();
+  ASSERT_TRUE(landing.newton.converged);
+  EXPECT_GT(sim.energies().min_gap, 0.0);
+  EXPECT_GT(sim.energies().contacts, 300);  // the pile has landed
+  EXPECT_EQ(landing.landing_restarts, 1);
+  std::printf("landing pile: first step %d Newton iterations in %d solves\n",
+              landing.newton.iterations, landing.solves);
+  EXPECT_LE(landing.newton.iterations, 64);
+  for (int n = 1; n < 4; ++n) {
+    const StepReport report = sim.step();
+    ASSERT_TRUE(report.newton.converged) << "step " << n;
+    EXPECT_EQ(report.landing_restarts, 0) << "step " << n;
+    EXPECT_GT(sim.energies().min_gap, 0.0) << "step " << n;
+  }
+}
+
 TEST(Contact, ThousandToOneMassRatioStackHolds) {
   const Scene scene = shipped("mass_ratio_stack.json");
   const Eigen::Vector3d heavy_start = scene.world.bodies[1].position;

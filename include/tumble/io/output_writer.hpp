@@ -53,6 +53,7 @@ struct RunTotals {
   long split_steps = 0;                // steps taken in parts (solver.max_step_splits)
   long euler_fallback_steps = 0;       // BDF2 and trapezoidal steps made again by implicit Euler
   long restitution_impacts = 0;        // contact rows that struck with restitution (StepReport)
+  long landing_restart_steps = 0;      // steps whose second solve restarted (StepReport)
   double wall_seconds = 0.0;
   std::vector<FailedStep> failures;  // the first kListedFailures
 };

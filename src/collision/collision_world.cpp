@@ -315,10 +315,9 @@ double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
   return t.empty() ? 1.0 : *std::min_element(t.begin(), t.end());
 }
 
-std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Poses& to,
-                                                    double min_separation,
-                                                    std::vector<std::pair<int, int>>* candidates,
-                                                    bool discrete) const {
+std::vector<double> CollisionWorld::times_of_impact(
+    const Poses& from, const Poses& to, double min_separation,
+    const std::vector<std::pair<int, int>>* couplings, bool discrete) const {
   const Impl& w = *impl_;
   w.check(from);
   w.check(to);
@@ -343,11 +342,44 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     return moves[i] ? motions[i].dx.norm() + motions[i].theta.norm() * spin[i] : 0.0;
   };
 
-  std::vector<double> times(n, 1.0);
+  std::vector<Eigen::AlignedBox3d> swept;
+  swept.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::AlignedBox3d box_from = world_bounds(w.bodies[i], placement_at(i, 0.0));
+    swept.push_back(moves[i]
+                        ? swept_bounds(box_from, world_bounds(w.bodies[i], placement_at(i, 1.0)),
+                                       motions[i], w.bodies[i].bounding_radius)
+                        : box_from);
+  }
+  const std::vector<std::pair<int, int>> candidates = w.pairs(swept, min_separation);
+  // Grouped: each group's time lives at its root, and every pair and body of the group searches
+  // only up to the group's time so far. Conservative advancement's advances do not depend on
+  // where it stops, so its result with a bound t is min(its result, t) and the group's final time
+  // is the same whatever the order; a landing pile, one group, then stops most pairs' search
+  // after one or two advances instead of at their own impacts.
+  std::vector<int> parent(n);
+  for (size_t i = 0; i < n; ++i) parent[i] = static_cast<int>(i);
+  auto root = [&](int i) {
+    while (parent[static_cast<size_t>(i)] != i)
+      i = parent[static_cast<size_t>(i)] =
+          parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    return static_cast<size_t>(i);
+  };
+  auto join = [&](int a, int b) {
+    if (a < 0 || b < 0 || w.bodies[static_cast<size_t>(a)].is_static ||
+        w.bodies[static_cast<size_t>(b)].is_static)
+      return;
+    parent[root(a)] = static_cast<int>(root(b));
+  };
+  if (couplings != nullptr) {
+    for (const auto& [a, b] : *couplings) join(a, b);
+    for (const auto& [a, b] : candidates) join(a, b);
+  }
+  std::vector<double> times(n, 1.0);  // at the roots
   if (w.ground) {
     const GroundPlane& g = *w.ground;
     for (size_t i = 0; i < n; ++i) {
-      double& t = times[i];
+      double& t = times[root(static_cast<int>(i))];
       const CollisionBody& body = w.bodies[i];
       if (body.is_static || !moves[i]) {
         if (!body.is_static &&
@@ -372,35 +404,26 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     }
   }
 
-  std::vector<Eigen::AlignedBox3d> swept;
-  swept.reserve(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::AlignedBox3d box_from = world_bounds(w.bodies[i], placement_at(i, 0.0));
-    swept.push_back(moves[i]
-                        ? swept_bounds(box_from, world_bounds(w.bodies[i], placement_at(i, 1.0)),
-                                       motions[i], w.bodies[i].bounding_radius)
-                        : box_from);
-  }
   std::vector<int> triangles;
   std::vector<TrianglePair> triangle_pairs;
-  for (auto pair : w.pairs(swept, min_separation)) {
+  for (auto pair : candidates) {
     const auto [a, b] = w.oriented(pair);
     const size_t ia = static_cast<size_t>(a);
     const size_t ib = static_cast<size_t>(b);
-    // The pair is a candidate: the caller keeps its bodies on one step length, at most the
-    // smaller of their times. So its time of impact along the common path is only searched up to
-    // that (conservative advancement is costly: searching every pair to the end made a pile of
-    // 100 boxes at h = 4/15 s 300 times slower); an impact before it goes to both bodies.
-    if (candidates != nullptr) candidates->emplace_back(a, b);
+    // The caller keeps both bodies on one step length, at most the smaller of their times. So
+    // the pair's time of impact along the common path is only searched up to that (conservative
+    // advancement is costly: searching every pair to the end made a pile of 100 boxes at h = 4/15
+    // s 300 times slower); an impact before it goes to both bodies.
     if (discrete && reach(ia) + reach(ib) <
                         std::min(w.bodies[ia].inscribed_radius, w.bodies[ib].inscribed_radius))
       continue;
-    const double limit = std::min(times[ia], times[ib]);
+    const size_t ra = root(a), rb = root(b);
+    const double limit = std::min(times[ra], times[rb]);
     double t = limit;
     auto settle = [&] {
       if (t >= limit) return;
-      times[ia] = std::min(times[ia], t);
-      times[ib] = std::min(times[ib], t);
+      times[ra] = std::min(times[ra], t);
+      times[rb] = std::min(times[rb], t);
     };
     if (!moves[ia] && !moves[ib]) {
       // Neither moves: the pair only matters if it is already too close.
@@ -457,7 +480,9 @@ std::vector<double> CollisionWorld::times_of_impact(const Poses& from, const Pos
     }
     settle();
   }
-  return times;
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) out[i] = times[root(static_cast<int>(i))];
+  return out;
 }
 
 }  // namespace tumble

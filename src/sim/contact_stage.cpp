@@ -66,15 +66,32 @@ BarrierTerm ContactStage::barrier_term(const Contact& contact) const {
   return term;
 }
 
+ContactStage::Placements ContactStage::placements_of(const Poses& poses) {
+  Placements p;
+  p.x.reserve(poses.size());
+  p.rotation.reserve(poses.size());
+  for (const BodyPose& pose : poses) {
+    p.x.push_back(pose.x);
+    p.rotation.push_back(pose.rotation());
+  }
+  return p;
+}
+
 const std::vector<Contact>& ContactStage::pairs_at(const Poses& poses) const {
-  auto same = [](const BodyPose& a, const BodyPose& b) {
-    return a.x == b.x && a.R0 == b.R0 && a.omega == b.omega;
-  };
-  if (std::equal(poses.begin(), poses.end(), pairs_poses_.begin(), pairs_poses_.end(), same))
-    return pairs_;
+  Placements placements = placements_of(poses);
+  if (placements == pairs_placements_ && !placements.x.empty()) return pairs_;
   pairs_ = collision_.barrier_pairs(poses, world_.contact.activation_distance);
-  pairs_poses_ = poses;
+  pairs_placements_ = std::move(placements);
   return pairs_;
+}
+
+double ContactStage::nearest_distance(const Poses& poses) const {
+  Placements placements = placements_of(poses);
+  if (placements == nearest_placements_ && !placements.x.empty()) return nearest_;
+  const double activation = world_.contact.activation_distance;
+  nearest_ = std::min(activation, collision_.min_distance(poses, activation));
+  nearest_placements_ = std::move(placements);
+  return nearest_;
 }
 
 std::vector<BarrierTerm> ContactStage::barrier_terms(const Poses& poses) const {
@@ -265,16 +282,13 @@ void ContactStage::add_derivatives(const Poses& poses, HessianKind kind,
 
 double ContactStage::value(const Poses& poses) const {
   // Each pair's term built where its value is taken: the line search needs no list of terms.
-  const std::vector<Contact> contacts =
-      collision_.barrier_pairs(poses, world_.contact.activation_distance);
+  const std::vector<Contact>& contacts = pairs_at(poses);
   return parallel_sum(contacts.size(),
                       [&](size_t i) { return barrier_term(contacts[i]).value(poses); });
 }
 
 double ContactStage::separation_floor(const Poses& poses) const {
-  const double activation = world_.contact.activation_distance;
-  const double nearest = std::min(activation, collision_.min_distance(poses, activation));
-  return kSeparationFloorFraction * std::max(nearest, 0.0);
+  return kSeparationFloorFraction * std::max(nearest_distance(poses), 0.0);
 }
 
 bool ContactStage::clear_path(const Poses& from, const Poses& to) const {
@@ -282,50 +296,28 @@ bool ContactStage::clear_path(const Poses& from, const Poses& to) const {
   const double floor = separation_floor(from);
   // The end first: one pass over the pairs near `to` rejects a move into contact (most of a
   // landing pile's predictions) before the sweep, whose cost grows with the distance swept.
-  const bool clear = collision_.min_distance(to, world_.contact.activation_distance) > floor &&
-                     collision_.time_of_impact(from, to, floor) >= 1.0;
+  const bool clear =
+      nearest_distance(to) > floor && collision_.time_of_impact(from, to, floor) >= 1.0;
   collision_seconds_ += seconds_since(start);
   return clear;
 }
 
 void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<double>& factors) {
   const auto start = Clock::now();
-  std::vector<std::pair<int, int>> groups = couplings_;
   floor_ = separation_floor(from);
-  const std::vector<double> times = collision_.times_of_impact(from, to, floor_, &groups, true);
-  // Groups: union-find over the couplings and the candidate pairs (kWorld and fixed bodies join
-  // nothing).
-  std::vector<int> parent(times.size());
-  for (size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
-  auto root = [&](int i) {
-    while (parent[static_cast<size_t>(i)] != i)
-      i = parent[static_cast<size_t>(i)] =
-          parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
-    return i;
-  };
-  for (const auto& [a, b] : groups) {
-    if (a < 0 || b < 0 || dof_block_[static_cast<size_t>(a)] < 0 ||
-        dof_block_[static_cast<size_t>(b)] < 0)
-      continue;
-    parent[static_cast<size_t>(root(a))] = root(b);
-  }
-  std::vector<double> group_time(times.size(), 1.0);
-  for (size_t i = 0; i < times.size(); ++i) {
-    double& t = group_time[static_cast<size_t>(root(static_cast<int>(i)))];
-    t = std::min(t, times[i]);
-  }
+  // Per group of bodies (the couplings and the pairs whose swept boxes meet).
+  const std::vector<double> times = collision_.times_of_impact(from, to, floor_, &couplings_, true);
   for (size_t i = 0; i < times.size(); ++i) {
     const int block = dof_block_[i];
     if (block < 0) continue;
-    const double t = group_time[static_cast<size_t>(root(static_cast<int>(i)))];
-    factors[static_cast<size_t>(block)] = t < 1.0 ? kImpactStepFraction * t : 1.0;
+    factors[static_cast<size_t>(block)] = times[i] < 1.0 ? kImpactStepFraction * times[i] : 1.0;
   }
   collision_seconds_ += seconds_since(start);
 }
 
 bool ContactStage::admissible(const Poses& trial) const {
   const auto start = Clock::now();
-  const bool ok = collision_.min_distance(trial, world_.contact.activation_distance) > floor_;
+  const bool ok = nearest_distance(trial) > floor_;
   collision_seconds_ += seconds_since(start);
   return ok;
 }

@@ -115,18 +115,20 @@ class CollisionWorld {
   // faster than |n · Δx_rel| + |θ_a| ρ_a + |θ_b| ρ_b (n the separating normal, θ the rotation
   // vector of the step, ρ the bounding radius about the centre of mass), so s may advance by
   // (distance - min_separation) / that bound; it stops within 1e-3 of the first distance (or
-  // after 200 advances) below the true time of impact. Bullet's casts are not used: their
+  // after 20,000 advances) below the true time of impact. Bullet's casts are not used: their
   // hard-coded 0.001 tolerance includes margins, they give up silently after 64 iterations and
   // clamp the rotation per sub-step to pi/4 (note, "Distances and time of impact").
   double time_of_impact(const Poses& from, const Poses& to, double min_separation) const;
   // The same per body: times[i] <= the time of impact of every pair (and the ground) that body i
-  // is part of, along the common path. Pairs whose swept boxes meet are appended to
-  // `candidates`: only bodies that move with one step length keep to that path. With `discrete`,
-  // a pair (or a body and the ground) whose points all move less than the smaller inscribed
-  // radius is left out (time 1): it cannot pass through the other, so an exact check of the
-  // end configuration (min_distance) decides for it.
+  // is part of, along the common path. With `couplings`, per group instead: bodies joined by a
+  // coupling or by a pair whose swept boxes meet (static bodies and kWorld join nothing) share
+  // one time, the smallest of the group's (the same value as the smallest of its bodies' times
+  // without groups, found faster). Only bodies that move with one step length keep to that path.
+  // With `discrete`, a pair (or a body and the ground) whose points all move less than the
+  // smaller inscribed radius is left out (time 1): it cannot pass through the other, so an exact
+  // check of the end configuration (min_distance) decides for it.
   std::vector<double> times_of_impact(const Poses& from, const Poses& to, double min_separation,
-                                      std::vector<std::pair<int, int>>* candidates,
+                                      const std::vector<std::pair<int, int>>* couplings,
                                       bool discrete) const;
 
  private:

@@ -102,10 +102,24 @@ class ContactStage final : public ConfigurationTerms {
   BarrierTerm barrier_term(const Contact& contact) const;
   // kSeparationFloorFraction of the smallest gap within d̂ at `poses` (of d̂ where none is), m.
   double separation_floor(const Poses& poses) const;
-  // The primitive pairs within d̂ at `poses`; the last answer again when asked at bitwise the same
-  // poses. A step's solution is asked for by the re-lag, BDF2's stop forces and the next step's
-  // lag (scenes/tower_10.json: three of the five queries of a resting step).
+  // Where poses put the bodies (positions and rotations), compared bit for bit: an iterate
+  // re-centred by Newton (R0 <- exp(ω) R0, ω <- 0) places its bodies exactly where the line
+  // search's accepted trial did, so the queries at that trial answer for the iterate too.
+  struct Placements {
+    std::vector<Eigen::Vector3d> x;
+    std::vector<Eigen::Matrix3d> rotation;
+    bool operator==(const Placements&) const = default;
+  };
+  static Placements placements_of(const Poses& poses);
+  // The primitive pairs within d̂ at `poses`; the last answer again when asked at the same
+  // placements. A step's solution is asked for by the re-lag, BDF2's stop forces and the next
+  // step's lag (scenes/tower_10.json: three of the five queries of a resting step), and each
+  // iterate by the line search's last trial.
   const std::vector<Contact>& pairs_at(const Poses& poses) const;
+  // The smallest distance between bodies within d̂ at `poses` (d̂ where none is nearer), m; the
+  // last answer again at the same placements (the accepted trial's, asked again as the next
+  // iterate's separation floor).
+  double nearest_distance(const Poses& poses) const;
   // The material contact points of a pair: its closest core points moved onto the surfaces
   // (shape frame; world for kWorld).
   std::pair<PointAttachment, PointAttachment> surface_points(const Contact& contact,
@@ -127,8 +141,10 @@ class ContactStage final : public ConfigurationTerms {
   double relaxation_ = 1.0;
   std::vector<double> lag_residual_;
   mutable double collision_seconds_ = 0.0;  // also counted by the const admissible()
-  mutable Poses pairs_poses_;               // of the last pairs_at (none yet: no bodies, no pairs)
+  mutable Placements pairs_placements_;     // of the last pairs_at (none yet: no bodies, no pairs)
   mutable std::vector<Contact> pairs_;
+  mutable Placements nearest_placements_;  // of the last nearest_distance
+  mutable double nearest_ = 0.0;
 };
 
 }  // namespace tumble

@@ -309,9 +309,9 @@ double CollisionWorld::min_distance(const Poses& poses, double max_distance) con
   return best;
 }
 
-double CollisionWorld::time_of_impact(const Poses& from, const Poses& to,
-                                      double min_separation) const {
-  const std::vector<double> t = times_of_impact(from, to, min_separation, nullptr, false);
+double CollisionWorld::time_of_impact(const Poses& from, const Poses& to, double min_separation,
+                                      bool discrete) const {
+  const std::vector<double> t = times_of_impact(from, to, min_separation, nullptr, discrete);
   return t.empty() ? 1.0 : *std::min_element(t.begin(), t.end());
 }
 

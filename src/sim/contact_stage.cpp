@@ -297,7 +297,7 @@ bool ContactStage::clear_path(const Poses& from, const Poses& to) const {
   // The end first: one pass over the pairs near `to` rejects a move into contact (most of a
   // landing pile's predictions) before the sweep, whose cost grows with the distance swept.
   const bool clear =
-      nearest_distance(to) > floor && collision_.time_of_impact(from, to, floor) >= 1.0;
+      nearest_distance(to) > floor && collision_.time_of_impact(from, to, floor, true) >= 1.0;
   collision_seconds_ += seconds_since(start);
   return clear;
 }

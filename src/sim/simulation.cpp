@@ -549,6 +549,7 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
 void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report) {
   NewtonResult& total = report.newton;
   const Poses first_iterate = poses;
+  bool moved = false;  // the last solve started at the re-lag's step, not at its lag's poses
   for (int solves = 1;; ++solves) {
     ++report.solves;
     const NewtonResult solve =
@@ -557,7 +558,9 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
     set_outcome(solve, total);
     if (!solve.converged) return;
     const bool had_friction = !world_.terms.friction.empty();
-    if (solves > 1 && solve.iterations <= 1) return;
+    // A solve that started at its lag's own configuration and stayed there: the lag is
+    // consistent. (One that started at the re-lag's step from it has moved, so it lags again.)
+    if (solves > 1 && solve.iterations <= 1 && !moved) return;
     // At the cap the lag stays the one this solve used (what contact_forces() reports); the next
     // step lags again at these poses anyway.
     if (solves == world_.contact.max_solves) {
@@ -573,7 +576,12 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       poses = first_iterate;
       continue;
     }
-    if (solve.iterations > 0 && relag_keeps_solution(poses, used)) return;
+    moved = false;
+    if (solve.iterations > 0) {
+      const RelagStep relag = relag_step(poses, used);
+      if (relag == RelagStep::keeps_solution) return;
+      moved = relag == RelagStep::taken;
+    }
   }
 }
 
@@ -586,8 +594,12 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
 // (docs/contact.md, "The last solve is not run"). When that step is within the tolerance, the
 // next solve would have converged at its first iteration: the lag is consistent, and the
 // assembly and factorisation that solve would spend to find it (half of each resting step's
-// work: scenes/tower_10.json 1260 Newton iterations in 600 steps) are saved.
-bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<FrictionTerm>& used) {
+// work: scenes/tower_10.json 1260 Newton iterations in 600 steps) are saved. Otherwise that step
+// is where the next solve starts, when the way there is clear and it lowers the new lag's energy:
+// the solve would have spent its first iteration (an assembly and a factorisation) to find about
+// the same step (compare_engines' pyramid at h = 4/15: 6e-8 estimated, then 1e-7 found, in every
+// resting step), and it starts within that step's error instead.
+Simulation::RelagStep Simulation::relag_step(Poses& poses, const std::vector<FrictionTerm>& used) {
   Eigen::VectorXd change = Eigen::VectorXd::Zero(6 * static_cast<Eigen::Index>(system_.blocks()));
   auto add = [&](const std::vector<FrictionTerm>& terms, double sign) {
     for (const FrictionTerm& term : terms) {
@@ -602,7 +614,27 @@ bool Simulation::relag_keeps_solution(const Poses& poses, const std::vector<Fric
   add(world_.terms.friction, 1.0);
   add(used, -1.0);
   const NewtonSettings& newton = world_.settings.newton;
-  return scaled_step_size(solver_.solve(-change), system_.blocks(), newton) <= newton.tolerance;
+  const Eigen::VectorXd step = solver_.solve(-change);
+  if (scaled_step_size(step, system_.blocks(), newton) <= newton.tolerance)
+    return RelagStep::keeps_solution;
+  if (newton.parametrization == Parametrization::fixed_reference || !step.allFinite())
+    return RelagStep::not_taken;
+  auto energy = [&](const Poses& q) { return world_.terms.value(q) + contacts_->value(q); };
+  const double before = energy(poses);
+  Poses candidate = poses;
+  for (size_t b = 0; b < candidate.size(); ++b) {
+    const int block = system_.dof_block(static_cast<int>(b));
+    if (block < 0) continue;
+    BodyPose& pose = candidate[b];
+    pose.x += step.segment<3>(6 * block);
+    pose.R0 = so3::exp(step.segment<3>(6 * block + 3)) * pose.R0;  // re-centred: ω = 0
+  }
+  // The candidate's energy last: the next solve's first iterate asks for its pairs again.
+  const double after = energy(candidate);
+  if (!(std::isfinite(after) && after < before && contacts_->clear_path(poses, candidate)))
+    return RelagStep::not_taken;
+  poses = std::move(candidate);
+  return RelagStep::taken;
 }
 
 std::vector<BodyState> Simulation::body_states() const {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <vector>
 
@@ -122,6 +123,42 @@ TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
       "median %d Newton iterations\n",
       capped, late_steps, median(iterations));
   EXPECT_LE(capped, late_steps / 10);
+}
+
+// A step ends on a consistent friction lag: each term's normal force is the barrier force of its
+// pair at the step's end state (the lag is taken from the pairs in order, one term per pair that
+// presses). Measured on seeds 1-4: within 0.7-1.5e-7 of the largest force. Since the next solve
+// may start at the re-lag's estimated step (Simulation::relag_step), a solve that converges at
+// once from there has moved away from its lag's configuration and must lag again: ending the
+// step there instead left seed 1's forces off by 1.9e-4 of the largest.
+TEST(RandomPile, StepsEndOnAConsistentFrictionLag) {
+  for (const std::uint64_t seed : {1, 2}) {
+    Scene scene = mixed_pile(seed, 12, 1.0);
+    Simulation sim(std::move(scene.world));
+    double worst = 0.0;
+    int checked = 0;
+    for (long n = 0; n < scene.steps; ++n) {
+      const StepReport report = sim.step();
+      ASSERT_TRUE(report.newton.converged) << "seed " << seed << " step " << n;
+      if (report.friction_lag_capped > 0) continue;  // the documented outer-loop bound
+      const Poses poses = current_poses(sim.world());
+      std::vector<double> forces;
+      for (const BarrierTerm& term : sim.contacts().barrier_terms(poses)) {
+        const double force = term.normal_force(poses);
+        if (force > 0.0) forces.push_back(force);
+      }
+      const std::vector<FrictionTerm>& lag = sim.world().terms.friction;
+      if (forces.empty() || forces.size() != lag.size()) continue;  // a pair entered or left
+      const double largest = *std::max_element(forces.begin(), forces.end());
+      for (size_t i = 0; i < forces.size(); ++i)
+        worst = std::max(worst, std::abs(lag[i].normal_force - forces[i]) / largest);
+      ++checked;
+    }
+    std::printf("seed %d: friction lag at the end of %d steps within %.2e of the largest force\n",
+                static_cast<int>(seed), checked, worst);
+    EXPECT_GT(checked, scene.steps / 2) << "seed " << seed;
+    EXPECT_LT(worst, 1e-5) << "seed " << seed;
+  }
 }
 
 // Issue 12: a generated mixed pile settles under the default integrator (BDF2): every step

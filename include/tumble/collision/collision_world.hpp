@@ -118,7 +118,9 @@ class CollisionWorld {
   // after 20,000 advances) below the true time of impact. Bullet's casts are not used: their
   // hard-coded 0.001 tolerance includes margins, they give up silently after 64 iterations and
   // clamp the rotation per sub-step to pi/4 (note, "Distances and time of impact").
-  double time_of_impact(const Poses& from, const Poses& to, double min_separation) const;
+  // With `discrete`, as times_of_impact's below.
+  double time_of_impact(const Poses& from, const Poses& to, double min_separation,
+                        bool discrete = false) const;
   // The same per body: times[i] <= the time of impact of every pair (and the ground) that body i
   // is part of, along the common path. With `couplings`, per group instead: bodies joined by a
   // coupling or by a pair whose swept boxes meet (static bodies and kWorld join nothing) share

@@ -164,8 +164,10 @@ class Simulation {
   void start_from_prediction(Poses& poses) const;
   // Whether a solve with the re-lagged friction would start at its own solution `poses`: the
   // Newton step of the change the re-lag makes to the gradient there (against `used`, the lag
-  // of the solve that ended there), through that solve's last factor.
-  bool relag_keeps_solution(const Poses& poses, const std::vector<FrictionTerm>& used);
+  // of the solve that ended there), through that solve's last factor, is within the tolerance.
+  // When it is not, `poses` take that step if the way is clear and it is downhill.
+  enum class RelagStep { keeps_solution, taken, not_taken };
+  RelagStep relag_step(Poses& poses, const std::vector<FrictionTerm>& used);
   bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
   double joint_tolerance() const;  // of the integrator, in joint_error's units

@@ -44,9 +44,9 @@ struct StepReport {
   // Newton solves whose friction lag was still changing after contact.max_solves solves (the
   // step goes on with the last lag; docs/contact.md, "Friction").
   int friction_lag_capped = 0;
-  // Steps whose second solve started again at the first one's start: the first solution's
-  // friction lag carried over ten times the normal force of the one it was solved with (a
-  // landing; Simulation::solve, docs/contact.md "Friction").
+  // Times the step's second solve started again at the first one's start (at most one per
+  // stage): the first solution's friction lag carried over ten times the normal force of the one
+  // it was solved with (a landing; Simulation::solve, docs/contact.md "Friction").
   int landing_restarts = 0;
   // BDF2: bodies that took an impulse in the step (an impact, a limit that engaged): a BDF2 step
   // is then solved again by implicit Euler, and the next step is implicit Euler's too

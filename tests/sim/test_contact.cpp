@@ -2,6 +2,7 @@
 // stacks, mass ratios and tunnelling. In every one, min_gap stays positive at every step and,
 // where the scene is passive, the total energy never rises.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -348,7 +349,10 @@ TEST_P(FrictionOnACart, BlockOfEveryFlatShapeWithMixedMaterials) {
                {0.0, 0.07, 0.05}}}};
   if (shape_name == "mesh") {
     shape = {{"type", "mesh"},
-             {"file", write_box_obj("tumble_block.obj", Eigen::Vector3d(0.1, 0.1, 0.1))}};
+             // One file per process: ctest runs the mesh cases side by side, and a shared name
+             // let one case read the file while the other rewrote it ("the file has no faces").
+             {"file", write_box_obj("tumble_block_" + std::to_string(::getpid()) + ".obj",
+                                    Eigen::Vector3d(0.1, 0.1, 0.1))}};
   }
   json scene = {{"time_step", h},
                 {"steps", 200},

@@ -1,12 +1,11 @@
 #include "solver/friction_kinks.hpp"
 
+#include "solver/contact_dual.hpp"
 #include "solver/delassus.hpp"
 #include "tumble/assert.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <optional>
 #include <vector>
 
 namespace tumble {
@@ -18,51 +17,6 @@ namespace {
 // still gives a descent direction, the line search sees the true energy).
 constexpr double kDualTolerance = 1e-12;
 constexpr int kDualSweeps = 500;
-// Newton on the secular equation converges monotonically and quadratically; 60 iterations is a
-// bound that rounding alone could reach, not a tuned figure.
-constexpr int kSecularIterations = 60;
-
-// argmin ½ fᵀ A f - cᵀ f over |f| <= R, A 2x2 symmetric positive definite: the unconstrained
-// minimiser if it lies in the disk, else f(ν) = (A + ν I)⁻¹ c with |f(ν)| = R, ν > 0, found by
-// Newton on the secular equation 1/R - 1/|f(ν)| = 0 (Moré & Sorensen 1983), which is concave
-// in ν and so converges monotonically from ν = 0. A is a contact's diagonal block of W, the same
-// at every sweep of the dual: its factor and eigenbasis are computed once (the eigensolver at
-// every sweep had been a tenth of the dual's time).
-class DiskMinimizer {
- public:
-  explicit DiskMinimizer(const Eigen::Matrix2d& A) : A_(A), llt_(A) {}
-
-  Eigen::Vector2d operator()(const Eigen::Vector2d& c, double R) {
-    const Eigen::Vector2d free = llt_.solve(c);
-    if (free.norm() <= R) return free;
-    if (!eigen_) eigen_.emplace(A_);
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>& eig = *eigen_;
-    const Eigen::Vector2d a = eig.eigenvalues();
-    const Eigen::Vector2d ct = eig.eigenvectors().transpose() * c;
-    // In A's eigenbasis f_k(ν) = c_k / (a_k + ν).
-    auto solution = [&](double nu) { return Eigen::Vector2d(ct.array() / (a.array() + nu)); };
-    double nu = 0.0;
-    for (int iteration = 0; iteration < kSecularIterations; ++iteration) {
-      const Eigen::Vector2d q = solution(nu);
-      const double norm = q.norm();
-      if (std::abs(norm - R) <= 1e-14 * R) break;
-      // d|f|/dν = -Σ c_k² / (a_k + ν)³ / |f|; φ = 1/R - 1/|f|, φ' = (d|f|/dν) / |f|².
-      double dnorm = 0.0;
-      for (int k = 0; k < 2; ++k) dnorm -= q[k] * q[k] / (a[k] + nu);
-      dnorm /= norm;
-      nu = std::max(0.0, nu - (1.0 / R - 1.0 / norm) / (dnorm / (norm * norm)));
-    }
-    const Eigen::Vector2d q = solution(nu);
-    const Eigen::Vector2d f = eig.eigenvectors() * q;
-    const double norm = f.norm();
-    return norm > R ? Eigen::Vector2d(f * (R / norm)) : f;
-  }
-
- private:
-  Eigen::Matrix2d A_;
-  Eigen::LLT<Eigen::Matrix2d> llt_;
-  std::optional<Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>> eigen_;
-};
 
 // The handled contacts' DOF columns: for each side with a DOF block, its first global index.
 struct ContactColumns {
@@ -95,30 +49,11 @@ Eigen::Vector2d apply(const Eigen::Matrix<double, 2, 12>& J, const std::array<in
 
 Eigen::VectorXd solve_friction_dual(const Eigen::MatrixXd& W, const Eigen::VectorXd& b,
                                     const std::vector<double>& bounds, Eigen::VectorXd f) {
-  const int m = static_cast<int>(bounds.size());
   const double largest = bounds.empty() ? 0.0 : *std::max_element(bounds.begin(), bounds.end());
-  std::vector<DiskMinimizer> disks;
-  disks.reserve(static_cast<size_t>(m));
-  for (int i = 0; i < m; ++i) disks.emplace_back(W.block<2, 2>(2 * i, 2 * i));
-  // g = W f, kept up to date by the two columns of each contact whose force changes (W is
-  // symmetric, solver/delassus.hpp), instead of a product with its two rows at every sweep.
-  Eigen::VectorXd g = W * f;
-  for (int sweep = 0; sweep < kDualSweeps; ++sweep) {
-    double change = 0.0;
-    for (int i = 0; i < m; ++i) {
-      // c_i = b_i - Σ_{j≠i} W_ij f_j
-      const Eigen::Vector2d c = b.segment<2>(2 * i) - g.segment<2>(2 * i) +
-                                W.block<2, 2>(2 * i, 2 * i) * f.segment<2>(2 * i);
-      const Eigen::Vector2d next = disks[static_cast<size_t>(i)](c, bounds[static_cast<size_t>(i)]);
-      const Eigen::Vector2d delta = next - f.segment<2>(2 * i);
-      if (delta.isZero(0.0)) continue;
-      change = std::max(change, delta.norm());
-      f.segment<2>(2 * i) = next;
-      g += W.middleCols<2>(2 * i) * delta;
-    }
-    if (change <= kDualTolerance * largest) break;
-  }
-  return f;
+  std::vector<DualBlock> blocks;
+  for (size_t i = 0; i < bounds.size(); ++i)
+    blocks.push_back({2 * static_cast<int>(i), bounds[i], 1.0});
+  return solve_contact_dual(W, b, blocks, std::move(f), kDualTolerance * largest, kDualSweeps);
 }
 
 void FrictionKinks::begin(const std::vector<FrictionTerm>& friction) {
@@ -170,7 +105,7 @@ bool FrictionKinks::flag_reversals(const std::vector<FrictionTerm>& friction, co
 
 bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const Poses& poses,
                               const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
-                              Eigen::VectorXd& gradient) const {
+                              Eigen::VectorXd& gradient, ProxContacts* kept) const {
   std::vector<ContactColumns> contacts;
   std::vector<double> bounds;
   for (size_t i = 0; i < friction.size(); ++i) {
@@ -198,6 +133,8 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
     if (!group.dense) return false;
   Eigen::VectorXd step = Eigen::VectorXd::Zero(d.size());
   Eigen::VectorXd current(2 * m);  // the handled contacts' forces μλ û, below
+  Eigen::VectorXd forces(2 * m);   // the dual's solution
+  std::vector<double> compliances(static_cast<size_t>(m));
   for (int k = 0; k < m; ++k) {
     const Eigen::Vector2d u = friction[contacts[static_cast<size_t>(k)].term].slip(poses);
     current.segment<2>(2 * k) = bounds[static_cast<size_t>(k)] * u / u.norm();
@@ -221,6 +158,7 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
       // the width of D's smooth zone) keeps the dual strictly convex where the contacts are
       // redundant (four corners of a face give 8 rows for 3 tangential DOFs).
       const double compliance = friction[c.term].slip_distance / bounds[static_cast<size_t>(k)];
+      compliances[static_cast<size_t>(k)] = compliance;
       W(2 * j, 2 * j) += compliance;
       W(2 * j + 1, 2 * j + 1) += compliance;
     }
@@ -229,6 +167,17 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
     // parallel to f), so the prox step is zero there however few sweeps are done.
     const Eigen::VectorXd f = solve_friction_dual(W, b, group_bounds, start);
     delassus.add_response(group, f, step);
+    for (int j = 0; j < contacts_here; ++j)
+      forces.segment<2>(group.rows[2 * static_cast<size_t>(j)]) = f.segment<2>(2 * j);
+  }
+  if (kept != nullptr) {
+    kept->slips.resize(2 * m);
+    for (int k = 0; k < m; ++k)
+      kept->slips.segment<2>(2 * k) = friction[contacts[static_cast<size_t>(k)].term].slip(poses);
+    kept->rows = std::move(rows);
+    kept->bounds = bounds;
+    kept->compliances = std::move(compliances);
+    kept->forces = forces;
   }
   d -= step;
   for (int k = 0; k < m; ++k) {

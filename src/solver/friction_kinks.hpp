@@ -34,11 +34,22 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "solver/delassus.hpp"
 #include "tumble/energy/contact.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton_system.hpp"
 
 namespace tumble {
+
+// The handled contacts of a prox step, for the gap-limited direction (newton.hpp), which solves
+// their friction and the gaps' constraints in one dual (solver/contact_dual.hpp).
+struct ProxContacts {
+  std::vector<ConstraintRow> rows;  // two per contact: the rows of its slip Jacobian J
+  std::vector<double> bounds;       // μλ per contact
+  std::vector<double> compliances;  // ε/μλ per contact, the prox dual's smoothing
+  Eigen::VectorXd slips;            // u per contact (two entries each)
+  Eigen::VectorXd forces;           // the prox step's forces f: d = -H⁻¹ (g + Jᵀ f)
+};
 
 class FrictionKinks {
  public:
@@ -64,10 +75,11 @@ class FrictionKinks {
   // `solver`), replaces d by the prox step and adds the handled contacts' gradient to
   // `gradient`, which becomes the gradient of E. False, with d and `gradient` unchanged and
   // nothing formed, where a group of the handled contacts (two rows each) is above the bounds of
-  // solver/delassus.hpp; the caller then takes the Newton step of the whole system.
+  // solver/delassus.hpp; the caller then takes the Newton step of the whole system. `kept`, if
+  // given, receives the handled contacts and their forces.
   bool prox_step(const std::vector<FrictionTerm>& friction, const Poses& poses,
                  const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
-                 Eigen::VectorXd& gradient) const;
+                 Eigen::VectorXd& gradient, ProxContacts* kept = nullptr) const;
 
  private:
   std::vector<char> flagged_;

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "math/parallel.hpp"
+#include "solver/contact_dual.hpp"
 #include "solver/delassus.hpp"
 #include "solver/friction_kinks.hpp"
 #include "solver/motor_kinks.hpp"
@@ -93,7 +94,8 @@ double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettin
 }
 
 bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
-                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d) {
+                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
+                           const ProxContacts* prox) {
   // Rounds of the correction: each measures the pairs' gaps at the full step of the last
   // direction and limits again. Measured on mixed piles of seeds 2 and 4 (60 steps at 1/60,
   // every direction offered): 82 % and 76 % of them need no limit; of the others, half settle
@@ -127,6 +129,7 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
   // and the exact check for the rest of the rounds, unconstrained.
   std::vector<char> left_to_bound(n, 0);
   Eigen::VectorXd limited = d;
+  Eigen::VectorXd friction_forces = prox != nullptr ? prox->forces : Eigen::VectorXd();
   bool changed = false;
   for (int round = 0; round < kCorrectionRounds; ++round) {
     if (round > 0) step_poses(poses, system, limited, 1.0, trial);
@@ -153,49 +156,71 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
     }
     if (!violated) break;
     // Constraint i: a_i·d' + (1 - τ) gap_i - correction_i >= 0, with d' = d + Σ λ_j H⁻¹ a_j,
-    // solved group by group (solver/delassus.hpp: W is block diagonal over them).
-    const DelassusGroups delassus(system, solver, a);
+    // solved group by group (solver/delassus.hpp: W is block diagonal over them). With a prox
+    // step, its contacts' rows follow, negated (a force f moves d by -H⁻¹ Jᵀ f), their forces
+    // starting from and measured against the prox step's (d already holds their response).
+    std::vector<ConstraintRow> all = a;
+    const size_t gap_count = a.size();
+    if (prox != nullptr)
+      for (const ConstraintRow& row : prox->rows) {
+        all.push_back(row);
+        all.back().values = -row.values;
+      }
+    const DelassusGroups delassus(system, solver, all);
     Eigen::VectorXd candidate = d;
     bool solved = false;
     for (const DelassusGroups::Group& group : delassus.groups()) {
-      if (!group.dense) {
-        for (int k : group.rows) {
-          lambda[static_cast<size_t>(k)] = 0.0;
-          left_to_bound[active[static_cast<size_t>(k)]] = 1;
+      auto gap_row = [&](size_t t) { return static_cast<size_t>(group.rows[t]) < gap_count; };
+      if (!group.dense) {  // its friction keeps the prox step's forces
+        for (size_t t = 0; t < group.rows.size(); ++t) {
+          if (!gap_row(t)) continue;
+          lambda[static_cast<size_t>(group.rows[t])] = 0.0;
+          left_to_bound[active[static_cast<size_t>(group.rows[t])]] = 1;
         }
         continue;
       }
       solved = true;
-      const Eigen::MatrixXd& W = group.delassus;
-      const Eigen::Index m = W.rows();
-      Eigen::VectorXd residual = delassus.apply(group, d);
-      Eigen::VectorXd x(m);
+      const Eigen::Index m = group.delassus.rows();
+      Eigen::VectorXd x(m), reference = Eigen::VectorXd::Zero(m), offset(m);
+      std::vector<DualBlock> blocks;
       for (Eigen::Index i = 0; i < m; ++i) {
-        const size_t row = active[static_cast<size_t>(group.rows[static_cast<size_t>(i)])];
-        residual(i) += (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
-        x(i) = lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])];
-      }
-      const double scale = 1.0 + residual.cwiseAbs().maxCoeff();
-      // w = residual + W x, kept up to date by the column of each x_i that changes (W is
-      // symmetric): a row that stays at zero costs nothing, where a dot product with its row of W
-      // at every sweep had been a quarter of a landing pile's step (compare_engines' pile of 100).
-      Eigen::VectorXd w = residual + W * x;
-      for (int sweep = 0; sweep < kGaussSeidelSweeps; ++sweep) {
-        double largest = 0.0;
-        for (Eigen::Index i = 0; i < m; ++i) {
-          if (!(W(i, i) > 0.0)) continue;  // a row the system does not move
-          const double next = std::max(0.0, x(i) - w(i) / W(i, i));
-          const double change = next - x(i);
-          if (change == 0.0) continue;
-          largest = std::max(largest, std::abs(change) * W(i, i));
-          x(i) = next;
-          w += change * W.col(i);
+        const size_t k = static_cast<size_t>(group.rows[static_cast<size_t>(i)]);
+        if (gap_row(static_cast<size_t>(i))) {
+          const size_t row = active[k];
+          offset(i) = (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
+          x(i) = lambda[k];
+          blocks.push_back({static_cast<int>(i), -1.0, group.delassus(i, i)});
+          continue;
         }
-        if (largest <= kGaussSeidelTolerance * scale) break;
+        const Eigen::Index r = static_cast<Eigen::Index>(k - gap_count);  // 2 contact + row
+        offset(i) = -prox->slips(r);
+        reference(i) = prox->forces(r);
+        x(i) = friction_forces(r);
+        if (r % 2 == 0) blocks.push_back({static_cast<int>(i), prox->bounds[size_t(r / 2)], 0.0});
       }
-      for (Eigen::Index i = 0; i < m; ++i)
-        lambda[static_cast<size_t>(group.rows[static_cast<size_t>(i)])] = x(i);
-      delassus.add_response(group, x, candidate);
+      // The dual min ½ xᵀ (W + Σ) x + xᵀ (C d + offset - W reference), Σ the friction rows'
+      // compliance (the prox step's smoothing, friction_kinks.cpp).
+      const Eigen::VectorXd b = -(delassus.apply(group, d) + offset - group.delassus * reference);
+      Eigen::MatrixXd W = group.delassus;
+      for (DualBlock& block : blocks) {
+        if (block.bound < 0.0) continue;
+        const size_t r =
+            static_cast<size_t>(group.rows[static_cast<size_t>(block.row)]) - gap_count;
+        const double compliance = prox->compliances[r / 2];
+        W(block.row, block.row) += compliance;
+        W(block.row + 1, block.row + 1) += compliance;
+        block.weight = std::max(W(block.row, block.row), W(block.row + 1, block.row + 1));
+      }
+      const double scale = 1.0 + b.cwiseAbs().maxCoeff();
+      x = solve_contact_dual(W, b, blocks, x, kGaussSeidelTolerance * scale, kGaussSeidelSweeps);
+      for (Eigen::Index i = 0; i < m; ++i) {
+        const size_t k = static_cast<size_t>(group.rows[static_cast<size_t>(i)]);
+        if (gap_row(static_cast<size_t>(i)))
+          lambda[k] = x(i);
+        else
+          friction_forces(static_cast<Eigen::Index>(k - gap_count)) = x(i);
+      }
+      delassus.add_response(group, x - reference, candidate);
     }
     if (!solved) break;
     limited = std::move(candidate);
@@ -299,9 +324,13 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     }
     ++result.iterations;
     Eigen::VectorXd gradient = system.gradient();
+    ProxContacts prox_contacts;  // those of a prox step taken, for the gap-limited direction
+    bool prox_taken = false;
     if (kinks.any_handled()) {
       const auto start = Clock::now();
-      const bool stepped = kinks.prox_step(terms.friction, poses, system, solver, d, gradient);
+      const bool stepped =
+          kinks.prox_step(terms.friction, poses, system, solver, d, gradient, &prox_contacts);
+      prox_taken = stepped && gradient.dot(d) < 0.0;
       result.timings.solve += seconds_since(start);
       ++result.prox_iterations;
       // Rounding or an inexact dual can leave the prox step uphill, and a group of contacts may
@@ -313,6 +342,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         d = newton_direction();
         gradient = system.gradient();
         ++result.prox_fallbacks;
+        prox_taken = false;
       }
     }
     // Motors outside their smooth zone take their prox step too (solver/motor_kinks.hpp); with
@@ -372,8 +402,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       limited = true;
       Eigen::VectorXd candidate = d;
       const auto limit_start = Clock::now();
-      const bool changed =
-          gap_limited_direction(*configuration_terms, poses, system, solver, candidate);
+      const bool changed = gap_limited_direction(*configuration_terms, poses, system, solver,
+                                                 candidate, prox_taken ? &prox_contacts : nullptr);
       start += Clock::now() - limit_start;  // collision and solves, not the line search
       if (!changed || gradient.dot(candidate) >= 0.0) return false;
       d = std::move(candidate);

@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "solver/friction_kinks.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton.hpp"
 #include "tumble/solver/newton_system.hpp"
@@ -152,6 +153,77 @@ TEST(GapLimitedDirection, AClearDirectionIsUnchanged) {
   Eigen::VectorXd limited = d;
   EXPECT_FALSE(gap_limited_direction(terms, poses, body.system, body.solver, limited));
   EXPECT_EQ(limited, d);
+}
+
+// With a prox step (a sliding contact that the system leaves out, solver/friction_kinks.hpp) the
+// limited direction minimises the whole model, the contact's Coulomb term included:
+//     min ½ dᵀ H d + gᵀ d + h(u + J d)  subject to  gap + a·d >= τ gap,
+// h the contact's Huber-smoothed Coulomb term (bound R, compliance c: h'(v) = v / c for
+// |v| <= R c, else R v / |v|). Checked through the problem's optimality conditions at the
+// returned d': H d' + g + Jᵀ h'(u + J d') = λ a with λ >= 0 and the constraint active. H couples
+// the contact's slip with the gap (random SPD), so the prox step's force, solved without the
+// constraint, is not the one at the solution: adding the gap's correction alone leaves a residual.
+TEST(GapLimitedDirection, WithAProxStepSolvesTheFrictionWithTheGap) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal;
+  Eigen::Matrix<double, 6, 6> M;
+  for (int i = 0; i < 36; ++i) M.data()[i] = normal(rng);
+  const Eigen::Matrix<double, 6, 6> H = M * M.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  Eigen::Matrix<double, 6, 1> g;
+  g << 2.0, -1.0, 5.0, 0.3, -0.2, 0.1;
+  OneBody body(H, g);
+  PointsAbovePlane terms({Eigen::Vector3d::Zero()});
+  const double gap = 0.01;
+  const Poses poses = at_height(gap);
+  // The contact: slip along x and y of the body's translation, sliding at u.
+  Eigen::Matrix<double, 2, 6> J = Eigen::Matrix<double, 2, 6>::Zero();
+  J(0, 0) = 1.0;
+  J(1, 1) = 1.0;
+  const Eigen::Vector2d u(0.02, -0.01);
+  const double R = 1.5, c = 1e-6;
+  ProxContacts prox;
+  for (int row = 0; row < 2; ++row) {
+    ConstraintRow r;
+    r.blocks = {0, -1};
+    r.values.head<6>() = J.row(row).transpose();
+    prox.rows.push_back(r);
+  }
+  prox.bounds = {R};
+  prox.compliances = {c};
+  prox.slips = u;
+  // The prox step without the constraint: d = d0 - H⁻¹ Jᵀ f, f from the friction dual.
+  const Eigen::Matrix<double, 6, 1> d0 = -H.ldlt().solve(g);
+  const Eigen::Matrix<double, 6, 2> Y = H.ldlt().solve(J.transpose());
+  const Eigen::MatrixXd W = J * Y + c * Eigen::Matrix2d::Identity();
+  prox.forces = solve_friction_dual(W, u + J * d0, {R}, R * u.normalized());
+  const Eigen::VectorXd d = d0 - Y * prox.forces;
+  ASSERT_LT(gap + d(2), kKeptGapFraction * gap) << "the prox step must close the gap";
+  Eigen::Matrix<double, 6, 1> a = Eigen::Matrix<double, 6, 1>::Zero();
+  a(2) = 1.0;
+  // The residual of the optimality conditions at d' (after the best λ >= 0).
+  auto residual = [&](const Eigen::VectorXd& limited, double* lambda) {
+    const Eigen::Vector2d v = u + J * limited;
+    const Eigen::Vector2d force =
+        v.norm() <= R * c ? Eigen::Vector2d(v / c) : Eigen::Vector2d(R * v.normalized());
+    const Eigen::Matrix<double, 6, 1> r = H * limited + g + J.transpose() * force;
+    *lambda = r.dot(a);
+    return (r - *lambda * a).norm() / g.norm();
+  };
+  Eigen::VectorXd joint = d, separate = d;
+  ASSERT_TRUE(gap_limited_direction(terms, poses, body.system, body.solver, joint, &prox));
+  ASSERT_TRUE(gap_limited_direction(terms, poses, body.system, body.solver, separate));
+  double lambda = 0.0, lambda_separate = 0.0;
+  const double joint_residual = residual(joint, &lambda);
+  const double separate_residual = residual(separate, &lambda_separate);
+  std::printf("joint dual: residual %.3g, λ = %.6g; gap's correction alone: residual %.3g\n",
+              joint_residual, lambda, separate_residual);
+  EXPECT_LT(joint_residual, 1e-9);
+  EXPECT_GT(lambda, 0.0);
+  EXPECT_NEAR(gap + joint(2), kKeptGapFraction * gap, 1e-12);
+  EXPECT_GT(separate_residual, 1e-3) << "the case must need the joint dual";
+  const Eigen::Vector2d v = u + J * joint;
+  const double slope = g.dot(joint) + R * u.normalized().dot(J * joint);  // E's, h' at u
+  EXPECT_LT(slope, 0.0) << "a descent direction (v = " << v.transpose() << ")";
 }
 
 }  // namespace

@@ -139,9 +139,15 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
 // kMaxDenseGroupRows) are not limited: the time-of-impact bound and the line search's exact
 // check guard them as any other. Derivation and measurements: docs/contact.md, "Gap-limited
 // directions".
+// With `prox` (d is then the prox step of the friction contacts at their kink, which the system
+// leaves out: solver/friction_kinks.hpp), their forces are solved again with the multipliers in
+// one dual, so that the limited direction is the prox step of the model with the gaps'
+// constraints, not the prox step of the model without them with the gaps' correction added.
 inline constexpr double kKeptGapFraction = 0.25;
+struct ProxContacts;
 bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses& poses,
-                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d);
+                           const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
+                           const ProxContacts* prox = nullptr);
 
 // Assembles the gradient and Hessian of `terms` at `poses` into `system` (without the friction
 // terms whose skip_friction entry is set, if given).

@@ -219,6 +219,15 @@ TermDerivatives FrictionTerm::derivatives(const Poses& poses, HessianKind kind) 
                                 kind);
 }
 
+TermDerivatives FrictionTerm::slip_curvature(const Poses& poses, HessianKind kind) const {
+  if (!active()) return {};
+  const Eigen::Vector2d g_u = slip_gradient(slip(poses), bound(), slip_distance, nullptr);
+  TermDerivatives d =
+      point_pair_derivatives(poses, a, b, tangent * g_u, Eigen::Matrix3d::Zero(), kind);
+  d.gradient.setZero();
+  return d;
+}
+
 TermDerivatives FrictionTerm::gradient(const Poses& poses) const {
   if (!active()) return {};
   return point_pair_gradient(poses, a, b, -force(poses));

@@ -96,6 +96,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.invalid = total.invalid || part.invalid;
   total.iterations += part.iterations;
   total.projected_iterations += part.projected_iterations;
+  total.damped_iterations += part.damped_iterations;
   total.line_search_steps += part.line_search_steps;
   total.recenterings += part.recenterings;
   total.step_bound_cuts += part.step_bound_cuts;

@@ -1,9 +1,11 @@
 #include "tumble/solver/newton.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "math/parallel.hpp"
 #include "solver/contact_dual.hpp"
@@ -16,6 +18,13 @@
 namespace tumble {
 
 namespace {
+
+// The relative damping σ of an indefinite exact Hessian, H + σ diag(H), tried in turn before the
+// projected Hessian (minimize). Above 1e-3 the damped step would no longer bound the gradient as
+// the exact one does, and the projected Hessian takes over. Each try is one numeric
+// factorisation; on 16 generated piles of 20 (60 steps each) the damping took 66,323 -> 62,859
+// Newton iterations, and 2 -> 0 steps not converged (docs/contact.md, "Limits").
+constexpr std::array<double, 4> kExactDampings = {1e-6, 1e-5, 1e-4, 1e-3};
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) {
@@ -60,15 +69,19 @@ void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, Ne
   thread_local std::vector<TermDerivatives> buffer;
   terms.for_each_list(
       [&](const auto& list, const std::vector<char>* skip) {
-        auto skipped = [&](size_t i) { return skip != nullptr && (*skip)[i] != 0; };
         parallel_in_order(
             list.size(), buffer,
             [&](size_t i, TermDerivatives& d) {
-              if (!skipped(i)) d = list[i].derivatives(poses, kind);
+              using Term = std::decay_t<decltype(list[i])>;
+              if constexpr (std::is_same_v<Term, FrictionTerm>) {
+                // A term the prox step treats: its slip's curvature only (newton.hpp).
+                const bool prox = skip != nullptr && (*skip)[i] != 0;
+                d = prox ? list[i].slip_curvature(poses, kind) : list[i].derivatives(poses, kind);
+              } else {
+                d = list[i].derivatives(poses, kind);
+              }
             },
-            [&](size_t i, const TermDerivatives& d) {
-              if (!skipped(i)) system.add(d);
-            });
+            [&](size_t, const TermDerivatives& d) { system.add(d); });
       },
       skip_friction);
 }
@@ -258,7 +271,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   // factorisation reports it indefinite, the per-term PSD-projected Hessian replaces it; should
   // rounding make even that fail, a growing diagonal shift (relative to the largest diagonal
   // entry) turns the step towards gradient descent.
-  double shift = 0.0;  // > 0 only when even the projected Hessian needed regularising
+  double shift = 0.0;          // > 0 only when even the projected Hessian needed regularising
+  std::vector<double> damped;  // the exact Hessian's values, damped
   // False (with the reason in result.stop) when the system gives no direction: the solve ends.
   bool projected = false;  // this iteration's exact Hessian was indefinite (counted once)
   auto assemble_and_factorize = [&]() {
@@ -279,6 +293,30 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     const bool factorized = solver.factorize(system.hessian_values());
     result.timings.factorization += seconds_since(start);
     if (factorized) return true;
+    // Indefinite, but often barely: near a solution the terms' curvature is positive but for
+    // the negative geometric stiffness of a few contacts (a barrier's force on the curvature of
+    // its distance, a friction force on that of its slip), which the inertia outweighs at the
+    // solution only with the handled contacts' friction, which the prox step keeps out of H.
+    // The exact Hessian damped, H + σ diag(H) with σ up to 1e-3 (kExactDampings), keeps Newton's
+    // fast convergence there, where the projected one (every term's negative part dropped)
+    // converges linearly: traced on a generated pile of 20 (seed 20, step 19), 100 iterations at
+    // a rate of 0.87 per iteration, every one projected. Its step counts for convergence: with
+    // σ <= 1e-3, |g| <= |(H + σ diag(H)) d| bounds the gradient by the step as H's own would.
+    for (const double sigma : kExactDampings) {
+      damped = system.hessian_values();
+      const SparsePattern& p = system.pattern();
+      for (int c = 0; c < p.size; ++c)
+        damped[static_cast<size_t>(p.column_starts[static_cast<size_t>(c)])] *= 1.0 + sigma;
+      start = Clock::now();
+      const bool damped_factorized = solver.factorize(damped);
+      result.timings.factorization += seconds_since(start);
+      if (damped_factorized) {
+        if (!projected) ++result.projected_iterations;
+        projected = true;
+        ++result.damped_iterations;
+        return true;
+      }
+    }
     if (!projected) ++result.projected_iterations;
     projected = true;
     assemble_here(HessianKind::projected);

@@ -161,6 +161,27 @@ TEST(RandomPile, StepsEndOnAConsistentFrictionLag) {
   }
 }
 
+// Two landings of generated piles of 20 under implicit Euler whose Newton solves ran out of
+// iterations, each for its own reason: seed 17 (step 20) at a rate of 0.985 per iteration with
+// seven contacts in the prox step, whose model lacked their slip's curvature; seed 20 (step 19)
+// at 0.87 with every Hessian projected, the exact one barely indefinite (newton.hpp: assemble,
+// kExactDampings). Each failed after four splits before both; every step converges with them.
+TEST(RandomPile, LandingsOfTwentyConvergeUnderImplicitEuler) {
+  for (const std::uint64_t seed : {17, 20}) {
+    Scene scene = mixed_pile(seed, 20, 0.4);
+    scene.world.settings.integrator = Integrator::implicit_euler;
+    Simulation sim(std::move(scene.world));
+    int iterations = 0;
+    for (long n = 0; n < scene.steps; ++n) {
+      const StepReport report = sim.step();
+      EXPECT_TRUE(report.newton.converged) << "seed " << seed << " step " << n;
+      iterations += report.newton.iterations;
+    }
+    std::printf("pile of 20, seed %d: %ld steps, %d Newton iterations\n", static_cast<int>(seed),
+                scene.steps, iterations);
+  }
+}
+
 // Issue 12: a generated mixed pile settles under the default integrator (BDF2): every step
 // converges, every gap stays positive, and the kinetic energy falls below 1e-4 of its peak.
 // Measured over 5 s at 1/60 (docs/integrators.md, "BDF2 as the default"): seeds 1-4 settle at

@@ -100,6 +100,11 @@ struct FrictionTerm {
   TermDerivatives derivatives(const Poses& poses, HessianKind kind) const;
   // The gradient of `derivatives` alone (its Hessian left zero).
   TermDerivatives gradient(const Poses& poses) const;
+  // The part of `derivatives`' Hessian that the slip's own curvature gives (the force ∇_u D on
+  // the second-order kinematics of the points, point_pair.hpp), without the gradient and without
+  // D's curvature in u: what the quadratic model keeps of a contact that Newton's prox step
+  // treats through its linearised slip (solver/friction_kinks.hpp).
+  TermDerivatives slip_curvature(const Poses& poses, HessianKind kind) const;
   // The friction force on a's material point (world, N): -∂D/∂p_a = -T ∇_u D; b receives the
   // opposite. The gradient of `derivatives` without its Hessian.
   Eigen::Vector3d force(const Poses& poses) const;

@@ -64,6 +64,7 @@ struct NewtonResult {
   NewtonStop stop = NewtonStop::iteration_limit;
   int iterations = 0;              // Newton iterations (linear solves)
   int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
+  int damped_iterations = 0;       // of those, iterations that took it damped (not projected)
   int line_search_steps = 0;       // backtracking halvings over all iterations
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
@@ -149,8 +150,12 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
                            const NewtonSystem& system, CholmodSolver& solver, Eigen::VectorXd& d,
                            const ProxContacts* prox = nullptr);
 
-// Assembles the gradient and Hessian of `terms` at `poses` into `system` (without the friction
-// terms whose skip_friction entry is set, if given).
+// Assembles the gradient and Hessian of `terms` at `poses` into `system`. A friction term whose
+// skip_friction entry is set (the prox step treats it through its linearised slip) gives only its
+// slip's curvature (FrictionTerm::slip_curvature): the prox step's model of h(u(q)) is
+// h(u + J d) plus the force on u's second derivative, as an SQP model keeps the constraints'
+// curvature; without it the prox step converged linearly, at rates up to 0.985 per iteration
+// (a generated pile of 20, seed 17, step 20: 100 iterations from 2e-1 to 9e-7).
 void assemble(const EnergyTerms& terms, const Poses& poses, HessianKind kind, NewtonSystem& system,
               const std::vector<char>* skip_friction = nullptr);
 

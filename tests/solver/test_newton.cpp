@@ -79,14 +79,19 @@ Poses at_height(double z) {
   return poses;
 }
 
-// A translation towards the plane: one active row, so d' is the closed form of the equality-
-// constrained program, d' = d + λ H⁻¹a with a·d' = -(1 - τ) gap, on a random SPD H.
-TEST(GapLimitedDirection, OneRowIsTheClosedFormOfItsQuadraticProgram) {
-  std::mt19937 rng(7);
+// M Mᵀ + I for a random M (fixed seed): symmetric positive definite, coupling every DOF.
+Eigen::Matrix<double, 6, 6> random_spd(unsigned seed) {
+  std::mt19937 rng(seed);
   std::normal_distribution<double> normal;
   Eigen::Matrix<double, 6, 6> M;
   for (int i = 0; i < 36; ++i) M.data()[i] = normal(rng);
-  const Eigen::Matrix<double, 6, 6> H = M * M.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  return M * M.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+}
+
+// A translation towards the plane: one active row, so d' is the closed form of the equality-
+// constrained program, d' = d + λ H⁻¹a with a·d' = -(1 - τ) gap, on a random SPD H.
+TEST(GapLimitedDirection, OneRowIsTheClosedFormOfItsQuadraticProgram) {
+  const Eigen::Matrix<double, 6, 6> H = random_spd(7);
   Eigen::Matrix<double, 6, 1> g;
   g << 0.1, -0.2, 5.0, 0.0, 0.0, 0.0;
   OneBody body(H, g);
@@ -164,11 +169,7 @@ TEST(GapLimitedDirection, AClearDirectionIsUnchanged) {
 // the contact's slip with the gap (random SPD), so the prox step's force, solved without the
 // constraint, is not the one at the solution: adding the gap's correction alone leaves a residual.
 TEST(GapLimitedDirection, WithAProxStepSolvesTheFrictionWithTheGap) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> normal;
-  Eigen::Matrix<double, 6, 6> M;
-  for (int i = 0; i < 36; ++i) M.data()[i] = normal(rng);
-  const Eigen::Matrix<double, 6, 6> H = M * M.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  const Eigen::Matrix<double, 6, 6> H = random_spd(11);
   Eigen::Matrix<double, 6, 1> g;
   g << 2.0, -1.0, 5.0, 0.3, -0.2, 0.1;
   OneBody body(H, g);

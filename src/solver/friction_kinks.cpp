@@ -132,11 +132,13 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
   for (const DelassusGroups::Group& group : delassus.groups())
     if (!group.dense) return false;
   Eigen::VectorXd step = Eigen::VectorXd::Zero(d.size());
-  Eigen::VectorXd current(2 * m);  // the handled contacts' forces μλ û, below
+  Eigen::VectorXd slips(2 * m);    // the handled contacts' slips u
+  Eigen::VectorXd current(2 * m);  // and their forces μλ û
   Eigen::VectorXd forces(2 * m);   // the dual's solution
   std::vector<double> compliances(static_cast<size_t>(m));
   for (int k = 0; k < m; ++k) {
     const Eigen::Vector2d u = friction[contacts[static_cast<size_t>(k)].term].slip(poses);
+    slips.segment<2>(2 * k) = u;
     current.segment<2>(2 * k) = bounds[static_cast<size_t>(k)] * u / u.norm();
   }
   for (const DelassusGroups::Group& group : delassus.groups()) {
@@ -151,7 +153,7 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
     for (int j = 0; j < contacts_here; ++j) {
       const int k = group.rows[2 * static_cast<size_t>(j)] / 2;
       const ContactColumns& c = contacts[static_cast<size_t>(k)];
-      b.segment<2>(2 * j) = friction[c.term].slip(poses) + apply(c.jacobian, c.offsets, d);
+      b.segment<2>(2 * j) = slips.segment<2>(2 * k) + apply(c.jacobian, c.offsets, d);
       start.segment<2>(2 * j) = current.segment<2>(2 * k);
       group_bounds[static_cast<size_t>(j)] = bounds[static_cast<size_t>(k)];
       // The compliance ε/μλ of each contact (a Huber smoothing of width ε of its Coulomb term,
@@ -171,13 +173,11 @@ bool FrictionKinks::prox_step(const std::vector<FrictionTerm>& friction, const P
       forces.segment<2>(group.rows[2 * static_cast<size_t>(j)]) = f.segment<2>(2 * j);
   }
   if (kept != nullptr) {
-    kept->slips.resize(2 * m);
-    for (int k = 0; k < m; ++k)
-      kept->slips.segment<2>(2 * k) = friction[contacts[static_cast<size_t>(k)].term].slip(poses);
     kept->rows = std::move(rows);
     kept->bounds = bounds;
     kept->compliances = std::move(compliances);
-    kept->forces = forces;
+    kept->slips = std::move(slips);
+    kept->forces = std::move(forces);
   }
   d -= step;
   for (int k = 0; k < m; ++k) {

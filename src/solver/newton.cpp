@@ -194,7 +194,9 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
       }
       solved = true;
       const Eigen::Index m = group.delassus.rows();
+      const Eigen::MatrixXd& delassus_w = group.delassus;
       Eigen::VectorXd x(m), reference = Eigen::VectorXd::Zero(m), offset(m);
+      Eigen::VectorXd compliance = Eigen::VectorXd::Zero(m);  // Σ, the friction rows' smoothing
       std::vector<DualBlock> blocks;
       for (Eigen::Index i = 0; i < m; ++i) {
         const size_t k = static_cast<size_t>(group.rows[static_cast<size_t>(i)]);
@@ -202,28 +204,24 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
           const size_t row = active[k];
           offset(i) = (1.0 - kKeptGapFraction) * rows[row].gap - correction[row];
           x(i) = lambda[k];
-          blocks.push_back({static_cast<int>(i), -1.0, group.delassus(i, i)});
+          blocks.push_back({static_cast<int>(i), -1.0, delassus_w(i, i)});
           continue;
         }
         const Eigen::Index r = static_cast<Eigen::Index>(k - gap_count);  // 2 contact + row
+        const size_t contact = static_cast<size_t>(r / 2);
         offset(i) = -prox->slips(r);
         reference(i) = prox->forces(r);
         x(i) = friction_forces(r);
-        if (r % 2 == 0) blocks.push_back({static_cast<int>(i), prox->bounds[size_t(r / 2)], 0.0});
+        compliance(i) = prox->compliances[contact];
+        if (r % 2 == 0)  // a contact's two rows are adjacent (they share their blocks)
+          blocks.push_back({static_cast<int>(i), prox->bounds[contact],
+                            std::max(delassus_w(i, i), delassus_w(i + 1, i + 1)) + compliance(i)});
       }
       // The dual min ½ xᵀ (W + Σ) x + xᵀ (C d + offset - W reference), Σ the friction rows'
       // compliance (the prox step's smoothing, friction_kinks.cpp).
-      const Eigen::VectorXd b = -(delassus.apply(group, d) + offset - group.delassus * reference);
-      Eigen::MatrixXd W = group.delassus;
-      for (DualBlock& block : blocks) {
-        if (block.bound < 0.0) continue;
-        const size_t r =
-            static_cast<size_t>(group.rows[static_cast<size_t>(block.row)]) - gap_count;
-        const double compliance = prox->compliances[r / 2];
-        W(block.row, block.row) += compliance;
-        W(block.row + 1, block.row + 1) += compliance;
-        block.weight = std::max(W(block.row, block.row), W(block.row + 1, block.row + 1));
-      }
+      const Eigen::VectorXd b = -(delassus.apply(group, d) + offset - delassus_w * reference);
+      Eigen::MatrixXd W = delassus_w;
+      W.diagonal() += compliance;
       const double scale = 1.0 + b.cwiseAbs().maxCoeff();
       x = solve_contact_dual(W, b, blocks, x, kGaussSeidelTolerance * scale, kGaussSeidelSweeps);
       for (Eigen::Index i = 0; i < m; ++i) {
@@ -362,13 +360,11 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     }
     ++result.iterations;
     Eigen::VectorXd gradient = system.gradient();
-    ProxContacts prox_contacts;  // those of a prox step taken, for the gap-limited direction
-    bool prox_taken = false;
+    ProxContacts prox_contacts;  // those of the prox step, if taken (kinks.any_handled() after)
     if (kinks.any_handled()) {
       const auto start = Clock::now();
       const bool stepped =
           kinks.prox_step(terms.friction, poses, system, solver, d, gradient, &prox_contacts);
-      prox_taken = stepped && gradient.dot(d) < 0.0;
       result.timings.solve += seconds_since(start);
       ++result.prox_iterations;
       // Rounding or an inexact dual can leave the prox step uphill, and a group of contacts may
@@ -380,7 +376,6 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         d = newton_direction();
         gradient = system.gradient();
         ++result.prox_fallbacks;
-        prox_taken = false;
       }
     }
     // Motors outside their smooth zone take their prox step too (solver/motor_kinks.hpp); with
@@ -440,8 +435,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       limited = true;
       Eigen::VectorXd candidate = d;
       const auto limit_start = Clock::now();
-      const bool changed = gap_limited_direction(*configuration_terms, poses, system, solver,
-                                                 candidate, prox_taken ? &prox_contacts : nullptr);
+      const bool changed =
+          gap_limited_direction(*configuration_terms, poses, system, solver, candidate,
+                                kinks.any_handled() ? &prox_contacts : nullptr);
       start += Clock::now() - limit_start;  // collision and solves, not the line search
       if (!changed || gradient.dot(candidate) >= 0.0) return false;
       d = std::move(candidate);

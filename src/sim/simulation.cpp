@@ -622,14 +622,7 @@ Simulation::RelagStep Simulation::relag_step(Poses& poses, const std::vector<Fri
     return RelagStep::not_taken;
   auto energy = [&](const Poses& q) { return world_.terms.value(q) + contacts_->value(q); };
   const double before = energy(poses);
-  Poses candidate = poses;
-  for (size_t b = 0; b < candidate.size(); ++b) {
-    const int block = system_.dof_block(static_cast<int>(b));
-    if (block < 0) continue;
-    BodyPose& pose = candidate[b];
-    pose.x += step.segment<3>(6 * block);
-    pose.R0 = so3::exp(step.segment<3>(6 * block + 3)) * pose.R0;  // re-centred: ω = 0
-  }
+  Poses candidate = stepped_poses(poses, system_, step);
   // The candidate's energy last: the next solve's first iterate asks for its pairs again.
   const double after = energy(candidate);
   if (!(std::isfinite(after) && after < before && contacts_->clear_path(poses, candidate)))

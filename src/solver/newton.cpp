@@ -98,6 +98,13 @@ bool finite_system(const NewtonSystem& system) {
 
 }  // namespace
 
+Poses stepped_poses(const Poses& base, const NewtonSystem& system, const Eigen::VectorXd& d) {
+  Poses out = base;
+  step_poses(base, system, d, 1.0, out);
+  for (BodyPose& pose : out) recenter(pose);
+  return out;
+}
+
 double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettings& settings) {
   double size = 0.0;
   for (int b = 0; b < blocks; ++b)

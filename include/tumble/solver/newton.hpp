@@ -116,6 +116,10 @@ class ConfigurationTerms {
   virtual void row_gaps(const Poses& poses, std::vector<double>& gaps) const = 0;
 };
 
+// The configuration after the full step d (over the system's DOF blocks) from `base`, re-centred
+// (ω = 0): where Newton's next iterate would start.
+Poses stepped_poses(const Poses& base, const NewtonSystem& system, const Eigen::VectorXd& d);
+
 // The convergence measure of a step d over `blocks` DOF blocks: max over the blocks of
 // max(|δx| / length_scale, |δw|).
 double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettings& settings);

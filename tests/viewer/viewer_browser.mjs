@@ -168,8 +168,12 @@ async function checkPile(browser, dir) {
   const bodies = await page.evaluate(() => window.tumbleViewer.bodies.length);
   check(bodies === run.settings.bodies.length, `pile: all ${bodies} bodies are in the page`);
   await page.evaluate(() => window.tumbleViewer.play());
-  await new Promise((done) => setTimeout(done, 500));
-  check(await page.evaluate(() => window.tumbleViewer.time()) > 0, "pile: playing moves the time on");
+  // Waits for the first animation frames rather than a fixed 500 ms: under ctest -j2 on two
+  // cores a clean clone's run saw the time still at 0 after 500 ms (the test took 15 s, not 8.5).
+  const moved = await page
+    .waitForFunction(() => window.tumbleViewer.time() > 0, {timeout: 10000})
+    .then(() => true, () => false);
+  check(moved, "pile: playing moves the time on");
   check(errors.length === 0, `pile: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await page.close();
 }

@@ -195,9 +195,11 @@ void ContactStage::begin_step(const Poses& poses, const StageState& stage,
 // λ_{k+1} = λ_k + α_k r_k, r_k = T(λ_k) - λ_k, α_k = -α_{k-1} r_{k-1}ᵀ(r_k - r_{k-1}) /
 // |r_k - r_{k-1}|²: on a scalar map with slope s it gives α = 1/(1 - s), 1/2 on that cycle, and
 // more than 1 where T contracts slowly. It applies only while the terms correspond one to one
-// (same count, same bodies in order); otherwise the new lag is taken as it is.
-void ContactStage::relag(const Poses& poses, const StageState& stage, bool first,
-                         std::vector<FrictionTerm>& friction) {
+// (same count, same bodies in order); otherwise the new lag is taken as it is. The terms keep
+// T(λ_k), the barrier forces at the solution, so that the caller judges the lag's consistency
+// on them (Simulation::solve) and gives the next solve the relaxed forces.
+std::vector<double> ContactStage::relag(const Poses& poses, const StageState& stage, bool first,
+                                        std::vector<FrictionTerm>& friction) {
   std::vector<double> used(friction.size());
   std::vector<std::array<int, 2>> used_bodies(friction.size());
   for (size_t i = 0; i < friction.size(); ++i) {
@@ -205,19 +207,19 @@ void ContactStage::relag(const Poses& poses, const StageState& stage, bool first
     used_bodies[i] = friction[i].bodies();
   }
   lag(poses, stage, friction);
-  bool corresponding = friction.size() == used.size();
+  bool corresponding = friction.size() == used_bodies.size();
   for (size_t i = 0; corresponding && i < friction.size(); ++i)
     corresponding = friction[i].bodies() == used_bodies[i];
   if (!corresponding) {
     lag_residual_.clear();
-    return;
+    return {};
   }
   std::vector<double> residual(used.size());
   for (size_t i = 0; i < used.size(); ++i) residual[i] = friction[i].normal_force - used[i];
   if (first || lag_residual_.size() != residual.size()) {
     relaxation_ = 1.0;  // taken as it is; the memory starts here
     lag_residual_ = std::move(residual);
-    return;
+    return {};
   }
   double along = 0.0, change = 0.0;
   for (size_t i = 0; i < residual.size(); ++i) {
@@ -227,9 +229,11 @@ void ContactStage::relag(const Poses& poses, const StageState& stage, bool first
   }
   if (change > 0.0)
     relaxation_ = std::clamp(-relaxation_ * along / change, kMinLagRelaxation, kMaxLagRelaxation);
+  std::vector<double> relaxed(used.size());
   for (size_t i = 0; i < used.size(); ++i)
-    friction[i].normal_force = std::max(0.0, used[i] + relaxation_ * residual[i]);
+    relaxed[i] = std::max(0.0, used[i] + relaxation_ * residual[i]);
   lag_residual_ = std::move(residual);
+  return relaxed;
 }
 
 void ContactStage::lag(const Poses& poses, const StageState& stage,

@@ -569,7 +569,8 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       return;
     }
     const std::vector<FrictionTerm> used = world_.terms.friction;
-    contacts_->relag(poses, stage, solves == 1, world_.terms.friction);
+    const std::vector<double> relaxed =
+        contacts_->relag(poses, stage, solves == 1, world_.terms.friction);
     if (!had_friction && world_.terms.friction.empty()) return;
     if (solves == 1 &&
         total_normal_force(world_.terms.friction) > kLandingForceRatio * total_normal_force(used)) {
@@ -577,12 +578,23 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       poses = first_iterate;
       continue;
     }
-    moved = false;
+    // Consistency is judged on the lag itself (the barrier forces at these poses, which the step
+    // then ends on and reports); the next solve gets the relaxed forces. Judged on the relaxed
+    // ones, a step ended on forces off by up to α r (RandomPile.StepsEndOnAConsistentFrictionLag:
+    // 7e-8 to 1.5e-7 of the largest force on seeds 1-4, 1e-9 and 7e-8 on seeds 1 and 2 now).
+    Eigen::VectorXd step;
     if (solve.iterations > 0) {
-      const RelagStep relag = relag_step(poses, used);
-      if (relag == RelagStep::keeps_solution) return;
-      moved = relag == RelagStep::taken;
+      step = relag_estimate(poses, used);
+      if (scaled_step_size(step, system_.blocks(), world_.settings.newton) <=
+          world_.settings.newton.tolerance)
+        return;
     }
+    if (!relaxed.empty()) {
+      for (size_t i = 0; i < relaxed.size(); ++i)
+        world_.terms.friction[i].normal_force = relaxed[i];
+      if (solve.iterations > 0) step = relag_estimate(poses, used);
+    }
+    moved = solve.iterations > 0 && take_relag_step(poses, step);
   }
 }
 
@@ -595,12 +607,9 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
 // (docs/contact.md, "The last solve is not run"). When that step is within the tolerance, the
 // next solve would have converged at its first iteration: the lag is consistent, and the
 // assembly and factorisation that solve would spend to find it (half of each resting step's
-// work: scenes/tower_10.json 1260 Newton iterations in 600 steps) are saved. Otherwise that step
-// is where the next solve starts, when the way there is clear and it lowers the new lag's energy:
-// the solve would have spent its first iteration (an assembly and a factorisation) to find about
-// the same step (compare_engines' pyramid at h = 4/15: 6e-8 estimated, then 1e-7 found, in every
-// resting step), and it starts within that step's error instead.
-Simulation::RelagStep Simulation::relag_step(Poses& poses, const std::vector<FrictionTerm>& used) {
+// work: scenes/tower_10.json 1260 Newton iterations in 600 steps) are saved.
+Eigen::VectorXd Simulation::relag_estimate(const Poses& poses,
+                                           const std::vector<FrictionTerm>& used) {
   Eigen::VectorXd change = Eigen::VectorXd::Zero(6 * static_cast<Eigen::Index>(system_.blocks()));
   auto add = [&](const std::vector<FrictionTerm>& terms, double sign) {
     for (const FrictionTerm& term : terms) {
@@ -614,21 +623,27 @@ Simulation::RelagStep Simulation::relag_step(Poses& poses, const std::vector<Fri
   };
   add(world_.terms.friction, 1.0);
   add(used, -1.0);
-  const NewtonSettings& newton = world_.settings.newton;
-  const Eigen::VectorXd step = solver_.solve(-change);
-  if (scaled_step_size(step, system_.blocks(), newton) <= newton.tolerance)
-    return RelagStep::keeps_solution;
-  if (newton.parametrization == Parametrization::fixed_reference || !step.allFinite())
-    return RelagStep::not_taken;
+  return solver_.solve(-change);
+}
+
+// Otherwise the estimated step is where the next solve starts, when the way there is clear and it
+// lowers the new lag's energy: the solve would have spent its first iteration (an assembly and a
+// factorisation) to find about the same step (compare_engines' pyramid at h = 4/15: 6e-8
+// estimated, then 1e-7 found, in every resting step), and it starts within that step's error
+// instead.
+bool Simulation::take_relag_step(Poses& poses, const Eigen::VectorXd& step) {
+  if (world_.settings.newton.parametrization == Parametrization::fixed_reference ||
+      !step.allFinite())
+    return false;
   auto energy = [&](const Poses& q) { return world_.terms.value(q) + contacts_->value(q); };
   const double before = energy(poses);
   Poses candidate = stepped_poses(poses, system_, step);
   // The candidate's energy last: the next solve's first iterate asks for its pairs again.
   const double after = energy(candidate);
   if (!(std::isfinite(after) && after < before && contacts_->clear_path(poses, candidate)))
-    return RelagStep::not_taken;
+    return false;
   poses = std::move(candidate);
-  return RelagStep::taken;
+  return true;
 }
 
 std::vector<BodyState> Simulation::body_states() const {

@@ -183,7 +183,7 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
       EXPECT_LE((friction.force(poses) + d.gradient.head<3>()).norm(), 1e-14 * d.gradient.norm());
       EXPECT_LE((friction.force(poses) - d.gradient.segment<3>(6)).norm(),
                 1e-14 * d.gradient.norm());
-      // The gradient alone (the re-lag's test, Simulation::relag_keeps_solution) is the same.
+      // The gradient alone (the re-lag's test, Simulation::relag_estimate) is the same.
       const TermDerivatives alone = friction.gradient(poses);
       EXPECT_EQ(alone.bodies, d.bodies);
       EXPECT_LE((alone.gradient - d.gradient).norm(), 1e-14 * d.gradient.norm());

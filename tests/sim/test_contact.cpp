@@ -543,7 +543,7 @@ TEST(Contact, TowerOfTenBoxesStands) {
 }
 
 // Once the tower rests, a step's friction lag is consistent at its first solution: the re-lag's
-// Newton step through the last factor (Simulation::relag_keeps_solution) is within the tolerance,
+// Newton step through the last factor (Simulation::relag_estimate) is within the tolerance,
 // so the step is one solve of one Newton iteration. Before, every such step spent a second solve
 // (an assembly and a factorisation) to find that it started at its own solution.
 TEST(Contact, RestingTowerTakesOneSolvePerStep) {

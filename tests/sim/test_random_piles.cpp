@@ -127,10 +127,12 @@ TEST(RandomPile, SettledPileLagsItsFrictionToAFixedPoint) {
 
 // A step ends on a consistent friction lag: each term's normal force is the barrier force of its
 // pair at the step's end state (the lag is taken from the pairs in order, one term per pair that
-// presses). Measured on seeds 1-4: within 0.7-1.5e-7 of the largest force. Since the next solve
-// may start at the re-lag's estimated step (Simulation::relag_step), a solve that converges at
-// once from there has moved away from its lag's configuration and must lag again: ending the
-// step there instead left seed 1's forces off by 1.9e-4 of the largest.
+// presses). Measured on seeds 1-4: within 0.7-1.5e-7 of the largest force while the step ended
+// on the relaxed forces; 1.0e-9 and 7.1e-8 on seeds 1 and 2 since it ends on the lag itself
+// (stop 45, Simulation::solve). Since the next solve may start at the re-lag's estimated step
+// (Simulation::take_relag_step), a solve that converges at once from there has moved away from
+// its lag's configuration and must lag again: ending the step there instead left seed 1's forces
+// off by 1.9e-4 of the largest.
 TEST(RandomPile, StepsEndOnAConsistentFrictionLag) {
   for (const std::uint64_t seed : {1, 2}) {
     Scene scene = mixed_pile(seed, 12, 1.0);

@@ -63,12 +63,13 @@ class ContactStage final : public ConfigurationTerms {
   // Friction terms of the pairs at `poses` (the start of the implicit stage), slip measured
   // from the stage start (StageState::start_value) over its step τ; written to `friction`.
   void begin_step(const Poses& poses, const StageState& stage, std::vector<FrictionTerm>& friction);
-  // Friction lagged again at a solution `poses` of the stage: the terms of begin_step there, with
-  // their normal forces relaxed against those of `friction` (the lag the solve used) by Aitken's
-  // dynamic relaxation (docs/contact.md, "Friction"). `first`: the first re-lag of a sequence of
-  // solves, taken as it is, and the start of the relaxation's memory.
-  void relag(const Poses& poses, const StageState& stage, bool first,
-             std::vector<FrictionTerm>& friction);
+  // Friction lagged again at a solution `poses` of the stage: `friction` (the lag the solve used)
+  // becomes the terms of begin_step there, and the result is their normal forces relaxed against
+  // those of the lag used by Aitken's dynamic relaxation (docs/contact.md, "Friction"), one per
+  // term; empty where they are taken as they are (`first`: the first re-lag of a sequence of
+  // solves, where the relaxation's memory starts; or terms that do not correspond to the lag used).
+  std::vector<double> relag(const Poses& poses, const StageState& stage, bool first,
+                            std::vector<FrictionTerm>& friction);
 
   void update(const Poses& poses, NewtonSystem& system) override;
   void add_derivatives(const Poses& poses, HessianKind kind, NewtonSystem& system) const override;

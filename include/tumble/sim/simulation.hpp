@@ -162,12 +162,12 @@ class Simulation {
   // Newton's first iterate: the inertia terms' prediction where the whole way there from `poses`
   // is clear, else `poses` as they are.
   void start_from_prediction(Poses& poses) const;
-  // Whether a solve with the re-lagged friction would start at its own solution `poses`: the
-  // Newton step of the change the re-lag makes to the gradient there (against `used`, the lag
-  // of the solve that ended there), through that solve's last factor, is within the tolerance.
-  // When it is not, `poses` take that step if the way is clear and it is downhill.
-  enum class RelagStep { keeps_solution, taken, not_taken };
-  RelagStep relag_step(Poses& poses, const std::vector<FrictionTerm>& used);
+  // The first Newton step of a solve with the re-lagged friction from its start `poses`, the
+  // solution of the solve whose lag was `used`: the step of the change the re-lag makes to the
+  // gradient there, through that solve's last factor (within the tolerance: the lag is consistent).
+  Eigen::VectorXd relag_estimate(const Poses& poses, const std::vector<FrictionTerm>& used);
+  // Takes that step when the way is clear and it is downhill; true if taken.
+  bool take_relag_step(Poses& poses, const Eigen::VectorXd& step);
   bool valid_state(const Poses& poses) const;
   double joint_error(const Poses& poses) const;
   double joint_tolerance() const;  // of the integrator, in joint_error's units

@@ -12,7 +12,7 @@
 // measured by Tumble's exact distance queries on each engine's poses, not by the engines' own
 // contact reports.
 //
-//   compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]
+//   compare_engines [--scenes tower,pyramid,pile,pile1000,pile10000,chain,chain_accurate]
 //                   [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,
 //                              mujoco,mujoco_stiff]
 //                   [--pile-boxes N]
@@ -551,7 +551,30 @@ struct Outcome {
   const EngineInfo* engine;
   std::vector<Attempt> attempts;  // largest h first
   int passed = -1;                // index into attempts: the fastest passing run
+  std::string skipped;            // why this engine does not run this scene (empty: it ran)
 };
+
+// Issue 13's large piles: from this many bodies MuJoCo does not run (memory); above it a run
+// takes minutes, so its time limit grows with the bodies, the sweep stops at the first passing
+// step, and of Tumble's integrators only implicit Euler runs.
+constexpr int kLargeSceneBodies = 1000;
+
+// Why an engine is not run on a scene, or "" if it is.
+std::string skip_reason(const SceneSpec& scene, const EngineInfo& engine) {
+  const int bodies = static_cast<int>(scene.bodies.size());
+  if (engine.name.rfind("mujoco", 0) == 0 && bodies >= kLargeSceneBodies)
+    return "not run: MuJoCo 2.2.2 preallocates an njmax² matrix (njmax = 40 × bodies: 12.8 GB at "
+           "1,000 bodies)";
+  if (bodies > kLargeSceneBodies && engine.name.rfind("tumble", 0) == 0 && engine.name != "tumble")
+    return "not run: about 6 min per run at 10,000 bodies; implicit Euler stands for Tumble";
+  return "";
+}
+
+// The time limit of one run: `timeout`, times bodies / kLargeSceneBodies above that size.
+int scene_timeout(const SceneSpec& scene, int timeout) {
+  const double scale = std::max(1.0, static_cast<double>(scene.bodies.size()) / kLargeSceneBodies);
+  return static_cast<int>(std::lround(timeout * scale));
+}
 
 std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<SceneSpec>& scenes,
                      const std::vector<double>& ladder, const std::string& command, double elapsed,
@@ -577,7 +600,8 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
      << EIGEN_MINOR_VERSION << "\n"
      << "- Time steps tried, largest first:";
   for (double h : ladder) md << ' ' << step_text(h);
-  md << " s; time limit per run " << timeout << " s. Peak RSS is the run's child process"
+  md << " s; time limit per run " << timeout << " s (times bodies / " << kLargeSceneBodies
+     << " above " << kLargeSceneBodies << " bodies). Peak RSS is the run's child process"
      << " (an idle child: " << fixed(baseline, 1) << " MB).\n\n";
 
   md << "| scene | engine | fastest passing h | wall s per simulated s | steps/s | peak RSS (MB) "
@@ -585,6 +609,10 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
         "| at 2h |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Outcome& o : outcomes) {
     md << "| " << o.scene->title << " | " << o.engine->label << " | ";
+    if (!o.skipped.empty()) {
+      md << "– | | | | | | | | " << o.skipped << " |\n";
+      continue;
+    }
     // The run at twice the fastest passing step: its failure, or that it passed more slowly.
     std::string why;
     if (o.passed > 0) {
@@ -614,10 +642,38 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
        << why << " |\n";
   }
 
+  // Tumble's fastest passing run against the fastest passing peer, scene by scene (issue 13's
+  // measure: time to solution at equal quality).
+  md << "\nTumble against its fastest peer (wall s per simulated s at each one's fastest passing "
+        "step; ratio < 1: Tumble is faster):\n\n| scene | Tumble's fastest | peer's fastest | "
+        "Tumble / peer |\n|---|---|---|---|\n";
+  for (const SceneSpec& s : scenes) {
+    const Outcome* best[2] = {nullptr, nullptr};  // Tumble, peer
+    auto cost = [](const Outcome& o) {
+      const RunResult& r = o.attempts[static_cast<std::size_t>(o.passed)].result;
+      return r.step_seconds / r.simulated;
+    };
+    for (const Outcome& o : outcomes) {
+      if (o.scene != &s || o.passed < 0) continue;
+      const Outcome*& slot = best[o.engine->name.rfind("tumble", 0) == 0 ? 0 : 1];
+      if (slot == nullptr || cost(o) < cost(*slot)) slot = &o;
+    }
+    auto cell = [&](const Outcome* o) {
+      return o == nullptr ? std::string("none passes") : o->engine->label + ", " + num(cost(*o), 3);
+    };
+    md << "| " << s.title << " | " << cell(best[0]) << " | " << cell(best[1]) << " | "
+       << (best[0] != nullptr && best[1] != nullptr ? num(cost(*best[0]) / cost(*best[1]), 3)
+                                                    : std::string("–"))
+       << " |\n";
+  }
+
   md << "\nEvery run, largest step first (✓ passes; ✗ the first criterion violated; past the"
-        " first pass the sweep goes on while each passing step is faster):\n\n| scene | engine |"
+        " first pass the sweep goes on while each passing step is faster, except above "
+     << kLargeSceneBodies
+     << " bodies):\n\n| scene | engine |"
         " runs |\n|---|---|---|\n";
   for (const Outcome& o : outcomes) {
+    if (!o.skipped.empty()) continue;
     md << "| " << o.scene->title << " | " << o.engine->label << " | ";
     for (std::size_t i = 0; i < o.attempts.size(); ++i) {
       const Attempt& a = o.attempts[i];
@@ -666,7 +722,8 @@ std::vector<std::string> split(const std::string& text) {
 
 int usage(const char* message) {
   std::cerr << "compare_engines: " << message
-            << "\nusage: compare_engines [--scenes tower,pyramid,pile,chain,chain_accurate]"
+            << "\nusage: compare_engines [--scenes "
+               "tower,pyramid,pile,pile1000,pile10000,chain,chain_accurate]"
                " [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,mujoco,"
                "mujoco_stiff] "
                "[--pile-boxes N]"
@@ -722,11 +779,12 @@ const char* kCommentaryMarker = "<!-- commentary: kept when compare_engines rewr
 
 int main(int argc, char** argv) {
   using namespace compare;
-  std::vector<std::string> scene_names = {"tower", "pyramid", "pile", "chain", "chain_accurate"};
+  std::vector<std::string> scene_names = {"tower",     "pyramid", "pile",          "pile1000",
+                                          "pile10000", "chain",   "chain_accurate"};
   std::vector<std::string> engine_names;
   for (const EngineInfo& e : all_engines()) engine_names.push_back(e.name);
   int pile_boxes = 100, timeout = 300;
-  bool quick = false;
+  bool quick = false, scenes_given = false;
   std::string output;
   std::string command = argv[0];
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
@@ -739,9 +797,10 @@ int main(int argc, char** argv) {
       return argv[++i];
     };
     try {
-      if (arg == "--scenes")
+      if (arg == "--scenes") {
         scene_names = split(value());
-      else if (arg == "--engines")
+        scenes_given = true;
+      } else if (arg == "--engines")
         engine_names = split(value());
       else if (arg == "--pile-boxes")
         pile_boxes = std::stoi(value());
@@ -764,6 +823,9 @@ int main(int argc, char** argv) {
   if (pile_boxes < 1 || timeout < 1) return usage("--pile-boxes and --timeout must be positive");
 
   // Scenes and their durations (--quick: a smoke test, a few steps at two step sizes).
+  // The smoke test leaves out the large piles unless asked for (the same code as "pile").
+  if (quick && !scenes_given)
+    std::erase_if(scene_names, [](const std::string& n) { return n.rfind("pile1", 0) == 0; });
   std::vector<SceneSpec> scenes;
   for (const std::string& name : scene_names) {
     if (name == "tower")
@@ -772,7 +834,10 @@ int main(int argc, char** argv) {
       scenes.push_back(pyramid(quick ? 0.1 : 5.0));
     else if (name == "pile")
       scenes.push_back(pile(quick ? std::min(pile_boxes, 20) : pile_boxes, quick ? 0.1 : 3.0));
-    else if (name == "chain" || name == "chain_accurate")
+    else if (name == "pile1000" || name == "pile10000") {  // issue 13's large piles, 3 s
+      scenes.push_back(pile(quick ? 20 : (name == "pile1000" ? 1000 : 10000), quick ? 0.1 : 3.0));
+      scenes.back().name = name;
+    } else if (name == "chain" || name == "chain_accurate")
       scenes.push_back(chain(50, quick ? 0.1 : 2.0, name == "chain_accurate"));
     else
       return usage(("unknown scene " + name).c_str());
@@ -797,16 +862,26 @@ int main(int argc, char** argv) {
   for (const SceneSpec& scene : scenes) {
     const Criteria crit = criteria(scene);
     for (const EngineInfo& engine : engines) {
-      Outcome o{&scene, &engine, {}, -1};
+      Outcome o{&scene, &engine, {}, -1, skip_reason(scene, engine)};
+      if (!o.skipped.empty()) {
+        std::cerr << scene.name << " " << engine.name << ": " << o.skipped << std::endl;
+        outcomes.push_back(o);
+        continue;
+      }
       for (double h : ladder) {
-        const RunResult r = run(scene, crit, engine, h, timeout);
+        const RunResult r = run(scene, crit, engine, h, scene_timeout(scene, timeout));
         std::cerr << scene.name << " " << engine.name << " h=" << step_text(h) << ": "
                   << (r.pass ? "pass" : "FAIL " + std::string(r.reason)) << " ("
                   << fixed(r.setup_seconds + r.step_seconds, 2) << " s, " << r.steps << " steps)"
                   << std::endl;
         o.attempts.push_back({h, r});
         const int index = static_cast<int>(o.attempts.size()) - 1;
-        // Past the first pass: on while each passing step is faster than the best so far.
+        // Past the first pass: on while each passing step is faster than the best so far (a
+        // large scene stops at its first pass: each of its runs takes minutes).
+        if (r.pass && o.passed < 0 && static_cast<int>(scene.bodies.size()) > kLargeSceneBodies) {
+          o.passed = index;
+          break;
+        }
         if (o.passed >= 0 &&
             (!r.pass ||
              r.step_seconds >= o.attempts[static_cast<size_t>(o.passed)].result.step_seconds))

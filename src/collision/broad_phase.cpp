@@ -2,9 +2,26 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 namespace tumble {
+
+namespace {
+
+// The grid's cell is this many times the median box's largest side: a box of typical size spans
+// at most two cells per axis, and a cell holds a few boxes. Measured on compare_engines' pile of
+// 10,000 boxes (docs/performance.md, "stop 46").
+constexpr double kCellPerMedianBox = 2.0;
+// A box over more cells than this (a wall, a long static slab) is tested against every box
+// instead of being entered in each of its cells.
+constexpr std::int64_t kMaxCellsPerBox = 64;
+// Cell coordinates are packed into one key, 21 bits per axis; a scene wider than 2²¹ cells on an
+// axis falls back to testing every pair of the boxes that do not fit.
+constexpr std::int64_t kAxisCells = std::int64_t{1} << 21;
+
+}  // namespace
 
 BroadPhase::BroadPhase(const std::vector<bool>& is_static) : is_static_(is_static) {}
 
@@ -12,31 +29,91 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
     const std::vector<Eigen::AlignedBox3d>& boxes) {
   if (boxes.size() != is_static_.size())
     throw std::invalid_argument("broad phase: one box per body expected");
-  // Sweep along the axis over which the box centres spread most: it separates the most boxes.
-  Eigen::AlignedBox3d centres;
-  for (const Eigen::AlignedBox3d& box : boxes)
-    if (box.center().allFinite()) centres.extend(box.center());
-  int axis = 0;
-  if (!centres.isEmpty()) centres.sizes().maxCoeff(&axis);
-
-  // The boxes in sweep order, copied so that the inner loop reads memory in sequence. A box with
-  // a NaN lower end on the axis intersects nothing (every comparison with NaN is false) and would
-  // break the ordering, so it stays out of the sweep.
-  sorted_.clear();
-  for (size_t i = 0; i < boxes.size(); ++i)
-    if (!std::isnan(boxes[i].min()[axis]))
-      sorted_.push_back({boxes[i], static_cast<int>(i), static_cast<bool>(is_static_[i])});
-  std::sort(sorted_.begin(), sorted_.end(),
-            [&](const Entry& a, const Entry& b) { return a.box.min()[axis] < b.box.min()[axis]; });
-
   std::vector<std::pair<int, int>> pairs;
-  for (auto a = sorted_.begin(); a != sorted_.end(); ++a) {
-    const double high = a->box.max()[axis];
-    // Boxes later in the order start at or after box a; once one starts beyond its end, all do.
-    for (auto b = a + 1; b != sorted_.end() && b->box.min()[axis] <= high; ++b) {
-      if (a->is_static && b->is_static) continue;
-      if (!a->box.intersects(b->box)) continue;
-      pairs.emplace_back(std::min(a->body, b->body), std::max(a->body, b->body));
+  auto test = [&](int a, int b) {
+    if (is_static_[static_cast<size_t>(a)] && is_static_[static_cast<size_t>(b)]) return;
+    if (!boxes[static_cast<size_t>(a)].intersects(boxes[static_cast<size_t>(b)])) return;
+    pairs.emplace_back(std::min(a, b), std::max(a, b));
+  };
+
+  // A box with a NaN corner (a body that left the world) intersects nothing, as every comparison
+  // with NaN is false: it stays out. A box of infinite extent (a query of unbounded reach) is
+  // large: tested against every box.
+  std::vector<int> finite, unbounded;
+  std::vector<double> sides;
+  Eigen::Vector3d origin = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    const Eigen::AlignedBox3d& box = boxes[i];
+    if (box.min().hasNaN() || box.max().hasNaN() || box.isEmpty()) continue;
+    if (!box.min().allFinite() || !box.max().allFinite()) {
+      unbounded.push_back(static_cast<int>(i));
+      continue;
+    }
+    finite.push_back(static_cast<int>(i));
+    sides.push_back(box.sizes().maxCoeff());
+    origin = origin.cwiseMin(box.min());
+  }
+  double cell = 0.0;
+  if (!sides.empty()) {
+    std::nth_element(sides.begin(), sides.begin() + static_cast<std::ptrdiff_t>(sides.size() / 2),
+                     sides.end());
+    cell = kCellPerMedianBox * sides[sides.size() / 2];
+  }
+
+  // Every (cell key, box) of the boxes that fit, sorted by key: the boxes of one cell are then a
+  // run. The others (large) are tested against every box.
+  cells_.clear();
+  large_ = unbounded;
+  auto coordinates = [&](const Eigen::Vector3d& p) {
+    return ((p - origin) / cell).array().floor().cast<std::int64_t>().eval();
+  };
+  auto key = [](const Eigen::Array<std::int64_t, 3, 1>& c) {
+    return (c.x() * kAxisCells + c.y()) * kAxisCells + c.z();
+  };
+  for (const int i : finite) {
+    const Eigen::AlignedBox3d& box = boxes[static_cast<size_t>(i)];
+    if (!(cell > 0.0)) {
+      large_.push_back(i);
+      continue;
+    }
+    const Eigen::Array<std::int64_t, 3, 1> low = coordinates(box.min());
+    const Eigen::Array<std::int64_t, 3, 1> high = coordinates(box.max());
+    const Eigen::Array<std::int64_t, 3, 1> span = high - low + 1;
+    if ((high >= kAxisCells).any() || span.prod() > kMaxCellsPerBox) {
+      large_.push_back(i);
+      continue;
+    }
+    for (std::int64_t x = low.x(); x <= high.x(); ++x)
+      for (std::int64_t y = low.y(); y <= high.y(); ++y)
+        for (std::int64_t z = low.z(); z <= high.z(); ++z)
+          cells_.push_back({key(Eigen::Array<std::int64_t, 3, 1>(x, y, z)), i});
+  }
+  std::sort(cells_.begin(), cells_.end(), [](const CellEntry& a, const CellEntry& b) {
+    return a.key != b.key ? a.key < b.key : a.body < b.body;
+  });
+  // Within a cell every pair once; a pair that shares several cells is kept only in the cell of
+  // the lowest corner of its boxes' intersection, which both boxes cover.
+  for (size_t begin = 0; begin < cells_.size();) {
+    size_t end = begin + 1;
+    while (end < cells_.size() && cells_[end].key == cells_[begin].key) ++end;
+    for (size_t p = begin; p < end; ++p)
+      for (size_t q = p + 1; q < end; ++q) {
+        const int a = cells_[p].body, b = cells_[q].body;
+        const Eigen::AlignedBox3d& box_a = boxes[static_cast<size_t>(a)];
+        const Eigen::AlignedBox3d& box_b = boxes[static_cast<size_t>(b)];
+        if (!box_a.intersects(box_b)) continue;
+        if (key(coordinates(box_a.min().cwiseMax(box_b.min()))) != cells_[begin].key) continue;
+        test(a, b);
+      }
+    begin = end;
+  }
+  if (!large_.empty()) {
+    std::vector<char> is_large(boxes.size(), 0);
+    for (const int i : large_) is_large[static_cast<size_t>(i)] = 1;
+    for (size_t p = 0; p < large_.size(); ++p) {
+      for (const int j : finite)  // a large box against every box that fits
+        if (is_large[static_cast<size_t>(j)] == 0) test(large_[p], j);
+      for (size_t q = p + 1; q < large_.size(); ++q) test(large_[p], large_[q]);
     }
   }
   std::sort(pairs.begin(), pairs.end());

@@ -1,4 +1,6 @@
-// Candidate pairs from bounding boxes: sort and sweep along one axis, then the exact box test.
+// Candidate pairs from bounding boxes: a uniform grid (cells of twice the median box), then the
+// exact box test. Until 2026-12-25 a sort and sweep along one axis, which tests O(N^1.5) pairs
+// for bodies spread over a plane (a pile of 10,000 boxes: 600 candidates per box).
 //
 // The result is a function of this query's boxes only (no history): every pair whose closed
 // boxes intersect. Bullet's dynamic AABB tree (btDbvtBroadphase) used before gave the same pairs
@@ -9,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -22,13 +25,13 @@ class BroadPhase {
   std::vector<std::pair<int, int>> overlapping_pairs(const std::vector<Eigen::AlignedBox3d>& boxes);
 
  private:
-  struct Entry {
-    Eigen::AlignedBox3d box;
+  struct CellEntry {
+    std::int64_t key;  // the cell's packed coordinates
     int body;
-    bool is_static;
   };
   std::vector<bool> is_static_;
-  std::vector<Entry> sorted_;  // the boxes in sweep order, kept to reuse its storage
+  std::vector<CellEntry> cells_;  // kept to reuse their storage
+  std::vector<int> large_;
 };
 
 }  // namespace tumble

@@ -76,13 +76,16 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
       large_.push_back(i);
       continue;
     }
-    const Eigen::Array<std::int64_t, 3, 1> low = coordinates(box.min());
-    const Eigen::Array<std::int64_t, 3, 1> high = coordinates(box.max());
-    const Eigen::Array<std::int64_t, 3, 1> span = high - low + 1;
-    if ((high >= kAxisCells).any() || span.prod() > kMaxCellsPerBox) {
+    // In floating point first: a box far larger than a cell must not overflow the integers.
+    const Eigen::Array3d low_cell = ((box.min() - origin) / cell).array().floor();
+    const Eigen::Array3d high_cell = ((box.max() - origin) / cell).array().floor();
+    if ((high_cell >= static_cast<double>(kAxisCells)).any() ||
+        (high_cell - low_cell + 1.0).prod() > static_cast<double>(kMaxCellsPerBox)) {
       large_.push_back(i);
       continue;
     }
+    const Eigen::Array<std::int64_t, 3, 1> low = low_cell.cast<std::int64_t>();
+    const Eigen::Array<std::int64_t, 3, 1> high = high_cell.cast<std::int64_t>();
     for (std::int64_t x = low.x(); x <= high.x(); ++x)
       for (std::int64_t y = low.y(); y <= high.y(); ++y)
         for (std::int64_t z = low.z(); z <= high.z(); ++z)

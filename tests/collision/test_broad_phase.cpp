@@ -39,7 +39,8 @@ TEST(BroadPhase, FindsExactlyTheIntersectingPairsOnRandomBoxes) {
       // Mostly alike (0.05-0.2 m), one in ten up to 2 m, and, in odd trials, four walls.
       Eigen::Vector3d half = Eigen::Vector3d::Constant(0.025 + 0.075 * unit(rng));
       if (i % 10 == 3) half *= 10.0 * unit(rng);
-      if (i % 17 == 5) half.setZero();  // a point
+      if (i % 17 == 5) half.setZero();                // a point
+      if (i == 7 && trial % 3 == 0) half.x() = 1e30;  // finite, far wider than the grid
       boxes.emplace_back(centre - half, centre + half);
       is_static.push_back(i % 13 == 0);
     }

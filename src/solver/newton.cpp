@@ -473,12 +473,12 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       trial_energy = admissible ? energy_at(trial) : std::numeric_limits<double>::infinity();
       // Near a solution the first-order decrease of the whole step, -g·d, falls below the
       // rounding of E itself (16 ulps of |E|, which grows with the bodies): the test above then
-      // compares rounding noise, and halved steps crawl. A finite, admissible trial is accepted
-      // there, as no evaluation of E could tell it from the current one. Measured on
-      // compare_engines' pile of 10,000 boxes (h = 4/15, its first 3 steps): 227 -> 95 Newton
-      // iterations, 221 -> 59 s; the landing step's tail had been halved 1 to 18 times per
-      // iteration at steps of 3e-8 to 6e-10 (docs/performance.md, "stop 46").
-      const bool unresolvable = -slope <= rounding && std::isfinite(trial_energy);
+      // compares rounding noise, and halved steps crawl. A finite, admissible trial along a
+      // descent direction is accepted there, as no evaluation of E could tell it from the current
+      // one. Measured on compare_engines' pile of 10,000 boxes (h = 4/15, its first 3 steps): 227
+      // -> 95 Newton iterations, 221 -> 59 s; the landing step's tail had been halved 1 to 18 times
+      // per iteration at steps of 3e-8 to 6e-10 (docs/performance.md, "stop 46").
+      const bool unresolvable = slope < 0.0 && -slope <= rounding && std::isfinite(trial_energy);
       const bool sufficient =
           trial_energy <= energy + 1e-4 * alpha * slope + rounding || unresolvable;
       if (!sufficient && halvings == 0 && configuration_terms != nullptr && !limited &&

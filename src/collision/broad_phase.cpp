@@ -11,8 +11,8 @@ namespace tumble {
 namespace {
 
 // The grid's cell is this many times the median box's largest side: a box of typical size spans
-// at most two cells per axis, and a cell holds a few boxes. Measured on compare_engines' pile of
-// 10,000 boxes (docs/performance.md, "stop 46").
+// at most two cells per axis, and a cell holds a few boxes (chosen so, not tuned; the pairs found
+// do not depend on it).
 constexpr double kCellPerMedianBox = 2.0;
 // A box over more cells than this (a wall, a long static slab) is tested against every box
 // instead of being entered in each of its cells.
@@ -30,10 +30,12 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
   if (boxes.size() != is_static_.size())
     throw std::invalid_argument("broad phase: one box per body expected");
   std::vector<std::pair<int, int>> pairs;
+  auto overlap = [&](int a, int b) {
+    return !(is_static_[static_cast<size_t>(a)] && is_static_[static_cast<size_t>(b)]) &&
+           boxes[static_cast<size_t>(a)].intersects(boxes[static_cast<size_t>(b)]);
+  };
   auto test = [&](int a, int b) {
-    if (is_static_[static_cast<size_t>(a)] && is_static_[static_cast<size_t>(b)]) return;
-    if (!boxes[static_cast<size_t>(a)].intersects(boxes[static_cast<size_t>(b)])) return;
-    pairs.emplace_back(std::min(a, b), std::max(a, b));
+    if (overlap(a, b)) pairs.emplace_back(std::min(a, b), std::max(a, b));
   };
 
   // A box with a NaN corner (a body that left the world) intersects nothing, as every comparison
@@ -64,8 +66,10 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
   // run. The others (large) are tested against every box.
   cells_.clear();
   large_ = unbounded;
-  auto coordinates = [&](const Eigen::Vector3d& p) {
-    return ((p - origin) / cell).array().floor().cast<std::int64_t>().eval();
+  // A point's cell, in floating point: a box far larger than a cell must not overflow the
+  // integers, so its range is checked before any cast.
+  auto cell_of = [&](const Eigen::Vector3d& p) -> Eigen::Array3d {
+    return ((p - origin) / cell).array().floor();
   };
   auto key = [](const Eigen::Array<std::int64_t, 3, 1>& c) {
     return (c.x() * kAxisCells + c.y()) * kAxisCells + c.z();
@@ -76,9 +80,7 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
       large_.push_back(i);
       continue;
     }
-    // In floating point first: a box far larger than a cell must not overflow the integers.
-    const Eigen::Array3d low_cell = ((box.min() - origin) / cell).array().floor();
-    const Eigen::Array3d high_cell = ((box.max() - origin) / cell).array().floor();
+    const Eigen::Array3d low_cell = cell_of(box.min()), high_cell = cell_of(box.max());
     if ((high_cell >= static_cast<double>(kAxisCells)).any() ||
         (high_cell - low_cell + 1.0).prod() > static_cast<double>(kMaxCellsPerBox)) {
       large_.push_back(i);
@@ -102,11 +104,11 @@ std::vector<std::pair<int, int>> BroadPhase::overlapping_pairs(
     for (size_t p = begin; p < end; ++p)
       for (size_t q = p + 1; q < end; ++q) {
         const int a = cells_[p].body, b = cells_[q].body;
-        const Eigen::AlignedBox3d& box_a = boxes[static_cast<size_t>(a)];
-        const Eigen::AlignedBox3d& box_b = boxes[static_cast<size_t>(b)];
-        if (!box_a.intersects(box_b)) continue;
-        if (key(coordinates(box_a.min().cwiseMax(box_b.min()))) != cells_[begin].key) continue;
-        test(a, b);
+        if (!overlap(a, b)) continue;
+        const Eigen::Vector3d corner =
+            boxes[static_cast<size_t>(a)].min().cwiseMax(boxes[static_cast<size_t>(b)].min());
+        if (key(cell_of(corner).cast<std::int64_t>()) == cells_[begin].key)
+          pairs.emplace_back(std::min(a, b), std::max(a, b));
       }
     begin = end;
   }

@@ -23,7 +23,7 @@ endif()
 find_library(BULLET_DYNAMICS_LIBRARY BulletDynamics-float64)
 if(BULLET_DYNAMICS_LIBRARY)
   add_executable(compare_engines compare_engines.cpp compare_tumble.cpp compare_bullet.cpp)
-  target_link_libraries(compare_engines PRIVATE tumble tumble_warnings tumble_bullet
+  target_link_libraries(compare_engines PRIVATE tumble tumble_warnings tumble_bullet tumble_scenegen
                                                 ${BULLET_DYNAMICS_LIBRARY})
   target_compile_definitions(compare_engines PRIVATE
                              TUMBLE_COMPARE_BUILD_TYPE="${CMAKE_BUILD_TYPE}")

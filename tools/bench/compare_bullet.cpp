@@ -3,18 +3,21 @@
 //
 // Settings (docs/benchmarks.md): Bullet's defaults (ERP 0.2, ERP2 0.2, CFM 0, split impulse on
 // with threshold -0.04, warm starting) except the solver iterations (given), collision margins
-// of 1 mm on boxes (Bullet keeps a box's outer extents and rounds its edges by the margin; the
-// default 4 cm margin would round a 20 cm box visibly), no sleeping (DISABLE_DEACTIVATION, so
+// of 1 mm on boxes, cylinders and hulls (shape(), below), no sleeping (DISABLE_DEACTIVATION, so
 // nothing is frozen to pass the criteria), restitution 0, and per-body friction sqrt(μ) because
 // Bullet multiplies the two bodies' coefficients. One internal step of exactly h per call:
 // stepSimulation(h, 0).
 #include <btBulletDynamicsCommon.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
+#include <limits>
 #include <memory>
+#include <stdexcept>
 #include <vector>
 
 #include "compare_engines.hpp"
+#include "tumble/body/mesh.hpp"
 
 namespace compare {
 
@@ -29,6 +32,80 @@ btMatrix3x3 bt(const Eigen::Matrix3d& m) {
                      m(2, 2));
 }
 
+// Bullet's body frame is the principal frame at the centre of mass: its axes (columns, in the
+// shape frame) and moments. A shape whose inertia is diagonal in its own frame (every primitive)
+// keeps that frame, so that its Bullet shape is the primitive itself.
+struct Frame {
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d moments = Eigen::Vector3d::Zero();
+};
+
+Frame principal_frame(const BodySpec& spec) {
+  Frame frame;
+  const Eigen::Matrix3d& I = spec.inertia;
+  const Eigen::Matrix3d off = I - Eigen::Matrix3d(I.diagonal().asDiagonal());
+  if (off.norm() <= 1e-12 * I.trace()) {
+    frame.moments = I.diagonal();
+    return frame;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(I);
+  frame.axes = eigen.eigenvectors();
+  if (frame.axes.determinant() < 0.0) frame.axes.col(2) *= -1.0;
+  frame.moments = eigen.eigenvalues();
+  return frame;
+}
+
+// Collision margins: 1 mm on boxes and cylinders (Bullet keeps their outer extents and rounds
+// their edges by the margin; its default 4 cm would round a 20 cm box visibly). A convex hull's
+// margin is added outside its points, so the points are drawn towards the centre of mass by
+// the factor 1 - m / r_in (r_in the distance from it to the nearest face plane): the support of
+// the shrunk hull plus the margin, (1 - m/r_in) h(n) + m, is at most h(n) in every direction n,
+// as h(n) >= r_in, so Bullet's hull lies inside the true one and touches it on the nearest face.
+constexpr double kMargin = 0.001;  // m
+
+std::unique_ptr<btCollisionShape> shape(const BodySpec& spec, const Frame& frame) {
+  switch (spec.kind) {
+    case BodySpec::Kind::box: {
+      auto box = std::make_unique<btBoxShape>(bt(Eigen::Vector3d(0.5 * spec.size)));
+      box->setMargin(kMargin);
+      return box;
+    }
+    case BodySpec::Kind::sphere:
+      return std::make_unique<btSphereShape>(spec.radius);  // all margin
+    case BodySpec::Kind::capsule:                           // all margin
+      return std::make_unique<btCapsuleShapeZ>(spec.radius, spec.length);
+    case BodySpec::Kind::cylinder: {
+      auto cylinder = std::make_unique<btCylinderShapeZ>(
+          btVector3(spec.radius, spec.radius, 0.5 * spec.length));
+      cylinder->setMargin(kMargin);
+      return cylinder;
+    }
+    case BodySpec::Kind::hull: {
+      const tumble::TriangleMesh hull = tumble::convex_hull(spec.points);
+      double inradius = std::numeric_limits<double>::infinity();
+      for (const auto& t : hull.triangles) {
+        const Eigen::Vector3d& a = hull.vertices[static_cast<std::size_t>(t[0])];
+        const Eigen::Vector3d n = (hull.vertices[static_cast<std::size_t>(t[1])] - a)
+                                      .cross(hull.vertices[static_cast<std::size_t>(t[2])] - a)
+                                      .normalized();
+        inradius = std::min(inradius, n.dot(a - spec.center_of_mass));
+      }
+      if (!(inradius > 2.0 * kMargin))
+        throw std::invalid_argument("a convex hull thinner than Bullet's margin");
+      auto shape = std::make_unique<btConvexHullShape>();
+      const double shrink = 1.0 - kMargin / inradius;
+      for (const Eigen::Vector3d& v : hull.vertices)
+        shape->addPoint(
+            bt(Eigen::Vector3d(frame.axes.transpose() * (shrink * (v - spec.center_of_mass)))),
+            false);
+      shape->recalcLocalAabb();
+      shape->setMargin(kMargin);
+      return shape;
+    }
+  }
+  return nullptr;
+}
+
 class BulletEngine final : public Engine {
  public:
   BulletEngine(const SceneSpec& scene, double h, int iterations) : h_(h) {
@@ -40,7 +117,7 @@ class BulletEngine final : public Engine {
                                                        solver_.get(), configuration_.get());
     world_->setGravity(bt(scene.gravity));
     world_->getSolverInfo().m_numIterations = iterations;
-    const double friction = std::sqrt(scene.friction);
+    const double friction = std::sqrt(scene.friction);  // the ground's
 
     if (scene.ground) {
       shapes_.push_back(std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0.0));
@@ -51,21 +128,29 @@ class BulletEngine final : public Engine {
       world_->addRigidBody(ground_.get());
     }
     for (const BodySpec& spec : scene.bodies) {
-      if (spec.kind == BodySpec::Kind::box) {
-        auto box = std::make_unique<btBoxShape>(bt(Eigen::Vector3d(0.5 * spec.size)));
-        box->setMargin(0.001);
-        shapes_.push_back(std::move(box));
-      } else {
-        shapes_.push_back(std::make_unique<btSphereShape>(spec.radius));
-      }
+      const Frame frame = principal_frame(spec);
+      shapes_.push_back(shape(spec, frame));
       btRigidBody::btRigidBodyConstructionInfo info(spec.mass, nullptr, shapes_.back().get(),
-                                                    bt(spec.inertia));
-      info.m_startWorldTransform = btTransform(bt(spec.rotation), bt(spec.position));
-      info.m_friction = friction;
+                                                    bt(frame.moments));
+      info.m_startWorldTransform =
+          btTransform(bt(Eigen::Matrix3d(spec.rotation * frame.axes)), bt(spec.position));
+      info.m_friction = std::sqrt(spec.friction.value_or(scene.friction));
       info.m_restitution = 0.0;
       bodies_.push_back(std::make_unique<btRigidBody>(info));
+      bodies_.back()->setLinearVelocity(bt(spec.velocity));
+      bodies_.back()->setAngularVelocity(bt(spec.angular_velocity));
       bodies_.back()->setActivationState(DISABLE_DEACTIVATION);
       world_->addRigidBody(bodies_.back().get());
+      axes_.push_back(frame.axes);
+    }
+    for (const BodySpec& spec : scene.walls) {
+      shapes_.push_back(shape(spec, {}));
+      btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, shapes_.back().get());
+      info.m_startWorldTransform = btTransform(bt(spec.rotation), bt(spec.position));
+      info.m_friction = std::sqrt(spec.friction.value_or(scene.friction));
+      info.m_restitution = 0.0;
+      walls_.push_back(std::make_unique<btRigidBody>(info));
+      world_->addRigidBody(walls_.back().get());
     }
     for (const BallJointSpec& spec : scene.joints) {
       if (spec.b < 0) {
@@ -83,6 +168,7 @@ class BulletEngine final : public Engine {
   ~BulletEngine() override {
     for (auto& joint : joints_) world_->removeConstraint(joint.get());
     for (auto& body : bodies_) world_->removeRigidBody(body.get());
+    for (auto& wall : walls_) world_->removeRigidBody(wall.get());
     if (ground_) world_->removeRigidBody(ground_.get());
   }
 
@@ -93,8 +179,10 @@ class BulletEngine final : public Engine {
     for (std::size_t i = 0; i < bodies_.size(); ++i) {
       const btTransform& t = bodies_[i]->getWorldTransform();
       const btMatrix3x3& basis = t.getBasis();
+      Eigen::Matrix3d principal;  // principal frame -> world
       for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) states[i].R(r, c) = basis[r][c];
+        for (int c = 0; c < 3; ++c) principal(r, c) = basis[r][c];
+      states[i].R = principal * axes_[i].transpose();
       const btVector3& x = t.getOrigin();
       const btVector3& v = bodies_[i]->getLinearVelocity();
       const btVector3& w = bodies_[i]->getAngularVelocity();
@@ -114,6 +202,8 @@ class BulletEngine final : public Engine {
   std::vector<std::unique_ptr<btCollisionShape>> shapes_;
   std::unique_ptr<btRigidBody> ground_;
   std::vector<std::unique_ptr<btRigidBody>> bodies_;
+  std::vector<Eigen::Matrix3d> axes_;  // per body: its principal axes in its shape frame
+  std::vector<std::unique_ptr<btRigidBody>> walls_;
   std::vector<std::unique_ptr<btPoint2PointConstraint>> joints_;
 };
 

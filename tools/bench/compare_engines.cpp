@@ -12,7 +12,7 @@
 // measured by Tumble's exact distance queries on each engine's poses, not by the engines' own
 // contact reports.
 //
-//   compare_engines [--scenes tower,pyramid,pile,pile1000,pile10000,chain,chain_accurate]
+//   compare_engines [--scenes tower,pyramid,pile,pile1000,pile10000,mixed1000,chain,chain_accurate]
 //                   [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,
 //                              mujoco,mujoco_stiff]
 //                   [--pile-boxes N]
@@ -41,10 +41,14 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include "compare_engines.hpp"
+#include "random_scenes.hpp"
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/io/scene.hpp"
 #include "tumble/so3.hpp"
 
 namespace compare {
@@ -60,7 +64,7 @@ BodySpec box_body(const Eigen::Vector3d& position, const Eigen::Matrix3d& rotati
   body.size = Eigen::Vector3d(0.2, 0.2, 0.2);
   const tumble::MassProperties props = tumble::box_mass_properties(body.size, body.density);
   body.mass = props.mass;
-  body.inertia = props.inertia.diagonal();
+  body.inertia = props.inertia;
   body.position = position;
   body.rotation = rotation;
   return body;
@@ -117,6 +121,79 @@ SceneSpec pile(int boxes, double duration) {
   return scene;
 }
 
+// Issue 11's generator (tools/scenegen/random_scenes.hpp) as the scene loader builds it: boxes,
+// spheres, capsules, cylinders and hulls of random sizes, orientations, spins, densities and
+// materials, dropped into a bin of four fixed walls. Its own time step and integrator are not
+// used (the sweep sets them).
+constexpr std::uint64_t kMixedPileSeed = 1;
+
+BodySpec body_spec(const tumble::RigidBody& body) {
+  BodySpec spec;
+  double volume = 0.0;  // m³
+  std::visit(
+      [&](const auto& shape) {
+        using S = std::decay_t<decltype(shape)>;
+        if constexpr (std::is_same_v<S, tumble::BoxShape>) {
+          spec.kind = BodySpec::Kind::box;
+          spec.size = shape.size;
+          volume = tumble::box_mass_properties(shape.size, 1.0).volume;
+        } else if constexpr (std::is_same_v<S, tumble::SphereShape>) {
+          spec.kind = BodySpec::Kind::sphere;
+          spec.radius = shape.radius;
+          volume = tumble::sphere_mass_properties(shape.radius, 1.0).volume;
+        } else if constexpr (std::is_same_v<S, tumble::CapsuleShape>) {
+          spec.kind = BodySpec::Kind::capsule;
+          spec.radius = shape.radius;
+          spec.length = shape.length;
+          volume = tumble::capsule_mass_properties(shape.radius, shape.length, 1.0).volume;
+        } else if constexpr (std::is_same_v<S, tumble::CylinderShape>) {
+          spec.kind = BodySpec::Kind::cylinder;
+          spec.radius = shape.radius;
+          spec.length = shape.height;
+          volume = tumble::cylinder_mass_properties(shape.radius, shape.height, 1.0).volume;
+        } else if constexpr (std::is_same_v<S, tumble::ConvexHullShape>) {
+          spec.kind = BodySpec::Kind::hull;
+          spec.points = shape.hull.vertices;
+          volume = tumble::mesh_mass_properties(shape.hull, 1.0).volume;
+        } else {
+          throw std::invalid_argument("compare_engines: a mesh body in a generated pile");
+        }
+      },
+      body.shape);
+  spec.density = body.mass / volume;
+  spec.mass = body.mass;
+  spec.center_of_mass = body.center_of_mass;
+  spec.inertia = body.inertia;
+  spec.friction = body.friction;
+  spec.position = body.position;
+  spec.rotation = body.R0;
+  spec.velocity = body.velocity;
+  spec.angular_velocity = body.angular_velocity;
+  return spec;
+}
+
+SceneSpec mixed_pile(int bodies, double duration) {
+  tumble::scenegen::PileSettings settings;
+  settings.bodies = bodies;
+  settings.seed = kMixedPileSeed;
+  settings.duration = duration;
+  const tumble::Scene loaded =
+      tumble::parse_scene(tumble::scenegen::random_pile(settings).dump(), "generated pile", ".");
+  const tumble::World& world = loaded.world;
+  SceneSpec scene;
+  scene.name = "mixed" + std::to_string(bodies);
+  scene.title = "random mixed pile of " + std::to_string(bodies);
+  scene.kind = SceneKind::mixed_pile;
+  scene.ground = world.ground.has_value();
+  scene.gravity = world.gravity;
+  scene.friction = world.ground_friction;
+  scene.duration = duration;
+  for (const tumble::RigidBody& body : world.bodies) {
+    (body.fixed ? scene.walls : scene.bodies).push_back(body_spec(body));
+  }
+  return scene;
+}
+
 SceneSpec chain(int links, double duration, bool accurate) {
   SceneSpec scene;
   scene.name = accurate ? "chain_accurate" : "chain";
@@ -135,7 +212,7 @@ SceneSpec chain(int links, double duration, bool accurate) {
     body.kind = BodySpec::Kind::sphere;
     body.radius = radius;
     body.mass = sphere.mass;
-    body.inertia = sphere.inertia.diagonal();
+    body.inertia = sphere.inertia;
     body.position = (i + 0.5) * spacing * down;
     scene.bodies.push_back(body);
     BallJointSpec joint;
@@ -189,15 +266,19 @@ Criteria criteria(const SceneSpec& scene) {
   text.precision(3);
   switch (scene.kind) {
     case SceneKind::stack:
-    case SceneKind::pile: {
+    case SceneKind::pile:
+    case SceneKind::mixed_pile: {
       // 1% of M g times the box edge: the energy of lifting everything by 2 mm.
       c.energy_margin = 0.01 * total_mass(scene) * g * 0.2;
       text << "0.01 · M g · 0.2 m = " << c.energy_margin << " J";
       if (scene.kind == SceneKind::stack) {
         c.max_drift = 0.01;
-      } else {
+      } else if (scene.kind == SceneKind::pile) {
         c.settle_speed = 0.05;
       }
+      // A mixed pile is not required to settle: its spheres, capsules and cylinders roll on,
+      // with no rolling resistance in any engine (the generated piles of 50 still have bodies
+      // at 0.4-0.9 m/s after 3 s under Tumble).
       break;
     }
     case SceneKind::chain: {
@@ -238,8 +319,24 @@ struct RunResult {
   double peak_rss_mb = 0.0;
 };
 
+// About the centre of mass, m.
 double bounding_radius(const BodySpec& b) {
-  return b.kind == BodySpec::Kind::box ? 0.5 * b.size.norm() : b.radius;
+  switch (b.kind) {
+    case BodySpec::Kind::box:
+      return 0.5 * b.size.norm();
+    case BodySpec::Kind::sphere:
+      return b.radius;
+    case BodySpec::Kind::capsule:
+      return b.radius + 0.5 * b.length;
+    case BodySpec::Kind::cylinder:
+      return std::hypot(b.radius, 0.5 * b.length);
+    case BodySpec::Kind::hull: {
+      double r = 0.0;
+      for (const Eigen::Vector3d& p : b.points) r = std::max(r, (p - b.center_of_mass).norm());
+      return r;
+    }
+  }
+  return 0.0;
 }
 
 class Judge {
@@ -253,7 +350,7 @@ class Judge {
     double e = 0.0;
     for (std::size_t i = 0; i < s.size(); ++i) {
       const BodySpec& b = scene_.bodies[i];
-      const Eigen::Matrix3d I = s[i].R * b.inertia.asDiagonal() * s[i].R.transpose();
+      const Eigen::Matrix3d I = s[i].R * b.inertia * s[i].R.transpose();
       e += 0.5 * b.mass * s[i].v.squaredNorm() + 0.5 * s[i].w.dot(I * s[i].w) -
            b.mass * scene_.gravity.dot(s[i].x);
     }
@@ -302,11 +399,11 @@ class Judge {
                         1e3 * drift, t);
           return fail(r, buffer);
         }
-      } else if (scene_.kind == SceneKind::pile) {
+      } else if (scene_.kind == SceneKind::pile || scene_.kind == SceneKind::mixed_pile) {
         const double speed = s[i].v.norm() + s[i].w.norm() * bounding_radius(scene_.bodies[i]);
         if (s[i].x.z() < -c_.escape_depth || delta.head<2>().norm() > c_.escape_distance ||
             speed > c_.escape_speed) {
-          std::snprintf(buffer, sizeof(buffer), "box %zu escaped at t = %.3f s", i, t);
+          std::snprintf(buffer, sizeof(buffer), "body %zu escaped at t = %.3f s", i, t);
           return fail(r, buffer);
         }
       }
@@ -554,19 +651,24 @@ struct Outcome {
   std::string skipped;            // why this engine does not run this scene (empty: it ran)
 };
 
-// Issue 13's large piles: from this many bodies MuJoCo does not run (memory); above it a run
-// takes minutes, so its time limit grows with the bodies, the sweep stops at the first passing
-// step, and of Tumble's integrators only implicit Euler runs.
+// Issue 13's large scenes: from this many bodies MuJoCo does not run (memory), and above it a
+// run's time limit grows with the bodies. Scenes marked `large` (SceneSpec: the pile of 10,000
+// and the mixed pile of 1,000, whose Tumble runs take minutes each) run only Tumble's implicit
+// Euler, and their sweep stops at the first passing step or at the second time-out in a row.
 constexpr int kLargeSceneBodies = 1000;
+constexpr int kLargeSceneTimeouts = 2;
 
 // Why an engine is not run on a scene, or "" if it is.
 std::string skip_reason(const SceneSpec& scene, const EngineInfo& engine) {
   const int bodies = static_cast<int>(scene.bodies.size());
-  if (engine.name.rfind("mujoco", 0) == 0 && bodies >= kLargeSceneBodies)
+  const bool mujoco = engine.name.rfind("mujoco", 0) == 0;
+  if (mujoco && bodies >= kLargeSceneBodies)
     return "not run: MuJoCo 2.2.2 preallocates an njmax² matrix (njmax = 40 × bodies: 12.8 GB at "
            "1,000 bodies)";
-  if (bodies > kLargeSceneBodies && engine.name.rfind("tumble", 0) == 0 && engine.name != "tumble")
-    return "not run: about 6 min per run at 10,000 bodies; implicit Euler stands for Tumble";
+  if (mujoco && scene.kind == SceneKind::mixed_pile)
+    return "not run: the MuJoCo adapter builds boxes and spheres only";
+  if (scene.large && engine.name.rfind("tumble", 0) == 0 && engine.name != "tumble")
+    return "not run: minutes per run; implicit Euler stands for Tumble";
   return "";
 }
 
@@ -668,9 +770,10 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
   }
 
   md << "\nEvery run, largest step first (✓ passes; ✗ the first criterion violated; past the"
-        " first pass the sweep goes on while each passing step is faster, except above "
-     << kLargeSceneBodies
-     << " bodies):\n\n| scene | engine |"
+        " first pass the sweep goes on while each passing step is faster, except on the pile of"
+        " 10,000 and the mixed pile of 1,000, which stop at their first pass or after "
+     << kLargeSceneTimeouts
+     << " time-outs in a row):\n\n| scene | engine |"
         " runs |\n|---|---|---|\n";
   for (const Outcome& o : outcomes) {
     if (!o.skipped.empty()) continue;
@@ -700,9 +803,10 @@ std::string markdown(const std::vector<Outcome>& outcomes, const std::vector<Sce
       md << "; every box within " << 1e3 * c.max_drift
          << " mm of its start (horizontally and vertically) at every sample";
     if (s.kind == SceneKind::pile)
-      md << "; at the end every box slower than " << c.settle_speed
-         << " m/s (|v| + |ω| r); no box below z = " << -c.escape_depth << " m, more than "
-         << c.escape_distance << " m from its start or faster than " << c.escape_speed << " m/s";
+      md << "; at the end every box slower than " << c.settle_speed << " m/s (|v| + |ω| r)";
+    if (s.kind == SceneKind::pile || s.kind == SceneKind::mixed_pile)
+      md << "; no body below z = " << -c.escape_depth << " m, more than " << c.escape_distance
+         << " m from its start or faster than " << c.escape_speed << " m/s";
     if (s.kind == SceneKind::chain)
       md << "; joint error max |p_a − p_b| < " << 1e3 * c.max_joint_error << " mm";
     if (c.max_energy_loss > 0.0) md << "; E(0) − E(t) ≤ " << c.energy_loss_text;
@@ -723,7 +827,7 @@ std::vector<std::string> split(const std::string& text) {
 int usage(const char* message) {
   std::cerr << "compare_engines: " << message
             << "\nusage: compare_engines [--scenes "
-               "tower,pyramid,pile,pile1000,pile10000,chain,chain_accurate]"
+               "tower,pyramid,pile,pile1000,pile10000,mixed1000,chain,chain_accurate]"
                " [--engines tumble,tumble_trapezoidal,tumble_bdf2,bullet,bullet50,mujoco,"
                "mujoco_stiff] "
                "[--pile-boxes N]"
@@ -758,7 +862,14 @@ const char* kSettings =
     " the margin; the default 4 cm would round a 20 cm box visibly), spheres are all margin,"
     " ground `btStaticPlaneShape`; no sleeping (`DISABLE_DEACTIVATION`); restitution 0; body"
     " friction √μ, because Bullet multiplies the two coefficients; chain links"
-    " `btPoint2PointConstraint` (default τ 0.3), linked bodies do not collide.\n"
+    " `btPoint2PointConstraint` (default τ 0.3), linked bodies do not collide. The mixed pile:"
+    " capsules `btCapsuleShapeZ` (all margin), cylinders `btCylinderShapeZ` with a 1 mm margin"
+    " (outer extents kept, as boxes), convex hulls `btConvexHullShape` with a 1 mm margin, which"
+    " Bullet adds outside the points, so the points are first drawn towards the centre of mass"
+    " by 1 − 1 mm / r_in (r_in its distance to the nearest face plane: the shape Bullet collides"
+    " then lies inside the true hull); every body in its principal frame (a hull's is not its"
+    " shape frame); the bin's walls static boxes; each body's material friction √μ_i, so that"
+    " a pair gets √(μ_a μ_b), Tumble's rule.\n"
     "- **MuJoCo** 2.2.2 (Debian's libmujoco-dev): defaults (semi-implicit Euler, Newton solver,"
     " 100 iterations, tolerance 1e-8, pyramidal cones, solimp 0.9 0.95 0.001, solref 0.02 1);"
     " the variant *solref 2h* sets the contact time constant to 2h, the stiffest MuJoCo's safety"
@@ -770,7 +881,12 @@ const char* kSettings =
     " only in the velocity derivatives of passive and actuator forces, of which these scenes"
     " have none, so the default Euler is used.\n"
     "- Same for all: box 0.2 m, 1000 kg/m³ (8 kg), Coulomb μ = 0.5 for every pair, g = 9.81"
-    " m/s², masses and inertias from Tumble's mass properties.\n";
+    " m/s², masses and inertias from Tumble's mass properties. The random mixed pile is"
+    " `gen_scene pile --bodies 1000 --seed 1` (tools/scenegen: boxes, spheres, capsules,"
+    " cylinders and hulls of 10 random points, random sizes, orientations, spins, densities"
+    " 300-3000 kg/m³ and friction materials 0.2-0.9, in a bin of four walls), built by the scene"
+    " loader and handed to every engine alike; it is not required to settle (its round bodies"
+    " roll on in every engine).\n";
 
 const char* kCommentaryMarker = "<!-- commentary: kept when compare_engines rewrites this file -->";
 
@@ -779,8 +895,8 @@ const char* kCommentaryMarker = "<!-- commentary: kept when compare_engines rewr
 
 int main(int argc, char** argv) {
   using namespace compare;
-  std::vector<std::string> scene_names = {"tower",     "pyramid", "pile",          "pile1000",
-                                          "pile10000", "chain",   "chain_accurate"};
+  std::vector<std::string> scene_names = {"tower",     "pyramid",   "pile",  "pile1000",
+                                          "pile10000", "mixed1000", "chain", "chain_accurate"};
   std::vector<std::string> engine_names;
   for (const EngineInfo& e : all_engines()) engine_names.push_back(e.name);
   int pile_boxes = 100, timeout = 300;
@@ -823,7 +939,8 @@ int main(int argc, char** argv) {
   if (pile_boxes < 1 || timeout < 1) return usage("--pile-boxes and --timeout must be positive");
 
   // Scenes and their durations (--quick: a smoke test, a few steps at two step sizes).
-  // The smoke test leaves out the large piles unless asked for (the same code as "pile").
+  // The smoke test leaves out the large piles unless asked for (the same code as "pile"); the
+  // mixed pile stays, as 20 bodies (its shapes are built by code of their own).
   if (quick && !scenes_given)
     std::erase_if(scene_names, [](const std::string& n) { return n.rfind("pile1", 0) == 0; });
   std::vector<SceneSpec> scenes;
@@ -837,6 +954,11 @@ int main(int argc, char** argv) {
     else if (name == "pile1000" || name == "pile10000") {  // issue 13's large piles, 3 s
       scenes.push_back(pile(quick ? 20 : (name == "pile1000" ? 1000 : 10000), quick ? 0.1 : 3.0));
       scenes.back().name = name;
+      scenes.back().large = name == "pile10000";
+    } else if (name == "mixed1000") {
+      scenes.push_back(mixed_pile(quick ? 20 : 1000, quick ? 0.1 : 3.0));
+      scenes.back().name = name;
+      scenes.back().large = true;
     } else if (name == "chain" || name == "chain_accurate")
       scenes.push_back(chain(50, quick ? 0.1 : 2.0, name == "chain_accurate"));
     else
@@ -868,6 +990,7 @@ int main(int argc, char** argv) {
         outcomes.push_back(o);
         continue;
       }
+      int timeouts = 0;  // in a row
       for (double h : ladder) {
         const RunResult r = run(scene, crit, engine, h, scene_timeout(scene, timeout));
         std::cerr << scene.name << " " << engine.name << " h=" << step_text(h) << ": "
@@ -877,8 +1000,11 @@ int main(int argc, char** argv) {
         o.attempts.push_back({h, r});
         const int index = static_cast<int>(o.attempts.size()) - 1;
         // Past the first pass: on while each passing step is faster than the best so far (a
-        // large scene stops at its first pass: each of its runs takes minutes).
-        if (r.pass && o.passed < 0 && static_cast<int>(scene.bodies.size()) > kLargeSceneBodies) {
+        // large scene stops at its first pass or its second time-out in a row: each of its runs
+        // takes minutes).
+        timeouts = r.status == 2 ? timeouts + 1 : 0;
+        if (scene.large && timeouts == kLargeSceneTimeouts) break;
+        if (r.pass && o.passed < 0 && scene.large) {
           o.passed = index;
           break;
         }

@@ -11,20 +11,27 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace compare {
 
 struct BodySpec {
-  enum class Kind { box, sphere } kind = Kind::box;
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();          // box: full edge lengths
-  double radius = 0.0;                                     // sphere
-  double density = 1000.0;                                 // kg/m³
-  double mass = 0.0;                                       // from Tumble's mass properties
-  Eigen::Vector3d inertia = Eigen::Vector3d::Zero();       // principal moments, shape frame axes
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();      // centre of mass, world
-  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // shape frame -> world
+  enum class Kind { box, sphere, capsule, cylinder, hull } kind = Kind::box;
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full edge lengths
+  double radius = 0.0;                             // sphere, capsule, cylinder
+  double length = 0.0;  // capsule: its cylindrical part; cylinder: its height (shape z axis)
+  std::vector<Eigen::Vector3d> points;  // hull: the vertices of its convex hull, shape frame
+  double density = 1000.0;              // kg/m³
+  double mass = 0.0;                    // from Tumble's mass properties
+  Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();  // shape frame (a hull's is not 0)
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  // about the centre of mass, shape frame
+  std::optional<double> friction;  // Coulomb coefficient of the body's material (else the scene's)
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();          // centre of mass, world
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();      // shape frame -> world
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();          // initial, centre of mass, world
+  Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();  // initial, world
 };
 
 // A ball joint: point_a on body a and point_b on body b (shape frame, relative to the centre of
@@ -36,19 +43,24 @@ struct BallJointSpec {
   Eigen::Vector3d point_b = Eigen::Vector3d::Zero();
 };
 
-enum class SceneKind { stack, pile, chain };
+// mixed_pile: a pile of issue 11's generator (tools/scenegen), all shapes, in a bin of walls.
+enum class SceneKind { stack, pile, mixed_pile, chain };
 
 struct SceneSpec {
-  std::string name;   // tower, pyramid, pile, chain, chain_accurate
+  std::string name;   // tower, pyramid, pile, pile1000, pile10000, mixed1000, chain, chain_accurate
   std::string title;  // for the table
   SceneKind kind = SceneKind::stack;
   std::vector<BodySpec> bodies;
   std::vector<BallJointSpec> joints;
-  bool ground = false;  // the plane z = 0, solid below
+  std::vector<BodySpec> walls;  // fixed boxes: not stepped, not judged (their contacts are)
+  bool ground = false;          // the plane z = 0, solid below
   Eigen::Vector3d gravity = Eigen::Vector3d(0, 0, -9.81);
-  double friction = 0.5;  // Coulomb coefficient of every contact pair
+  double friction = 0.5;  // Coulomb coefficient of the ground and of bodies without their own
   double duration = 1.0;  // simulated seconds
   bool accurate = false;  // chain: also bound the energy lost (numerical damping)
+  // A run takes minutes (compare_engines.cpp, kLargeSceneRules): of Tumble's integrators only
+  // implicit Euler runs, and the sweep ends at the first passing step or the second time-out.
+  bool large = false;
 };
 
 struct BodyState {

@@ -63,7 +63,7 @@ struct Builder {
           << "\"/>";
     }
     xml << "<inertial pos=\"0 0 0\" mass=\"" << spec.mass << "\" diaginertia=\""
-        << vec(spec.inertia) << "\"/>";
+        << vec(spec.inertia.diagonal()) << "\"/>";
     if (spec.kind == BodySpec::Kind::box) {
       xml << "<geom type=\"box\" size=\"" << vec(0.5 * spec.size) << "\"/>";
     } else {

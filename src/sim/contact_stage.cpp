@@ -319,6 +319,13 @@ void ContactStage::step_bounds(const Poses& from, const Poses& to, std::vector<d
   collision_seconds_ += seconds_since(start);
 }
 
+bool ContactStage::separated(const Poses& poses) const {
+  const auto start = Clock::now();
+  const bool ok = nearest_distance(poses) > 0.0;
+  collision_seconds_ += seconds_since(start);
+  return ok;
+}
+
 bool ContactStage::admissible(const Poses& trial) const {
   const auto start = Clock::now();
   const bool ok = nearest_distance(trial) > floor_;

@@ -907,10 +907,14 @@ void Simulation::start_from_prediction(Poses& poses) const {
     poses = std::move(candidate);
 }
 
+// Finite, a finite barrier energy on the state's own pairs, and every exact distance positive:
+// the barrier's pairs and the exact distances are two computations, and the state must pass the
+// measure that energy.csv reports as well (a run of an experimental build, since discarded,
+// wrote min_gap -3.9e-11 m on states whose barrier energy was finite).
 bool Simulation::valid_state(const Poses& poses) const {
   for (const BodyPose& pose : poses)
     if (!pose.x.allFinite() || !pose.R0.allFinite() || !pose.omega.allFinite()) return false;
-  return std::isfinite(contacts_->value(poses));
+  return std::isfinite(contacts_->value(poses)) && contacts_->separated(poses);
 }
 
 void Simulation::couple_joints(std::vector<std::pair<int, int>>& couplings) const {

@@ -7,17 +7,16 @@
 // nothing is frozen to pass the criteria), restitution 0, and per-body friction sqrt(μ) because
 // Bullet multiplies the two bodies' coefficients. One internal step of exactly h per call:
 // stepSimulation(h, 0).
+#include <LinearMath/btConvexHullComputer.h>
 #include <btBulletDynamicsCommon.h>
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
-#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <vector>
 
 #include "compare_engines.hpp"
-#include "tumble/body/mesh.hpp"
 
 namespace compare {
 
@@ -57,11 +56,15 @@ Frame principal_frame(const BodySpec& spec) {
 
 // Collision margins: 1 mm on boxes and cylinders (Bullet keeps their outer extents and rounds
 // their edges by the margin; its default 4 cm would round a 20 cm box visibly). A convex hull's
-// margin is added outside its points, so the points are drawn towards the centre of mass by
-// the factor 1 - m / r_in (r_in the distance from it to the nearest face plane): the support of
-// the shrunk hull plus the margin, (1 - m/r_in) h(n) + m, is at most h(n) in every direction n,
-// as h(n) >= r_in, so Bullet's hull lies inside the true one and touches it on the nearest face.
-constexpr double kMargin = 0.001;  // m
+// margin is added outside its points, so the hull is first shrunk by the margin (each face moved
+// inwards along its normal: btConvexHullComputer's `shrink`); with the margin added back its
+// faces are the true hull's and its corners are rounded. A corner of half-angle β then lies
+// m (1/sin β - 1) inside the true one, which a random hull's sharp corners make large: with
+// m = 1 mm, generated hull 195 of the mixed pile of 1,000 landed on a corner 2.5 mm inside the
+// ground (at h = 1/960 and 1/1920 alike), so hulls get 0.1 mm. (Drawing the points towards the
+// centre of mass instead, by 1 - m / inradius, moved a long hull's far corners in by up to 6 mm.)
+constexpr double kMargin = 0.001;     // m
+constexpr double kHullMargin = 1e-4;  // m
 
 std::unique_ptr<btCollisionShape> shape(const BodySpec& spec, const Frame& frame) {
   switch (spec.kind) {
@@ -81,25 +84,22 @@ std::unique_ptr<btCollisionShape> shape(const BodySpec& spec, const Frame& frame
       return cylinder;
     }
     case BodySpec::Kind::hull: {
-      const tumble::TriangleMesh hull = tumble::convex_hull(spec.points);
-      double inradius = std::numeric_limits<double>::infinity();
-      for (const auto& t : hull.triangles) {
-        const Eigen::Vector3d& a = hull.vertices[static_cast<std::size_t>(t[0])];
-        const Eigen::Vector3d n = (hull.vertices[static_cast<std::size_t>(t[1])] - a)
-                                      .cross(hull.vertices[static_cast<std::size_t>(t[2])] - a)
-                                      .normalized();
-        inradius = std::min(inradius, n.dot(a - spec.center_of_mass));
+      std::vector<double> coordinates;
+      for (const Eigen::Vector3d& v : spec.points) {
+        const Eigen::Vector3d p = frame.axes.transpose() * (v - spec.center_of_mass);
+        coordinates.insert(coordinates.end(), {p.x(), p.y(), p.z()});
       }
-      if (!(inradius > 2.0 * kMargin))
+      btConvexHullComputer computer;
+      const double shrunk =
+          computer.compute(coordinates.data(), 3 * sizeof(double),
+                           static_cast<int>(spec.points.size()), kHullMargin, 0.0);
+      if (!(shrunk > 0.0) || computer.vertices.size() < 4)
         throw std::invalid_argument("a convex hull thinner than Bullet's margin");
       auto shape = std::make_unique<btConvexHullShape>();
-      const double shrink = 1.0 - kMargin / inradius;
-      for (const Eigen::Vector3d& v : hull.vertices)
-        shape->addPoint(
-            bt(Eigen::Vector3d(frame.axes.transpose() * (shrink * (v - spec.center_of_mass)))),
-            false);
+      for (int i = 0; i < computer.vertices.size(); ++i)
+        shape->addPoint(computer.vertices[i], false);
       shape->recalcLocalAabb();
-      shape->setMargin(kMargin);
+      shape->setMargin(kHullMargin);
       return shape;
     }
   }

@@ -83,6 +83,9 @@ class ContactStage final : public ConfigurationTerms {
   // the gaps at `to`, then conservative advancement along the way (the line search's test and
   // bound, for one move). Timed as collision.
   bool clear_path(const Poses& from, const Poses& to) const;
+  // Whether every exact distance (min_distance, the measure of EnergyReport::min_gap and of
+  // energy.csv's min_gap) is positive at `poses`; cached as admissible's. Timed as collision.
+  bool separated(const Poses& poses) const;
   // The pairs within d̂ plus the farthest any point moves from -> to (|Δx| + |θ| × bounding
   // radius, at most the largest bounding radius of a moving body and 10 d̂: farther pairs are
   // left to the time-of-impact bound).

@@ -907,10 +907,10 @@ void Simulation::start_from_prediction(Poses& poses) const {
     poses = std::move(candidate);
 }
 
-// Finite, a finite barrier energy on the state's own pairs, and every exact distance positive:
-// the barrier's pairs and the exact distances are two computations, and the state must pass the
-// measure that energy.csv reports as well (a run of an experimental build, since discarded,
-// wrote min_gap -3.9e-11 m on states whose barrier energy was finite).
+// Finite, a finite barrier energy on the state's own pairs, and every exact distance within d̂
+// positive: the barrier's pairs and the exact distances are two computations, and a state must
+// pass both. (An experimental build, since discarded, wrote energy.csv min_gap -3.9e-11 m on
+// states that passed both checks; the cause is not found: docs/performance.md, "stop 47".)
 bool Simulation::valid_state(const Poses& poses) const {
   for (const BodyPose& pose : poses)
     if (!pose.x.allFinite() || !pose.R0.allFinite() || !pose.omega.allFinite()) return false;

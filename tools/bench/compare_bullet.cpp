@@ -3,10 +3,10 @@
 //
 // Settings (docs/benchmarks.md): Bullet's defaults (ERP 0.2, ERP2 0.2, CFM 0, split impulse on
 // with threshold -0.04, warm starting) except the solver iterations (given), collision margins
-// of 1 mm on boxes, cylinders and hulls (shape(), below), no sleeping (DISABLE_DEACTIVATION, so
-// nothing is frozen to pass the criteria), restitution 0, and per-body friction sqrt(μ) because
-// Bullet multiplies the two bodies' coefficients. One internal step of exactly h per call:
-// stepSimulation(h, 0).
+// of 1 mm on boxes and cylinders and 0.1 mm on hulls (shape(), below), no sleeping
+// (DISABLE_DEACTIVATION, so nothing is frozen to pass the criteria), restitution 0, and per-body
+// friction sqrt(μ) because Bullet multiplies the two bodies' coefficients. One internal step of
+// exactly h per call: stepSimulation(h, 0).
 #include <LinearMath/btConvexHullComputer.h>
 #include <btBulletDynamicsCommon.h>
 

@@ -344,6 +344,7 @@ class Judge {
   Judge(const SceneSpec& scene, const Criteria& criteria, const std::vector<BodyState>& initial)
       : scene_(scene), c_(criteria), referee_(scene), initial_(initial) {
     e0_ = energy(initial);
+    for (const BodySpec& b : scene.bodies) radii_.push_back(bounding_radius(b));
   }
 
   double energy(const std::vector<BodyState>& s) const {
@@ -400,7 +401,7 @@ class Judge {
           return fail(r, buffer);
         }
       } else if (scene_.kind == SceneKind::pile || scene_.kind == SceneKind::mixed_pile) {
-        const double speed = s[i].v.norm() + s[i].w.norm() * bounding_radius(scene_.bodies[i]);
+        const double speed = s[i].v.norm() + s[i].w.norm() * radii_[i];
         if (s[i].x.z() < -c_.escape_depth || delta.head<2>().norm() > c_.escape_distance ||
             speed > c_.escape_speed) {
           std::snprintf(buffer, sizeof(buffer), "body %zu escaped at t = %.3f s", i, t);
@@ -433,8 +434,7 @@ class Judge {
     if (scene_.kind != SceneKind::pile) return true;
     double fastest = 0.0;
     for (std::size_t i = 0; i < s.size(); ++i)
-      fastest =
-          std::max(fastest, s[i].v.norm() + s[i].w.norm() * bounding_radius(scene_.bodies[i]));
+      fastest = std::max(fastest, s[i].v.norm() + s[i].w.norm() * radii_[i]);
     r.final_speed = fastest;
     if (fastest >= c_.settle_speed) {
       char buffer[200];
@@ -460,6 +460,7 @@ class Judge {
   const Criteria& c_;
   Referee referee_;
   std::vector<BodyState> initial_;
+  std::vector<double> radii_;  // bounding radius per body (a hull's is a loop over its points)
   double e0_ = 0.0;
 };
 

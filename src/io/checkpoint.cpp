@@ -68,6 +68,7 @@ void write_checkpoint(const fs::path& file, const Checkpoint& c) {
                  {"restitution_impacts", c.totals.restitution_impacts},
                  {"landing_restart_steps", c.totals.landing_restart_steps},
                  {"wall_seconds", c.totals.wall_seconds},
+                 {"stage_seconds", stage_seconds_json(c.totals.stage_seconds)},
                  {"failures", json::array()}};
   for (const FailedStep& f : c.totals.failures)
     totals["failures"].push_back({{"step", f.step}, {"time", f.time}, {"reason", f.reason}});
@@ -131,6 +132,8 @@ Checkpoint read_checkpoint(const fs::path& file) {
     c.totals.euler_fallback_steps = totals.value("euler_fallback_steps", 0L);    // 2026-12-22
     c.totals.landing_restart_steps = totals.value("landing_restart_steps", 0L);  // 2026-12-24
     c.totals.wall_seconds = totals.at("wall_seconds").get<double>();
+    c.totals.stage_seconds =
+        stage_seconds_from_json(totals.value("stage_seconds", json::object()));  // 2026-12-25
     for (const json& f : totals.at("failures"))
       c.totals.failures.push_back({f.at("step").get<long>(), f.at("time").get<double>(),
                                    f.at("reason").get<std::string>()});

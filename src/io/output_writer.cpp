@@ -183,6 +183,45 @@ void OutputWriter::write_forces(const Simulation& simulation, const std::string&
   write_all(joints_, buffer_, "joints.csv");
 }
 
+void RunTotals::StageSeconds::add(const StepReport& report) {
+  step += report.seconds;
+  collision += report.collision_seconds;
+  assembly += report.newton.timings.assembly;
+  factorization += report.newton.timings.factorization;
+  solve += report.newton.timings.solve;
+  line_search += report.newton.timings.line_search;
+  restitution += report.restitution_seconds;
+}
+
+namespace {
+
+// The fields of StageSeconds with their names in run.json, in one place for both directions.
+template <typename Seconds, typename F>
+void for_each_stage(Seconds& s, F&& f) {
+  f("step", s.step);
+  f("collision", s.collision);
+  f("assembly", s.assembly);
+  f("factorization", s.factorization);
+  f("solve", s.solve);
+  f("line_search", s.line_search);
+  f("restitution", s.restitution);
+}
+
+}  // namespace
+
+nlohmann::json stage_seconds_json(const RunTotals::StageSeconds& seconds) {
+  nlohmann::json out = nlohmann::json::object();
+  for_each_stage(seconds, [&](const char* name, double value) { out[name] = value; });
+  return out;
+}
+
+RunTotals::StageSeconds stage_seconds_from_json(const nlohmann::json& object) {
+  RunTotals::StageSeconds seconds;
+  for_each_stage(seconds,
+                 [&](const char* name, double& value) { value = object.value(name, 0.0); });
+  return seconds;
+}
+
 void OutputWriter::write_summary(const std::string& status, const RunTotals& totals,
                                  int symbolic_analyses, const std::string& message) {
   nlohmann::json summary = scene_info_;
@@ -199,6 +238,7 @@ void OutputWriter::write_summary(const std::string& status, const RunTotals& tot
                        {"landing_restart_steps", totals.landing_restart_steps},
                        {"symbolic_analyses", symbolic_analyses},
                        {"wall_seconds", totals.wall_seconds},
+                       {"stage_seconds", stage_seconds_json(totals.stage_seconds)},
                        {"threads", thread_count()}};
   nlohmann::json failures = nlohmann::json::array();
   for (const FailedStep& f : totals.failures)

@@ -60,6 +60,7 @@ RunOutcome run_steps(Simulation& simulation, OutputWriter& writer, const RunPlan
       totals.euler_fallback_steps += report.euler_fallbacks > 0 ? 1 : 0;
       totals.restitution_impacts += report.restitution_impacts;
       totals.landing_restart_steps += report.landing_restarts > 0 ? 1 : 0;
+      totals.stage_seconds.add(report);
       const bool failed = !report.newton.converged;
       // The last step, and a step after which the run ends, always gets its trajectory rows.
       const bool stop_requested = callbacks.stop_requested && callbacks.stop_requested();

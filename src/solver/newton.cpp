@@ -468,8 +468,11 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     int halvings = 0;
     for (;; ++halvings) {
       step_poses(poses, system, direction, alpha, trial);
+      // The exact check is collision detection, which the contact stage times as such.
+      const auto check_start = Clock::now();
       const bool admissible =
           configuration_terms == nullptr || configuration_terms->admissible(trial);
+      start += Clock::now() - check_start;
       trial_energy = admissible ? energy_at(trial) : std::numeric_limits<double>::infinity();
       // Near a solution the first-order decrease of the whole step, -g·d, falls below the
       // rounding of E itself (16 ulps of |E|, which grows with the bodies): the test above then

@@ -894,6 +894,35 @@ TEST_F(Cli, RunJsonCountsRestitutionImpacts) {
   EXPECT_EQ(run["settings"]["contact"]["restitution_threshold"], 0.01);
 }
 
+// run.json's totals.stage_seconds: the steps' wall time by stage. The cradle's impacts run every
+// stage, restitution included. The stages are parts of the time inside the steps, which is the
+// sum of energy.csv's step_seconds (the same timer, printed per step) and part of wall_seconds.
+TEST_F(Cli, RunJsonSplitsTheStepsTimeByStage) {
+  const fs::path out = run_ok((fs::path(TUMBLE_SCENES_DIR) / "newtons_cradle.json").string(), "out",
+                              {"--duration", "0.3"});
+  const json totals = read_json(out / "run.json")["totals"];
+  ASSERT_TRUE(totals.contains("stage_seconds"));
+  const json& seconds = totals["stage_seconds"];
+  double parts = 0.0;
+  for (const char* stage :
+       {"collision", "assembly", "factorization", "solve", "line_search", "restitution"}) {
+    ASSERT_TRUE(seconds.contains(stage)) << stage;
+    EXPECT_GT(seconds[stage].get<double>(), 0.0) << stage;
+    parts += seconds[stage].get<double>();
+  }
+  const double step = seconds["step"].get<double>();
+  EXPECT_LE(parts, step);
+  EXPECT_LE(step, totals["wall_seconds"].get<double>());
+  const Csv energy = read_csv(out / "energy.csv");
+  const size_t column =
+      static_cast<size_t>(std::find(energy.columns.begin(), energy.columns.end(), "step_seconds") -
+                          energy.columns.begin());
+  ASSERT_LT(column, energy.columns.size());
+  double rows = 0.0;
+  for (const auto& row : energy.rows) rows += std::stod(row[column]);
+  EXPECT_NEAR(step, rows, 1e-9 * rows);
+}
+
 TEST_F(Cli, OnFailureStopExitsThreeAfterTheFailedStep) {
   const fs::path out = work_ / "out";
   const Result r = cli({"run", scene("nonconvergent.json"), "-o", out.string()});

@@ -124,6 +124,17 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
            {"steps", "newton_iterations", "nonconverged_steps", "split_steps",
             "euler_fallback_steps", "restitution_impacts", "landing_restart_steps"})
         EXPECT_EQ(resumed["totals"][key], all[key]) << name << " " << fraction << " " << key;
+      // The timers carry over too: the time inside the steps is that of the steps in energy.csv
+      // (each step's row written once, by the run that made the step the file keeps).
+      double rows = 0.0;
+      const Csv energy = read_csv(dir / "energy.csv");
+      const size_t column = static_cast<size_t>(
+          std::find(energy.columns.begin(), energy.columns.end(), "step_seconds") -
+          energy.columns.begin());
+      ASSERT_LT(column, energy.columns.size());
+      for (const auto& row : energy.rows) rows += std::stod(row[column]);
+      EXPECT_NEAR(resumed["totals"]["stage_seconds"]["step"].get<double>(), rows, 1e-9 * rows)
+          << name << " " << fraction;
       if (name == "articulation") {
         EXPECT_GT(all["euler_fallback_steps"].get<long>(), 0);
       }

@@ -55,8 +55,29 @@ struct RunTotals {
   long restitution_impacts = 0;        // contact rows that struck with restitution (StepReport)
   long landing_restart_steps = 0;      // steps whose second solve restarted (StepReport)
   double wall_seconds = 0.0;
+  // Where the steps' wall time went (StepReport's timers summed over the steps, all attempts and
+  // solves of each), s. `step` is the time inside Simulation::step; the stages are parts of it
+  // and add up to at most it: the rest is prediction, velocity update, energy and validity
+  // checks, and the solves of the gap-limited directions. Output and checkpoints are in
+  // wall_seconds only.
+  struct StageSeconds {
+    double step = 0.0;
+    double collision = 0.0;      // contact pairs, exact distances, time of impact, friction lag
+    double assembly = 0.0;       // every term's gradient and Hessian into the Newton system
+    double factorization = 0.0;  // CHOLMOD's numeric factorisations
+    double solve = 0.0;          // back-substitutions: Newton and prox-step directions
+    double line_search = 0.0;    // the trials' energies
+    double restitution = 0.0;    // the restitution stage
+    void add(const StepReport& report);
+  };
+  StageSeconds stage_seconds;
   std::vector<FailedStep> failures;  // the first kListedFailures
 };
+
+// run.json's and the checkpoint's form of RunTotals::StageSeconds: an object of the names above;
+// a missing name reads as 0 (checkpoints written before 2026-12-25).
+nlohmann::json stage_seconds_json(const RunTotals::StageSeconds& seconds);
+RunTotals::StageSeconds stage_seconds_from_json(const nlohmann::json& object);
 
 class OutputWriter {
  public:

@@ -187,8 +187,10 @@ void RunTotals::StageSeconds::add(const StepReport& report) {
   step += report.seconds;
   collision += report.collision_seconds;
   assembly += report.newton.timings.assembly;
+  analysis += report.newton.timings.analysis;
   factorization += report.newton.timings.factorization;
   solve += report.newton.timings.solve;
+  gap_limit += report.newton.timings.gap_limit;
   line_search += report.newton.timings.line_search;
   restitution += report.restitution_seconds;
 }
@@ -201,8 +203,10 @@ void for_each_stage(Seconds& s, F&& f) {
   f("step", s.step);
   f("collision", s.collision);
   f("assembly", s.assembly);
+  f("analysis", s.analysis);
   f("factorization", s.factorization);
   f("solve", s.solve);
+  f("gap_limit", s.gap_limit);
   f("line_search", s.line_search);
   f("restitution", s.restitution);
 }

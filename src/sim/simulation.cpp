@@ -106,8 +106,10 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.motor_prox_iterations += part.motor_prox_iterations;
   total.step_sizes.insert(total.step_sizes.end(), part.step_sizes.begin(), part.step_sizes.end());
   total.timings.assembly += part.timings.assembly;
+  total.timings.analysis += part.timings.analysis;
   total.timings.factorization += part.timings.factorization;
   total.timings.solve += part.timings.solve;
+  total.timings.gap_limit += part.timings.gap_limit;
   total.timings.line_search += part.timings.line_search;
 }
 

@@ -354,7 +354,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
 
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
     if (configuration_terms != nullptr) configuration_terms->update(poses, system);
+    const auto analysis_start = Clock::now();
     solver.set_pattern(system.pattern());
+    result.timings.analysis += seconds_since(analysis_start);
     kinks.observe(terms.friction, poses);
     projected = false;
     if (!assemble_and_factorize()) return result;
@@ -442,10 +444,13 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       limited = true;
       Eigen::VectorXd candidate = d;
       const auto limit_start = Clock::now();
+      const double collision_before = configuration_terms->collision_seconds();
       const bool changed =
           gap_limited_direction(*configuration_terms, poses, system, solver, candidate,
                                 kinks.any_handled() ? &prox_contacts : nullptr);
       start += Clock::now() - limit_start;  // collision and solves, not the line search
+      result.timings.gap_limit += seconds_since(limit_start) -
+                                  (configuration_terms->collision_seconds() - collision_before);
       if (!changed || gradient.dot(candidate) >= 0.0) return false;
       d = std::move(candidate);
       ++result.gap_limited_iterations;

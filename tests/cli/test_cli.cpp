@@ -904,12 +904,17 @@ TEST_F(Cli, RunJsonSplitsTheStepsTimeByStage) {
   ASSERT_TRUE(totals.contains("stage_seconds"));
   const json& seconds = totals["stage_seconds"];
   double parts = 0.0;
-  for (const char* stage :
-       {"collision", "assembly", "factorization", "solve", "line_search", "restitution"}) {
+  for (const char* stage : {"collision", "assembly", "analysis", "factorization", "solve",
+                            "gap_limit", "line_search", "restitution"}) {
     ASSERT_TRUE(seconds.contains(stage)) << stage;
-    EXPECT_GT(seconds[stage].get<double>(), 0.0) << stage;
+    EXPECT_GE(seconds[stage].get<double>(), 0.0) << stage;
     parts += seconds[stage].get<double>();
   }
+  // Every stage but the gap-limited directions (which the cradle's aligned balls may not need)
+  // runs in the cradle's impacts.
+  for (const char* stage : {"collision", "assembly", "analysis", "factorization", "solve",
+                            "line_search", "restitution"})
+    EXPECT_GT(seconds[stage].get<double>(), 0.0) << stage;
   const double step = seconds["step"].get<double>();
   EXPECT_LE(parts, step);
   EXPECT_LE(step, totals["wall_seconds"].get<double>());

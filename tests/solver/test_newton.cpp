@@ -47,6 +47,7 @@ class PointsAbovePlane final : public ConfigurationTerms {
     gaps.clear();
     for (size_t i = 0; i < offsets_.size(); ++i) gaps.push_back(gap(poses, i));
   }
+  double collision_seconds() const override { return 0.0; }
 
  private:
   std::vector<Eigen::Vector3d> offsets_;

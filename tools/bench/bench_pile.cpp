@@ -20,6 +20,7 @@
 
 #include "random_scenes.hpp"
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/io/output_writer.hpp"
 #include "tumble/io/scene.hpp"
 #include "tumble/sim/simulation.hpp"
 #include "tumble/so3.hpp"
@@ -61,8 +62,7 @@ tumble::World box_pile(int bodies) {
 template <class MakeWorld>
 void measure(benchmark::State& state, const MakeWorld& make, int steps) {
   long iterations = 0, solves = 0, total_steps = 0, nonconverged = 0, split = 0, impacts = 0;
-  double collision = 0.0, restitution = 0.0;
-  tumble::NewtonTimings timings;
+  tumble::RunTotals::StageSeconds seconds;
   for (auto _ : state) {
     state.PauseTiming();
     tumble::Simulation sim(make());
@@ -73,13 +73,8 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
       solves += report.solves;
       nonconverged += report.newton.converged ? 0 : 1;
       split += report.step_splits > 0 ? 1 : 0;
-      collision += report.collision_seconds;
-      restitution += report.restitution_seconds;
       impacts += report.restitution_impacts;
-      timings.assembly += report.newton.timings.assembly;
-      timings.factorization += report.newton.timings.factorization;
-      timings.solve += report.newton.timings.solve;
-      timings.line_search += report.newton.timings.line_search;
+      seconds.add(report);
     }
     total_steps += steps;
   }
@@ -90,12 +85,14 @@ void measure(benchmark::State& state, const MakeWorld& make, int steps) {
       static_cast<double>(iterations) / static_cast<double>(total_steps);
   state.counters["solves_per_step"] =
       static_cast<double>(solves) / static_cast<double>(total_steps);
-  state.counters["collision_ms"] = collision * per_step;
-  state.counters["assembly_ms"] = timings.assembly * per_step;
-  state.counters["factor_ms"] = timings.factorization * per_step;
-  state.counters["solve_ms"] = timings.solve * per_step;
-  state.counters["line_search_ms"] = timings.line_search * per_step;
-  state.counters["restitution_ms"] = restitution * per_step;
+  state.counters["collision_ms"] = seconds.collision * per_step;
+  state.counters["assembly_ms"] = seconds.assembly * per_step;
+  state.counters["analysis_ms"] = seconds.analysis * per_step;
+  state.counters["factor_ms"] = seconds.factorization * per_step;
+  state.counters["solve_ms"] = seconds.solve * per_step;
+  state.counters["gap_limit_ms"] = seconds.gap_limit * per_step;
+  state.counters["line_search_ms"] = seconds.line_search * per_step;
+  state.counters["restitution_ms"] = seconds.restitution * per_step;
   state.counters["impacts"] = static_cast<double>(impacts);
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
   state.counters["split_steps"] = static_cast<double>(split);

@@ -10,6 +10,7 @@
 
 #include "bench_worlds.hpp"
 #include "tumble/body/mass_properties.hpp"
+#include "tumble/io/output_writer.hpp"
 #include "tumble/sim/simulation.hpp"
 
 namespace {
@@ -20,7 +21,7 @@ void BM_SpringGrid(benchmark::State& state) {
   const int bodies = static_cast<int>(state.range(0));
   const int steps = bodies >= 10000 ? 3 : bodies >= 1000 ? 10 : 50;
   long iterations = 0, total_steps = 0, nonconverged = 0;
-  tumble::NewtonTimings timings;
+  tumble::RunTotals::StageSeconds seconds;
   int analyses = 0;
   for (auto _ : state) {
     state.PauseTiming();
@@ -30,10 +31,7 @@ void BM_SpringGrid(benchmark::State& state) {
       const tumble::StepReport report = sim.step();
       iterations += report.newton.iterations;
       nonconverged += report.newton.converged ? 0 : 1;
-      timings.assembly += report.newton.timings.assembly;
-      timings.factorization += report.newton.timings.factorization;
-      timings.solve += report.newton.timings.solve;
-      timings.line_search += report.newton.timings.line_search;
+      seconds.add(report);
     }
     total_steps += steps;
     analyses = sim.symbolic_analyses();
@@ -43,10 +41,10 @@ void BM_SpringGrid(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(total_steps), benchmark::Counter::kIsRate);
   state.counters["newton_per_step"] =
       static_cast<double>(iterations) / static_cast<double>(total_steps);
-  state.counters["assembly_ms"] = timings.assembly * per_step;
-  state.counters["factor_ms"] = timings.factorization * per_step;
-  state.counters["solve_ms"] = timings.solve * per_step;
-  state.counters["line_search_ms"] = timings.line_search * per_step;
+  state.counters["assembly_ms"] = seconds.assembly * per_step;
+  state.counters["factor_ms"] = seconds.factorization * per_step;
+  state.counters["solve_ms"] = seconds.solve * per_step;
+  state.counters["line_search_ms"] = seconds.line_search * per_step;
   state.counters["symbolic_analyses"] = analyses;
   state.counters["nonconverged"] = static_cast<double>(nonconverged);
 }

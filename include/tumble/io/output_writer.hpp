@@ -57,15 +57,16 @@ struct RunTotals {
   double wall_seconds = 0.0;
   // Where the steps' wall time went (StepReport's timers summed over the steps, all attempts and
   // solves of each), s. `step` is the time inside Simulation::step; the stages are parts of it
-  // and add up to at most it: the rest is prediction, velocity update, energy and validity
-  // checks, and the solves of the gap-limited directions. Output and checkpoints are in
-  // wall_seconds only.
+  // and add up to at most it: the rest is prediction, velocity update and the solves' own
+  // bookkeeping. Output and checkpoints are in wall_seconds only.
   struct StageSeconds {
     double step = 0.0;
     double collision = 0.0;      // contact pairs, exact distances, time of impact, friction lag
     double assembly = 0.0;       // every term's gradient and Hessian into the Newton system
+    double analysis = 0.0;       // CHOLMOD's symbolic analyses
     double factorization = 0.0;  // CHOLMOD's numeric factorisations
     double solve = 0.0;          // back-substitutions: Newton and prox-step directions
+    double gap_limit = 0.0;      // the gap-limited directions (their pair queries: collision)
     double line_search = 0.0;    // the trials' energies
     double restitution = 0.0;    // the restitution stage
     void add(const StepReport& report);

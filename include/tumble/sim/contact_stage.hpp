@@ -99,7 +99,7 @@ class ContactStage final : public ConfigurationTerms {
   std::vector<ContactForce> forces(const Poses& poses, double impulse_share,
                                    const std::vector<FrictionTerm>& friction) const;
   // Seconds spent in collision queries (pairs and time of impact) since the last reset.
-  double collision_seconds() const { return collision_seconds_; }
+  double collision_seconds() const override { return collision_seconds_; }
   void reset_collision_seconds() { collision_seconds_ = 0.0; }
 
  private:

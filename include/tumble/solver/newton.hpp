@@ -44,8 +44,10 @@ struct NewtonSettings {
 // collision filter, which is collision detection and timed by whoever supplies it.
 struct NewtonTimings {
   double assembly = 0.0;
+  double analysis = 0.0;  // CHOLMOD's symbolic analyses (the pattern changed)
   double factorization = 0.0;
   double solve = 0.0;
+  double gap_limit = 0.0;  // the gap-limited directions, their pair queries (collision) excepted
   double line_search = 0.0;
 };
 
@@ -114,6 +116,8 @@ class ConfigurationTerms {
   virtual void gap_rows(const Poses& from, const Poses& to, std::vector<GapRow>& rows) = 0;
   // The gaps of the pairs of the last gap_rows at another configuration, in the same order.
   virtual void row_gaps(const Poses& poses, std::vector<double>& gaps) const = 0;
+  // Seconds of collision detection these calls have taken so far (their own timer).
+  virtual double collision_seconds() const = 0;
 };
 
 // The configuration after the full step d (over the system's DOF blocks) from `base`, re-centred

@@ -75,6 +75,15 @@ struct PyStepReport {
   std::string message;
 };
 
+// RunTotals::StageSeconds as a dict of run.json's names (docs/scenes.md, totals.stage_seconds).
+py::dict stage_seconds_dict(const RunTotals::StageSeconds& seconds) {
+  py::dict out;
+  const nlohmann::json object = stage_seconds_json(seconds);  // outlives the loop over its items
+  for (const auto& [name, value] : object.items())
+    out[py::str(name)] = value.get<double>();
+  return out;
+}
+
 std::vector<std::string> assignments_of(const py::object& overrides) {
   std::vector<std::string> out;
   if (overrides.is_none()) return out;
@@ -166,6 +175,7 @@ class PySimulation {
     out["newton_iterations"] = outcome.totals.newton_iterations;
     out["nonconverged_steps"] = outcome.totals.nonconverged_steps;
     out["wall_seconds"] = outcome.totals.wall_seconds;
+    out["stage_seconds"] = stage_seconds_dict(outcome.totals.stage_seconds);
     return out;
   }
 
@@ -393,6 +403,12 @@ PYBIND11_MODULE(_tumble, m) {
       .def_property_readonly("seconds", [](const PyStepReport& r) { return r.report.seconds; })
       .def_property_readonly("collision_seconds",
                              [](const PyStepReport& r) { return r.report.collision_seconds; })
+      .def_property_readonly("stage_seconds",
+                             [](const PyStepReport& r) {
+                               RunTotals::StageSeconds seconds;
+                               seconds.add(r.report);
+                               return stage_seconds_dict(seconds);
+                             })
       .def_property_readonly("failure",
                              [](const PyStepReport& r) { return failure_name(r.report.failure); })
       .def_property_readonly("newton_stop",

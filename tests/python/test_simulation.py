@@ -227,6 +227,37 @@ def test_step_report_counts_restitution_impacts():
     assert abs(sim.velocities[0, 2] - 0.5 * (2 * 9.81 * 0.5) ** 0.5) < 1e-3
 
 
+STAGES = {"collision", "assembly", "analysis", "factorization", "solve", "gap_limit",
+          "line_search", "restitution"}
+
+
+def test_step_report_and_run_split_the_time_by_stage(tmp_path):
+    # A box dropped onto a rough ground: the stages of run.json's totals.stage_seconds, per step
+    # and per run; the parts are within the step's own timer, the steps within the run's wall.
+    scene = {"time_step": 1 / 60, "steps": 30, "ground": {"material": "rough"},
+             "materials": {"rough": {"friction": 0.5}},
+             "bodies": [{"name": "box", "shape": {"type": "box", "size": [0.2, 0.2, 0.2]},
+                         "material": "rough", "position": [0, 0, 0.12]}]}
+    sim = tumble.Simulation.from_dict(scene)
+    total = dict.fromkeys(STAGES | {"step"}, 0.0)
+    for _ in range(15):
+        report = sim.step()
+        seconds = report.stage_seconds
+        assert set(seconds) == STAGES | {"step"}
+        assert seconds["step"] == report.seconds
+        assert seconds["collision"] == report.collision_seconds
+        assert all(v >= 0.0 for v in seconds.values())
+        assert sum(seconds[k] for k in STAGES) <= seconds["step"]
+        for k in total:
+            total[k] += seconds[k]
+    assert total["collision"] > 0.0 and total["assembly"] > 0.0 and total["factorization"] > 0.0
+    summary = sim.run(str(tmp_path / "run"), steps=15)
+    run_seconds = summary["stage_seconds"]
+    assert set(run_seconds) == STAGES | {"step"}
+    assert sum(run_seconds[k] for k in STAGES) <= run_seconds["step"] <= summary["wall_seconds"]
+    assert load_json(tmp_path / "run" / "run.json")["totals"]["stage_seconds"] == run_seconds
+
+
 def test_step_report_says_when_a_landing_restarted_the_friction_solve():
     # A box dropped 2 cm onto a rough ground: the step in which it lands started with no contact,
     # so its second solve (friction lagged at the landing) starts again at the first iterate;

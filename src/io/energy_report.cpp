@@ -52,8 +52,8 @@ std::optional<MagnitudeDrift> magnitude_drift(const EnergyTable& energy,
   return drift;
 }
 
-void append_line(std::string& out, const char* key, double value) {
-  out += std::string(key) + ": " + number_text(value) + "\n";
+void append_line(std::string& out, const std::string& key, double value) {
+  out += key + ": " + number_text(value) + "\n";
 }
 
 }  // namespace
@@ -296,6 +296,17 @@ RunFacts read_run_json(const std::filesystem::path& path) {
         throw RunOutputError(path.string() + ": totals.nonconverged_steps: expected an integer");
       facts.nonconverged_steps = totals["nonconverged_steps"].get<long>();
     }
+    if (totals.contains("stage_seconds")) {
+      const nlohmann::json& stages = totals["stage_seconds"];
+      if (!stages.is_object())
+        throw RunOutputError(path.string() + ": totals.stage_seconds: expected an object");
+      for (const auto& [name, value] : stages.items()) {
+        if (!value.is_number())
+          throw RunOutputError(path.string() + ": totals.stage_seconds." + name +
+                               ": expected a number of seconds");
+        facts.stage_seconds.emplace_back(name, value.get<double>());
+      }
+    }
   }
   if (run.contains("failures")) {
     const nlohmann::json& failures = run["failures"];
@@ -359,6 +370,8 @@ std::string format_energy_summary(const EnergySummary& summary) {
     out += "nonconverged_steps: " + std::to_string(*run.nonconverged_steps) + "\n";
   if (run.first_failed_step)
     out += "first_failed_step: " + std::to_string(*run.first_failed_step) + "\n";
+  for (const auto& [name, seconds] : run.stage_seconds)
+    append_line(out, "seconds_" + name, seconds);
   return out;
 }
 

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -236,6 +237,12 @@ TEST_F(Report, SummarisesAndPlotsARunOfAShippedScene) {
   EXPECT_GE(report_number(report, "mean_newton_iterations"), 1.0);
   EXPECT_EQ(report.at("run_status"), "completed");
   EXPECT_EQ(report.at("nonconverged_steps"), "0");
+  // run.json's time split, one line per stage.
+  const nlohmann::json stages =
+      nlohmann::json::parse(read_text(dir / "run.json"))["totals"]["stage_seconds"];
+  ASSERT_FALSE(stages.empty());
+  for (const auto& [name, seconds] : stages.items())
+    expect_printed(report, "seconds_" + name, seconds.get<double>());
 
   // A second report replaces both outputs.
   const Result again = cli({"report", dir.string()});
@@ -417,6 +424,12 @@ TEST_F(Report, MalformedRunJsonIsExitTwo) {
   write_text(dir / "run.json", "{\"totals\": {\"nonconverged_steps\": \"none\"}}");
   expect_error(cli({"report", dir.string()}), 2, (dir / "run.json").string() + ": ",
                "totals.nonconverged_steps: expected an integer");
+  write_text(dir / "run.json", "{\"totals\": {\"stage_seconds\": [1, 2]}}");
+  expect_error(cli({"report", dir.string()}), 2, (dir / "run.json").string() + ": ",
+               "totals.stage_seconds: expected an object");
+  write_text(dir / "run.json", "{\"totals\": {\"stage_seconds\": {\"collision\": \"1 s\"}}}");
+  expect_error(cli({"report", dir.string()}), 2, (dir / "run.json").string() + ": ",
+               "totals.stage_seconds.collision: expected a number of seconds");
   write_text(dir / "run.json",
              "{\"status\": \"interrupted\", \"totals\": {\"steps\": 2, "
              "\"nonconverged_steps\": 1}}");

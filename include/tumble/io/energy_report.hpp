@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace tumble {
@@ -73,6 +74,8 @@ struct RunFacts {
   std::optional<long> nonconverged_steps;
   std::vector<double> failure_times;  // s, of the failures it lists (the first 100)
   std::optional<long> first_failed_step;
+  // totals.stage_seconds: each stage and its seconds, by name (files before 2026-12-25: none).
+  std::vector<std::pair<std::string, double>> stage_seconds;
   // From its settings: nothing outside the bodies acts on them but uniform gravity (no ground, no
   // fixed body, no constant force or torque, no joint or spring to the world), so the angular
   // momentum about the centre of mass is conserved; with zero gravity also the linear momentum.

@@ -126,6 +126,24 @@ inline size_t column_index(const Csv& csv, const std::string& name) {
   return 0;
 }
 
+// A column's fields as numbers (a field that is not one fails the test and reads as NaN).
+inline std::vector<double> column_values(const Csv& csv, const std::string& name) {
+  const size_t column = column_index(csv, name);
+  std::vector<double> values;
+  for (const auto& row : csv.rows) {
+    const std::optional<double> value = parse_number(row.at(column));
+    EXPECT_TRUE(value.has_value()) << name << " = " << row.at(column);
+    values.push_back(value.value_or(std::nan("")));
+  }
+  return values;
+}
+
+inline double column_sum(const Csv& csv, const std::string& name) {
+  double sum = 0.0;
+  for (const double value : column_values(csv, name)) sum += value;
+  return sum;
+}
+
 // A running or finished `tumble` process.
 struct Process {
   pid_t pid = -1;

@@ -918,13 +918,7 @@ TEST_F(Cli, RunJsonSplitsTheStepsTimeByStage) {
   const double step = seconds["step"].get<double>();
   EXPECT_LE(parts, step);
   EXPECT_LE(step, totals["wall_seconds"].get<double>());
-  const Csv energy = read_csv(out / "energy.csv");
-  const size_t column =
-      static_cast<size_t>(std::find(energy.columns.begin(), energy.columns.end(), "step_seconds") -
-                          energy.columns.begin());
-  ASSERT_LT(column, energy.columns.size());
-  double rows = 0.0;
-  for (const auto& row : energy.rows) rows += std::stod(row[column]);
+  const double rows = column_sum(read_csv(out / "energy.csv"), "step_seconds");
   EXPECT_NEAR(step, rows, 1e-9 * rows);
 }
 

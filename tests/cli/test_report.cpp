@@ -69,17 +69,6 @@ void expect_printed(const std::map<std::string, std::string>& report, const std:
   }
 }
 
-std::vector<double> column_values(const Csv& csv, const std::string& name) {
-  const std::size_t column = column_index(csv, name);
-  std::vector<double> values;
-  for (const auto& row : csv.rows) {
-    const std::optional<double> value = parse_number(row.at(column));
-    EXPECT_TRUE(value.has_value()) << name << " = " << row.at(column);
-    values.push_back(value.value_or(std::nan("")));
-  }
-  return values;
-}
-
 std::vector<double> magnitudes(const Csv& csv, const std::string& x, const std::string& y,
                                const std::string& z) {
   const std::vector<double> a = column_values(csv, x), b = column_values(csv, y),

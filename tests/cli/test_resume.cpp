@@ -126,13 +126,7 @@ TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {
         EXPECT_EQ(resumed["totals"][key], all[key]) << name << " " << fraction << " " << key;
       // The timers carry over too: the time inside the steps is that of the steps in energy.csv
       // (each step's row written once, by the run that made the step the file keeps).
-      double rows = 0.0;
-      const Csv energy = read_csv(dir / "energy.csv");
-      const size_t column = static_cast<size_t>(
-          std::find(energy.columns.begin(), energy.columns.end(), "step_seconds") -
-          energy.columns.begin());
-      ASSERT_LT(column, energy.columns.size());
-      for (const auto& row : energy.rows) rows += std::stod(row[column]);
+      const double rows = column_sum(read_csv(dir / "energy.csv"), "step_seconds");
       EXPECT_NEAR(resumed["totals"]["stage_seconds"]["step"].get<double>(), rows, 1e-9 * rows)
           << name << " " << fraction;
       if (name == "articulation") {

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -1243,10 +1244,17 @@ std::vector<JointForce> Simulation::joint_forces() const {
 
 std::string Simulation::failure_message(const StepReport& report) const {
   std::string message = failure_reason(report);
-  if (!message.empty() && report.step_splits > 0)
-    message +=
-        " (the step was split " + std::to_string(report.step_splits) +
-        " times, solver.max_step_splits = " + std::to_string(world_.settings.max_step_splits) + ")";
+  // A step that failed after splits failed in a part of the deepest split (advance_implicit_euler);
+  // step_splits counts every split of the step, at all depths.
+  if (!message.empty() && report.step_splits > 0) {
+    const int depth = world_.settings.max_step_splits;
+    const long parts = 1L << depth;
+    std::ostringstream part;
+    part << world_.settings.time_step / static_cast<double>(parts);
+    message += " (the step was made in parts down to h/" + std::to_string(parts) + " = " +
+               part.str() + " s, " + std::to_string(report.step_splits) +
+               " splits in all; solver.max_step_splits = " + std::to_string(depth) + ")";
+  }
   return message;
 }
 

@@ -290,7 +290,8 @@ TEST(SplitSteps, AFailureAtTheDeepestSplitEndsTheSplitting) {
   EXPECT_EQ(report.newton.iterations, 7);
   EXPECT_TRUE(contains(sim.failure_message(report), "solver.max_iterations = 1"));
   EXPECT_TRUE(contains(sim.failure_message(report),
-                       "(the step was split 3 times, solver.max_step_splits = 3)"));
+                       "(the step was made in parts down to h/8 = 0.00125 s, 3 splits in "
+                       "all; solver.max_step_splits = 3)"));
   EXPECT_DOUBLE_EQ(sim.world().time, 0.01);
 }
 

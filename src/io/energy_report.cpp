@@ -304,7 +304,11 @@ RunFacts read_run_json(const std::filesystem::path& path) {
         if (!value.is_number())
           throw RunOutputError(path.string() + ": totals.stage_seconds." + name +
                                ": expected a number of seconds");
-        facts.stage_seconds.emplace_back(name, value.get<double>());
+        // Only plain names become report keys (one "key: value" line each, whatever the file).
+        const bool plain = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+          return (c >= 'a' && c <= 'z') || c == '_';
+        });
+        if (plain) facts.stage_seconds.emplace_back(name, value.get<double>());
       }
     }
   }

@@ -1248,12 +1248,12 @@ std::string Simulation::failure_message(const StepReport& report) const {
   // step_splits counts every split of the step, at all depths.
   if (!message.empty() && report.step_splits > 0) {
     const int depth = world_.settings.max_step_splits;
-    const long parts = 1L << depth;
-    std::ostringstream part;
-    part << world_.settings.time_step / static_cast<double>(parts);
-    message += " (the step was made in parts down to h/" + std::to_string(parts) + " = " +
-               part.str() + " s, " + std::to_string(report.step_splits) +
-               " splits in all; solver.max_step_splits = " + std::to_string(depth) + ")";
+    const double parts = std::ldexp(1.0, depth);  // 2^depth, whatever depth a caller set
+    std::ostringstream text;
+    text << " (the step was made in parts down to h/" << parts << " = "
+         << world_.settings.time_step / parts << " s, " << report.step_splits
+         << " splits in all; solver.max_step_splits = " << depth << ")";
+    message += text.str();
   }
   return message;
 }

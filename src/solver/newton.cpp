@@ -461,6 +461,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
              *std::min_element(factors.begin(), factors.end()) < 1.0;
     };
     if (!bound_direction() || (cut() && limit_direction() && !bound_direction())) {
+      result.timings.line_search += seconds_since(start);
       result.stop = NewtonStop::at_separation_floor;
       return result;
     }
@@ -492,6 +493,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       if (!sufficient && halvings == 0 && configuration_terms != nullptr && !limited &&
           limit_direction()) {
         if (!bound_direction()) {
+          result.timings.line_search += seconds_since(start);
           result.stop = NewtonStop::at_separation_floor;
           return result;
         }

@@ -9,6 +9,7 @@
 
 #include "cli_helpers.hpp"
 #include "random_scenes.hpp"
+#include "tumble/io/output_writer.hpp"
 
 namespace {
 
@@ -70,6 +71,21 @@ void expect_same_run(const fs::path& a, const fs::path& b, const std::string& wh
   EXPECT_EQ(read_text(a / "trajectory.csv"), read_text(b / "trajectory.csv")) << what;
   EXPECT_EQ(energy_without_seconds(a / "energy.csv"), energy_without_seconds(b / "energy.csv"))
       << what;
+}
+
+// The checkpoint's and run.json's form of the stage timers: every stage under its own name, back
+// to the same field (distinct values catch two names read into one field); a missing name is 0.
+TEST(StageSeconds, EveryStageRoundTripsThroughItsJson) {
+  const std::vector<std::string> names = {"step",      "collision",     "assembly",
+                                          "analysis",  "factorization", "solve",
+                                          "gap_limit", "line_search",   "restitution"};
+  json object = json::object();
+  for (size_t i = 0; i < names.size(); ++i) object[names[i]] = 1.5 + static_cast<double>(i);
+  const tumble::RunTotals::StageSeconds seconds = tumble::stage_seconds_from_json(object);
+  EXPECT_EQ(tumble::stage_seconds_json(seconds), object);
+  object.erase("gap_limit");
+  EXPECT_EQ(tumble::stage_seconds_from_json(object).gap_limit, 0.0);
+  EXPECT_EQ(tumble::stage_seconds_from_json(object).solve, seconds.solve);
 }
 
 TEST_F(Resume, KilledRunsResumeToByteIdenticalOutput) {

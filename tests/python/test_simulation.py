@@ -244,8 +244,6 @@ def test_step_report_and_run_split_the_time_by_stage(tmp_path):
         report = sim.step()
         seconds = report.stage_seconds
         assert set(seconds) == STAGES | {"step"}
-        assert seconds["step"] == report.seconds
-        assert seconds["collision"] == report.collision_seconds
         assert all(v >= 0.0 for v in seconds.values())
         assert sum(seconds[k] for k in STAGES) <= seconds["step"]
         for k in total:

@@ -63,7 +63,7 @@ struct RunTotals {
     double step = 0.0;
     double collision = 0.0;      // contact pairs, exact distances, time of impact, friction lag
     double assembly = 0.0;       // every term's gradient and Hessian into the Newton system
-    double analysis = 0.0;       // CHOLMOD's symbolic analyses
+    double analysis = 0.0;       // the pattern compared, CHOLMOD's analysis when it changed
     double factorization = 0.0;  // CHOLMOD's numeric factorisations
     double solve = 0.0;          // back-substitutions: Newton and prox-step directions
     double gap_limit = 0.0;      // the gap-limited directions (their pair queries: collision)

@@ -68,7 +68,9 @@ struct StepReport {
   bool restitution_converged = true;
   double restitution_seconds = 0.0;  // the restitution stage (included in seconds)
   double seconds = 0.0;
-  double collision_seconds = 0.0;  // primitive pairs at the iterates and time of impact
+  // Primitive pairs at the iterates, exact distances (the line search's check), time of impact,
+  // the friction lag, and the pair queries of the gap-limited directions.
+  double collision_seconds = 0.0;
 };
 
 struct EnergyReport {

@@ -44,7 +44,7 @@ struct NewtonSettings {
 // collision filter, which is collision detection and timed by whoever supplies it.
 struct NewtonTimings {
   double assembly = 0.0;
-  double analysis = 0.0;  // CHOLMOD's symbolic analyses (the pattern changed)
+  double analysis = 0.0;  // set_pattern: comparing the pattern, analysing it when it changed
   double factorization = 0.0;
   double solve = 0.0;
   double gap_limit = 0.0;  // the gap-limited directions, their pair queries (collision) excepted

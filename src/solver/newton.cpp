@@ -460,11 +460,14 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       return configuration_terms != nullptr &&
              *std::min_element(factors.begin(), factors.end()) < 1.0;
     };
-    if (!bound_direction() || (cut() && limit_direction() && !bound_direction())) {
+    // No progress is possible: the solve ends, its line search's time counted.
+    auto at_separation_floor = [&]() {
       result.timings.line_search += seconds_since(start);
       result.stop = NewtonStop::at_separation_floor;
       return result;
-    }
+    };
+    if (!bound_direction() || (cut() && limit_direction() && !bound_direction()))
+      return at_separation_floor();
     if (cut()) ++result.step_bound_cuts;
     // A descent direction: H is block diagonal across bodies that no term couples, and blocks
     // are scaled alike within each coupled group (see ConfigurationTerms::step_bounds).
@@ -492,11 +495,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
           trial_energy <= energy + 1e-4 * alpha * slope + rounding || unresolvable;
       if (!sufficient && halvings == 0 && configuration_terms != nullptr && !limited &&
           limit_direction()) {
-        if (!bound_direction()) {
-          result.timings.line_search += seconds_since(start);
-          result.stop = NewtonStop::at_separation_floor;
-          return result;
-        }
+        if (!bound_direction()) return at_separation_floor();
         slope = gradient.dot(direction);
         --halvings;  // the limited direction's first trial
         continue;

@@ -99,6 +99,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.projected_iterations += part.projected_iterations;
   total.damped_iterations += part.damped_iterations;
   total.line_search_steps += part.line_search_steps;
+  total.expanded_iterations += part.expanded_iterations;
   total.recenterings += part.recenterings;
   total.step_bound_cuts += part.step_bound_cuts;
   total.gap_limited_iterations += part.gap_limited_iterations;

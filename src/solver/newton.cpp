@@ -26,6 +26,17 @@ namespace {
 // Newton iterations, and 2 -> 0 steps not converged (docs/contact.md, "Limits").
 constexpr std::array<double, 4> kExactDampings = {1e-6, 1e-5, 1e-4, 1e-3};
 
+// The line search's expansion of a full step taken on a damped or projected Hessian
+// (minimize): it doubles the step while the energy keeps falling, up to this factor. A
+// modified Hessian can overstate the curvature along the step many times over (a light body
+// pressed by a heavy one creeps along a flat valley at 0.998 per iteration, docs/contact.md
+// "Limits"), and the full step then decreases the energy by about -g·d, twice the model's
+// -½ g·d. 2^10: the rare tails that the traces showed take at most 2^7.
+constexpr double kMaxExpansion = 1024.0;
+// The full step's energy decrease, as a fraction of -g·d, from which the step is expanded: the
+// quadratic model predicts 0.5 of it, an energy with no curvature along d gives 1.
+constexpr double kExpansionDecrease = 0.9;
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -262,6 +273,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   }
   const bool fixed_reference = settings.parametrization == Parametrization::fixed_reference;
   Poses trial = poses;
+  Poses expanded = poses;                 // the line search's expanded trials
+  std::vector<double> expansion_factors;  // their time-of-impact bounds
   auto energy_at = [&](const Poses& q) {
     return terms.value(q) + (configuration_terms != nullptr ? configuration_terms->value(q) : 0.0);
   };
@@ -499,6 +512,33 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         slope = gradient.dot(direction);
         --halvings;  // the limited direction's first trial
         continue;
+      }
+      // The full step of a damped or projected Hessian that fell as far as a straight line
+      // would: the model overstated the curvature along d, so the step is doubled while the
+      // energy keeps falling, each doubled step bounded by the time of impact as a whole (no
+      // block cut) and checked exactly, as every trial is.
+      if (sufficient && halvings == 0 && alpha == 1.0 && projected &&
+          energy - trial_energy >= kExpansionDecrease * -slope) {
+        int doublings = 0;
+        for (double factor = 2.0; factor <= kMaxExpansion; factor *= 2.0) {
+          step_poses(poses, system, direction, factor, expanded);
+          const auto expansion_check = Clock::now();
+          bool clear = true;
+          if (configuration_terms != nullptr) {
+            expansion_factors.assign(static_cast<size_t>(system.blocks()), 1.0);
+            configuration_terms->step_bounds(poses, expanded, expansion_factors);
+            clear = *std::min_element(expansion_factors.begin(), expansion_factors.end()) >= 1.0 &&
+                    configuration_terms->admissible(expanded);
+          }
+          start += Clock::now() - expansion_check;  // collision, as the exact check above
+          if (!clear) break;
+          const double expanded_energy = energy_at(expanded);
+          if (!(expanded_energy < trial_energy)) break;
+          trial.swap(expanded);
+          trial_energy = expanded_energy;
+          ++doublings;
+        }
+        if (doublings > 0) ++result.expanded_iterations;
       }
       if (sufficient) break;
       if (halvings == settings.max_line_search_steps) break;

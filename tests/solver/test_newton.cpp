@@ -1,14 +1,18 @@
 // The Newton direction limited by the gaps of the pairs it would close (gap_limited_direction,
 // solver/newton.hpp), against the closed form of its quadratic program and against the true gaps
-// of a turning body.
+// of a turning body; the line search's expansion of a step whose modified Hessian overstated the
+// curvature, against the force balance of the solution.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <vector>
 
 #include "solver/friction_kinks.hpp"
+#include "tumble/energy/inertia.hpp"
+#include "tumble/energy/spring.hpp"
 #include "tumble/solver/cholmod_solver.hpp"
 #include "tumble/solver/newton.hpp"
 #include "tumble/solver/newton_system.hpp"
@@ -226,6 +230,78 @@ TEST(GapLimitedDirection, WithAProxStepSolvesTheFrictionWithTheGap) {
   const Eigen::Vector2d v = u + J * joint;
   const double slope = g.dot(joint) + R * u.normalized().dot(J * joint);  // E's, h' at u
   EXPECT_LT(slope, 0.0) << "a descent direction (v = " << v.transpose() << ")";
+}
+
+// Springs from world anchors at x ± (a, 0, 0) to a body's centre, both of rest length `rest`.
+void add_spring_pair(EnergyTerms& terms, int body, const Eigen::Vector3d& x, double a,
+                     double stiffness, double rest, double time_step) {
+  for (const double side : {-a, a}) {
+    SpringTerm spring;
+    spring.a = {kWorld, x + Eigen::Vector3d(side, 0.0, 0.0)};
+    spring.b = {body, Eigen::Vector3d::Zero()};
+    spring.stiffness = stiffness;
+    spring.rest_length = rest;
+    spring.data.start_length = a;
+    spring.data.time_step = time_step;
+    terms.springs.push_back(spring);
+  }
+}
+
+// A light body (10 g, h = 1/60: inertia m/h² = 36 N/m) between two springs from anchors 0.1 m
+// away on either side, compressed to 1/1.175 of their rest length (k = 100 N/m), and predicted
+// 0.1 mm off their axis: across the axis the springs' curvature 2k (1 - L/a) = -35 N/m nearly
+// cancels the inertia, so the true curvature is 1 N/m. A second body sits on the saddle of two
+// springs compressed to half their length (k = 30 N/m, -60 N/m across), where nothing moves it
+// (its gradient is zero) but its exact Hessian stays indefinite, so every iteration takes the
+// projected Hessian, which drops every spring's negative curvature: the first body's model
+// curvature is then 36 N/m, 36 times the true one, and each step goes 1/36 of the way to the
+// solution (y = 3.6 mm). The line search doubles such steps while the energy falls
+// (kMaxExpansion). The solution must balance inertia and spring force. Measured: 2 iterations,
+// both expanded; without the expansion, not converged in 100 (y = 3.127 of 3.211 mm, each step
+// 0.97 of the last).
+TEST(LineSearch, ExpandsStepsOfAHessianThatOverstatesTheCurvature) {
+  constexpr double kStep = 1.0 / 60.0, kMass = 0.01, kAnchor = 0.1, kRest = 1.175 * kAnchor;
+  constexpr double kStiffness = 100.0;
+  EnergyTerms terms;
+  Poses poses(2);
+  const std::array<Eigen::Vector3d, 2> predicted = {Eigen::Vector3d(0.0, 1e-4, 0.0),
+                                                    Eigen::Vector3d(0.0, 0.0, 1.0)};
+  for (int body = 0; body < 2; ++body) {
+    InertiaTerm inertia;
+    inertia.body = body;
+    inertia.mass = kMass;
+    inertia.second_moment = 1e-6 * Eigen::Matrix3d::Identity();
+    inertia.predicted_position = predicted[static_cast<size_t>(body)];
+    inertia.time_step = kStep;
+    terms.inertia.push_back(inertia);
+    poses[static_cast<size_t>(body)].x = inertia.predicted_position;
+  }
+  add_spring_pair(terms, 0, Eigen::Vector3d::Zero(), kAnchor, kStiffness, kRest, kStep);
+  add_spring_pair(terms, 1, predicted[1], kAnchor, 30.0, 2.0 * kAnchor, kStep);
+  NewtonSystem system;
+  system.build({0, 1}, {});
+  CholmodSolver solver;
+  NewtonSettings settings;
+  settings.max_iterations = 100;
+  settings.tolerance = 1e-7;  // above the steps whose energy decrease rounding hides
+  const NewtonResult result = minimize(terms, settings, poses, system, solver);
+  const Eigen::Vector3d x = poses[0].x;
+  Eigen::Vector3d balance = kMass / (kStep * kStep) * (x - predicted[0]);
+  for (const double side : {-kAnchor, kAnchor}) {
+    const Eigen::Vector3d r = x - Eigen::Vector3d(side, 0.0, 0.0);
+    balance += kStiffness * (r.norm() - kRest) * r.normalized();
+  }
+  std::printf(
+      "springs: %d iterations, %d projected, %d expanded; y = %.6e m, force balance "
+      "%.2e N\n",
+      result.iterations, result.projected_iterations, result.expanded_iterations, x.y(),
+      balance.norm());
+  ASSERT_TRUE(result.converged);
+  EXPECT_LT(balance.norm(), 1e-5);  // 1 N/m times the tolerance's 1e-7 m, with a margin
+  EXPECT_GT(x.y(), 3.0e-3);         // 36 times the predicted offset, to first order
+  EXPECT_EQ(result.projected_iterations, result.iterations);
+  EXPECT_GT(result.expanded_iterations, 0);
+  EXPECT_LE(result.iterations, 20);
 }
 
 }  // namespace

@@ -68,6 +68,7 @@ struct NewtonResult {
   int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
   int damped_iterations = 0;       // of those, iterations that took it damped (not projected)
   int line_search_steps = 0;       // backtracking halvings over all iterations
+  int expanded_iterations = 0;     // iterations whose full step the line search expanded
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
   int gap_limited_iterations = 0;  // iterations whose direction the pairs' gaps limited

@@ -29,9 +29,9 @@ constexpr std::array<double, 4> kExactDampings = {1e-6, 1e-5, 1e-4, 1e-3};
 // The line search's expansion of a full step taken on a damped or projected Hessian
 // (minimize): it doubles the step while the energy keeps falling, up to this factor. A
 // modified Hessian can overstate the curvature along the step many times over (a light body
-// pressed by a heavy one creeps along a flat valley at 0.998 per iteration, docs/contact.md
-// "Limits"), and the full step then decreases the energy by about -g·d, twice the model's
-// -½ g·d. 2^10: the rare tails that the traces showed take at most 2^7.
+// pressed by a heavy one crept at 0.9985 per iteration, docs/contact.md "Expanded steps"), and
+// the full step then decreases the energy by about -g·d, twice the model's -½ g·d. 2^10: in
+// that trace no iteration took more than 2^7.
 constexpr double kMaxExpansion = 1024.0;
 // The full step's energy decrease, as a fraction of -g·d, from which the step is expanded: the
 // quadratic model predicts 0.5 of it, an energy with no curvature along d gives 1.

@@ -516,8 +516,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       // The full step of a damped or projected Hessian that fell as far as a straight line
       // would: the model overstated the curvature along d, so the step is doubled while the
       // energy keeps falling, each doubled step bounded by the time of impact as a whole (no
-      // block cut) and checked exactly, as every trial is.
-      if (sufficient && halvings == 0 && alpha == 1.0 && projected &&
+      // block cut) and checked exactly, as every trial is. Not with a fixed reference, whose
+      // steps the rotation bound limits.
+      if (sufficient && halvings == 0 && alpha == 1.0 && projected && !fixed_reference &&
           energy - trial_energy >= kExpansionDecrease * -slope) {
         int doublings = 0;
         for (double factor = 2.0; factor <= kMaxExpansion; factor *= 2.0) {

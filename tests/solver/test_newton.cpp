@@ -255,10 +255,10 @@ void add_spring_pair(EnergyTerms& terms, int body, const Eigen::Vector3d& x, dou
 // (its gradient is zero) but its exact Hessian stays indefinite, so every iteration takes the
 // projected Hessian, which drops every spring's negative curvature: the first body's model
 // curvature is then 36 N/m, 36 times the true one, and each step goes 1/36 of the way to the
-// solution (y = 3.2 mm; 3.6 mm to first order). The line search doubles such steps while the energy falls
-// (kMaxExpansion). The solution must balance inertia and spring force. Measured: 2 iterations,
-// both expanded; without the expansion, not converged in 100 (y = 3.127 of 3.211 mm, each step
-// 0.97 of the last).
+// solution (y = 3.2 mm; 3.6 mm to first order). The line search doubles such steps while the energy
+// falls (kMaxExpansion). The solution must balance inertia and spring force. Measured: 2
+// iterations, both expanded; without the expansion, not converged in 100 (y = 3.127 of 3.211 mm,
+// each step 0.97 of the last).
 TEST(LineSearch, ExpandsStepsOfAHessianThatOverstatesTheCurvature) {
   constexpr double kStep = 1.0 / 60.0, kMass = 0.01, kAnchor = 0.1, kRest = 1.175 * kAnchor;
   constexpr double kStiffness = 100.0;

@@ -487,6 +487,33 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     double slope = gradient.dot(direction);  // < 0 for a descent direction
     const double rounding = 16.0 * std::numeric_limits<double>::epsilon() * std::abs(energy);
     double trial_energy = 0.0;
+    // The full step of a damped or projected Hessian that fell as far as a straight line would
+    // (the caller's test): the model overstated the curvature along d, so the step is doubled
+    // while the energy keeps falling, each doubled step bounded by the time of impact as a whole
+    // (no block cut) and checked exactly, as every trial is; `trial` and `trial_energy` become
+    // the best. Not with a fixed reference, whose steps the rotation bound limits.
+    auto expand_full_step = [&]() {
+      int doublings = 0;
+      for (double factor = 2.0; factor <= kMaxExpansion; factor *= 2.0) {
+        step_poses(poses, system, direction, factor, expanded);
+        const auto expansion_check = Clock::now();
+        bool clear = true;
+        if (configuration_terms != nullptr) {
+          expansion_factors.assign(static_cast<size_t>(system.blocks()), 1.0);
+          configuration_terms->step_bounds(poses, expanded, expansion_factors);
+          clear = *std::min_element(expansion_factors.begin(), expansion_factors.end()) >= 1.0 &&
+                  configuration_terms->admissible(expanded);
+        }
+        start += Clock::now() - expansion_check;  // collision, as the line search's exact check
+        if (!clear) break;
+        const double expanded_energy = energy_at(expanded);
+        if (!(expanded_energy < trial_energy)) break;
+        trial.swap(expanded);
+        trial_energy = expanded_energy;
+        ++doublings;
+      }
+      if (doublings > 0) ++result.expanded_iterations;
+    };
     int halvings = 0;
     for (;; ++halvings) {
       step_poses(poses, system, direction, alpha, trial);
@@ -513,34 +540,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
         --halvings;  // the limited direction's first trial
         continue;
       }
-      // The full step of a damped or projected Hessian that fell as far as a straight line
-      // would: the model overstated the curvature along d, so the step is doubled while the
-      // energy keeps falling, each doubled step bounded by the time of impact as a whole (no
-      // block cut) and checked exactly, as every trial is. Not with a fixed reference, whose
-      // steps the rotation bound limits.
       if (sufficient && halvings == 0 && alpha == 1.0 && projected && !fixed_reference &&
-          energy - trial_energy >= kExpansionDecrease * -slope) {
-        int doublings = 0;
-        for (double factor = 2.0; factor <= kMaxExpansion; factor *= 2.0) {
-          step_poses(poses, system, direction, factor, expanded);
-          const auto expansion_check = Clock::now();
-          bool clear = true;
-          if (configuration_terms != nullptr) {
-            expansion_factors.assign(static_cast<size_t>(system.blocks()), 1.0);
-            configuration_terms->step_bounds(poses, expanded, expansion_factors);
-            clear = *std::min_element(expansion_factors.begin(), expansion_factors.end()) >= 1.0 &&
-                    configuration_terms->admissible(expanded);
-          }
-          start += Clock::now() - expansion_check;  // collision, as the exact check above
-          if (!clear) break;
-          const double expanded_energy = energy_at(expanded);
-          if (!(expanded_energy < trial_energy)) break;
-          trial.swap(expanded);
-          trial_energy = expanded_energy;
-          ++doublings;
-        }
-        if (doublings > 0) ++result.expanded_iterations;
-      }
+          energy - trial_energy >= kExpansionDecrease * -slope)
+        expand_full_step();
       if (sufficient) break;
       if (halvings == settings.max_line_search_steps) break;
       alpha *= 0.5;

@@ -228,6 +228,15 @@ TermDerivatives FrictionTerm::slip_curvature(const Poses& poses, HessianKind kin
   return d;
 }
 
+TermDerivatives FrictionTerm::slip_hessian(const Poses& poses) const {
+  if (!active()) return {};
+  Eigen::Matrix2d H_u;
+  slip_gradient(slip(poses), bound(), slip_distance, &H_u);
+  // No force: point_pair_derivatives' second-order kinematics term vanishes, leaving Jᵀ H_u J.
+  return point_pair_derivatives(poses, a, b, Eigen::Vector3d::Zero(),
+                                tangent * H_u * tangent.transpose(), HessianKind::exact);
+}
+
 TermDerivatives FrictionTerm::gradient(const Poses& poses) const {
   if (!active()) return {};
   return point_pair_gradient(poses, a, b, -force(poses));

@@ -98,6 +98,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.iterations += part.iterations;
   total.projected_iterations += part.projected_iterations;
   total.damped_iterations += part.damped_iterations;
+  total.curved_iterations += part.curved_iterations;
   total.line_search_steps += part.line_search_steps;
   total.expanded_iterations += part.expanded_iterations;
   total.recenterings += part.recenterings;

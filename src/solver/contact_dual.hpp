@@ -18,11 +18,21 @@ struct DualBlock {
   double weight = 1.0;  // a sweep's change of this block counts as |Δx| weight
 };
 
+// What a solve did: its sweeps, whether it met the tolerance, and whether Newton on the active
+// set (contact_dual.cpp) finished it.
+struct DualStatistics {
+  int sweeps = 0;
+  int finish_tries = 0;
+  bool converged = false;
+  bool finished = false;
+};
+
 // Sweeps over the blocks in order from x until no block changes by more than `tolerance`
 // (weighted), at most `max_sweeps`. A gap row with W_ii <= 0 (one the system does not move) is
 // left as it is; a friction block's 2x2 block of W must be positive definite.
 Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::VectorXd& b,
                                    const std::vector<DualBlock>& blocks, Eigen::VectorXd x,
-                                   double tolerance, int max_sweeps);
+                                   double tolerance, int max_sweeps,
+                                   DualStatistics* statistics = nullptr);
 
 }  // namespace tumble

@@ -311,6 +311,33 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     const bool factorized = solver.factorize(system.hessian_values());
     result.timings.factorization += seconds_since(start);
     if (factorized) return true;
+    // Indefinite with contacts in the prox step: first their friction's curvature across the
+    // slip (FrictionTerm::slip_hessian), which the prox step's model would otherwise lack in its
+    // H and which the true energy has. Traced on a generated pile of 20 (seed 17, step 20, a 4 g
+    // hull squeezed under heavier bodies, seven contacts in the prox step): the exact Hessian
+    // without it had a negative eigenvalue, -8.8e-5 of its diagonal, along a direction in which
+    // the energy's second difference is +1.7e-3 of it; damped instead (below), Newton crept at
+    // 0.9985 per iteration. The prox step's own Coulomb term |u + J d| then counts that curvature
+    // twice, which leaves the sticking contacts' step along the slip exact (the curvature is zero
+    // along û) and at most halves the steps across it. Proximal Newton converges with any
+    // positive definite model (Lee, Sun & Saunders 2014), and its step stays zero exactly at a
+    // stationary point, so this step counts for convergence as the exact one does.
+    if (kinks.any_handled()) {
+      const auto curvature_start = Clock::now();
+      const std::vector<char>& handled = kinks.handled();
+      for (size_t i = 0; i < handled.size(); ++i)
+        if (handled[i] != 0) system.add(terms.friction[i].slip_hessian(poses));
+      result.timings.assembly += seconds_since(curvature_start);
+      start = Clock::now();
+      const bool curved = solver.factorize(system.hessian_values());
+      result.timings.factorization += seconds_since(start);
+      if (curved) {
+        if (!projected) ++result.projected_iterations;
+        projected = true;
+        ++result.curved_iterations;
+        return true;
+      }
+    }
     // Indefinite, but often barely: near a solution the terms' curvature is positive but for
     // the negative geometric stiffness of a few contacts (a barrier's force on the curvature of
     // its distance, a friction force on that of its slip), which the inertia outweighs at the

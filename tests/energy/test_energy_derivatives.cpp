@@ -188,6 +188,20 @@ TEST_P(EnergyDerivatives, ContactBarrierAndFriction) {
       EXPECT_EQ(alone.bodies, d.bodies);
       EXPECT_LE((alone.gradient - d.gradient).norm(), 1e-14 * d.gradient.norm());
       EXPECT_TRUE(alone.hessian.isZero(0.0));
+      // The Hessian splits into the slip's curvature and D's curvature through the slip's
+      // Jacobian (what the prox step's model keeps, and what Newton adds to it where it is
+      // indefinite: newton.cpp), neither with a gradient; the second is positive semidefinite
+      // (D is convex in u).
+      const TermDerivatives kinematic = friction.slip_curvature(poses, HessianKind::exact);
+      const TermDerivatives in_slip = friction.slip_hessian(poses);
+      EXPECT_EQ(in_slip.bodies, d.bodies);
+      EXPECT_TRUE(in_slip.gradient.isZero(0.0));
+      EXPECT_LE((kinematic.hessian + in_slip.hessian - d.hessian).norm(), 1e-12 * d.hessian.norm());
+      EXPECT_GT(in_slip.hessian.norm(), 1e-3 * d.hessian.norm());
+      using Hessian = Eigen::Matrix<double, 12, 12>;
+      const double lowest =
+          Eigen::SelfAdjointEigenSolver<Hessian>(in_slip.hessian).eigenvalues().minCoeff();
+      EXPECT_GE(lowest, -1e-12 * in_slip.hessian.norm());
     }
     FrictionTerm to_ground = friction;
     to_ground.b = {kWorld, Eigen::Vector3d(0.1, 0.2, -1)};

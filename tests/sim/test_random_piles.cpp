@@ -168,19 +168,26 @@ TEST(RandomPile, StepsEndOnAConsistentFrictionLag) {
 // seven contacts in the prox step, whose model lacked their slip's curvature; seed 20 (step 19)
 // at 0.87 with every Hessian projected, the exact one barely indefinite (newton.hpp: assemble,
 // kExactDampings). Each failed after four splits before both; every step converges with them.
+// Seed 17 failed again once the contact duals were finished exactly (contact_dual.cpp; stop 50):
+// a 4 g hull squeezed under heavier bodies, damped Hessians, 0.9985 per iteration, until the
+// prox step's contacts' curvature across the slip regularised the indefinite model instead
+// (newton.cpp, FrictionTerm::slip_hessian).
 TEST(RandomPile, LandingsOfTwentyConvergeUnderImplicitEuler) {
   for (const std::uint64_t seed : {17, 20}) {
     Scene scene = mixed_pile(seed, 20, 0.4);
     scene.world.settings.integrator = Integrator::implicit_euler;
     Simulation sim(std::move(scene.world));
-    int iterations = 0;
+    int iterations = 0, curved = 0;
     for (long n = 0; n < scene.steps; ++n) {
       const StepReport report = sim.step();
       EXPECT_TRUE(report.newton.converged) << "seed " << seed << " step " << n;
       iterations += report.newton.iterations;
+      curved += report.newton.curved_iterations;
     }
-    std::printf("pile of 20, seed %d: %ld steps, %d Newton iterations\n", static_cast<int>(seed),
-                scene.steps, iterations);
+    std::printf(
+        "pile of 20, seed %d: %ld steps, %d Newton iterations (%d with the prox contacts' "
+        "curvature)\n",
+        static_cast<int>(seed), scene.steps, iterations, curved);
   }
 }
 

@@ -105,6 +105,10 @@ struct FrictionTerm {
   // D's curvature in u: what the quadratic model keeps of a contact that Newton's prox step
   // treats through its linearised slip (solver/friction_kinks.hpp).
   TermDerivatives slip_curvature(const Poses& poses, HessianKind kind) const;
+  // The rest of `derivatives`' Hessian: D's curvature in u through the slip's Jacobian, Jᵀ ∇²_u D J
+  // (μλ/|u| across the slip outside the smooth zone), without the gradient. What the quadratic
+  // model of a prox step adds where it is indefinite without it (solver/newton.cpp).
+  TermDerivatives slip_hessian(const Poses& poses) const;
   // The friction force on a's material point (world, N): -∂D/∂p_a = -T ∇_u D; b receives the
   // opposite. The gradient of `derivatives` without its Hessian.
   Eigen::Vector3d force(const Poses& poses) const;

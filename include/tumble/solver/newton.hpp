@@ -67,6 +67,7 @@ struct NewtonResult {
   int iterations = 0;              // Newton iterations (linear solves)
   int projected_iterations = 0;    // iterations whose exact Hessian was indefinite
   int damped_iterations = 0;       // of those, iterations that took it damped (not projected)
+  int curved_iterations = 0;       // of those, iterations that took the prox contacts' curvature
   int line_search_steps = 0;       // backtracking halvings over all iterations
   int expanded_iterations = 0;     // iterations whose full step the line search expanded
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring

@@ -197,7 +197,8 @@ std::optional<Eigen::VectorXd> finish_on_active_set(
 
 Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::VectorXd& b,
                                    const std::vector<DualBlock>& blocks, Eigen::VectorXd x,
-                                   double tolerance, int max_sweeps, DualStatistics* statistics) {
+                                   double tolerance, int max_sweeps, bool finish,
+                                   DualStatistics* statistics) {
   std::vector<std::optional<DiskMinimizer>> disks(blocks.size());
   for (size_t k = 0; k < blocks.size(); ++k)
     if (blocks[k].bound >= 0.0) disks[k].emplace(W.block<2, 2>(blocks[k].row, blocks[k].row));
@@ -241,7 +242,7 @@ Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::Vector
     // Sweeps that have not converged by now are usually past choosing the active set and
     // creeping along an ill-conditioned W: finish with Newton on that set (at growing intervals,
     // as each try costs about as much as a sweep per row of W).
-    if (stats.sweeps == next_finish && W.rows() <= kFinishMaxRows) {
+    if (finish && stats.sweeps == next_finish && W.rows() <= kFinishMaxRows) {
       next_finish *= kFinishSweepGrowth;
       ++stats.finish_tries;
       if (std::optional<Eigen::VectorXd> finished =

@@ -29,10 +29,12 @@ struct DualStatistics {
 
 // Sweeps over the blocks in order from x until no block changes by more than `tolerance`
 // (weighted), at most `max_sweeps`. A gap row with W_ii <= 0 (one the system does not move) is
-// left as it is; a friction block's 2x2 block of W must be positive definite.
+// left as it is; a friction block's 2x2 block of W must be positive definite. With `finish`,
+// duals of at most 48 rows try Newton on the sweeps' active set after 10, 30 and 90 sweeps
+// (contact_dual.cpp, docs/contact.md "The dual's finish").
 Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::VectorXd& b,
                                    const std::vector<DualBlock>& blocks, Eigen::VectorXd x,
-                                   double tolerance, int max_sweeps,
+                                   double tolerance, int max_sweeps, bool finish = false,
                                    DualStatistics* statistics = nullptr);
 
 }  // namespace tumble

@@ -17,6 +17,13 @@ namespace {
 // still gives a descent direction, the line search sees the true energy).
 constexpr double kDualTolerance = 1e-12;
 constexpr int kDualSweeps = 500;
+// The prox step's duals are finished by Newton on their active set (solver/contact_dual.hpp);
+// the gap-limited directions' are not (solver/newton.cpp). Measured (docs/performance.md, "stop
+// 50"): with the finish on both, compare_engines' pile of 100 boxes took 105 -> 114 Newton
+// iterations and its pile of 1,000 at 4/15 123 -> 140; on the prox duals alone 105 and 121, and
+// the generated piles kept most of the gain (landings of piles of 50 from the same states: 30.1 s
+// with both, 31.9 s with the prox duals alone, 39.6 s with neither).
+constexpr bool kFinishDual = true;
 
 // The handled contacts' DOF columns: for each side with a DOF block, its first global index.
 struct ContactColumns {
@@ -53,7 +60,8 @@ Eigen::VectorXd solve_friction_dual(const Eigen::MatrixXd& W, const Eigen::Vecto
   std::vector<DualBlock> blocks;
   for (size_t i = 0; i < bounds.size(); ++i)
     blocks.push_back({2 * static_cast<int>(i), bounds[i], 1.0});
-  return solve_contact_dual(W, b, blocks, std::move(f), kDualTolerance * largest, kDualSweeps);
+  return solve_contact_dual(W, b, blocks, std::move(f), kDualTolerance * largest, kDualSweeps,
+                            kFinishDual);
 }
 
 void FrictionKinks::begin(const std::vector<FrictionTerm>& friction) {

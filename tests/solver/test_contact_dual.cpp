@@ -106,10 +106,10 @@ TEST(ContactDual, NewtonOnTheActiveSetEndsDualsTheSweepsLeaveUnconverged) {
     const double tolerance = 1e-12 * (1.0 + dual.b.cwiseAbs().maxCoeff());
     // The same sweeps without a try of Newton (none before sweep 10): do they converge?
     DualStatistics sweeps_only;
-    solve_contact_dual(dual.W, dual.b, dual.blocks, zero, tolerance, 9, &sweeps_only);
+    solve_contact_dual(dual.W, dual.b, dual.blocks, zero, tolerance, 9, true, &sweeps_only);
     DualStatistics stats;
     const Eigen::VectorXd x =
-        solve_contact_dual(dual.W, dual.b, dual.blocks, zero, tolerance, 40, &stats);
+        solve_contact_dual(dual.W, dual.b, dual.blocks, zero, tolerance, 40, true, &stats);
     if (sweeps_only.converged) continue;
     ++trials;
     ++unconverged_without;

@@ -18,10 +18,11 @@ constexpr int kSecularIterations = 60;
 
 // The sweeps after which Newton on the active set is tried (finish_on_active_set): the first at
 // kFirstFinishSweep, then at kFinishSweepGrowth times the last (10, 30, 90), for duals of at most
-// kFinishMaxRows rows. Measured (docs/performance.md, "stop 50"): of about 70,000 gap-limited
-// duals of a generated pile of 50 (seed 1, 60 steps), 7,328 had run to their sweep cap (200) and
-// 1,003 still did with the finish; a try costs about one sweep per row of W (an LU of the set),
-// so later and rarer tries, and the rows' bound, keep it below what the sweeps it saves cost.
+// kFinishMaxRows rows. Measured (docs/performance.md, "stop 49"): of the 29,867 prox duals of a
+// generated pile of 50 (seed 1, 60 steps), 1,640 had run to their sweep cap (500) and 183 still
+// did with the finish; a try costs about one sweep per row of W (an LU of the set), so later and
+// rarer tries, and the rows' bound (above 48 rows a try cost more than it saved), keep it below
+// what the sweeps it saves cost.
 constexpr int kFirstFinishSweep = 10;
 constexpr int kFinishSweepGrowth = 3;
 constexpr Eigen::Index kFinishMaxRows = 48;

@@ -290,7 +290,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   // rounding make even that fail, a growing diagonal shift (relative to the largest diagonal
   // entry) turns the step towards gradient descent.
   double shift = 0.0;          // > 0 only when even the projected Hessian needed regularising
-  std::vector<double> damped;  // the exact Hessian's values, damped
+  std::vector<double> damped;  // the exact Hessian's values (with the prox curvature), damped
   // False (with the reason in result.stop) when the system gives no direction: the solve ends.
   bool projected = false;  // this iteration's exact Hessian was indefinite (counted once)
   auto assemble_and_factorize = [&]() {

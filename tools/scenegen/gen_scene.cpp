@@ -17,8 +17,8 @@
 namespace {
 
 const char* const kUsage =
-    "usage: gen_scene pile [--bodies N] [--seed S] [--shapes K] [--no-walls] [--restitution] [--dt "
-    "H] "
+    "usage: gen_scene pile [--bodies N] [--seed S] "
+    "[--shapes mixed|boxes|spheres|capsules|cylinders|hulls] [--no-walls] [--restitution] [--dt H] "
     "[--duration T]\n       gen_scene articulation [--links N] [--seed S] [--tree] "
     "[--no-motors] [--integrator I] [--dt H] [--duration T]\n       gen_scene ring_chain "
     "[--links N] [--tilt DEG] [--integrator I] [--dt H] [--duration T]\n       gen_scene torus "

@@ -286,13 +286,26 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
   // Assembles the system at `poses` without the friction contacts that the prox step treats,
   // and factorises it. The exact Hessian first: where it is positive definite (always near a
   // minimum, since the inertia blocks are) Newton converges quadratically. Where the Cholesky
-  // factorisation reports it indefinite, the per-term PSD-projected Hessian replaces it; should
+  // factorisation reports it indefinite: with contacts in the prox step, their curvature across
+  // the slip added; then that Hessian damped; then the per-term PSD-projected Hessian; should
   // rounding make even that fail, a growing diagonal shift (relative to the largest diagonal
   // entry) turns the step towards gradient descent.
   double shift = 0.0;          // > 0 only when even the projected Hessian needed regularising
   std::vector<double> damped;  // the exact Hessian's values (with the prox curvature), damped
+  bool projected = false;      // this iteration's exact Hessian was indefinite (counted once)
+  // Factorises a modified Hessian; where it is positive definite the iteration counts as
+  // projected and in `counter` (which modification it took).
+  auto factorize_modified = [&](const std::vector<double>& values, int& counter) {
+    const auto start = Clock::now();
+    const bool factorized = solver.factorize(values);
+    result.timings.factorization += seconds_since(start);
+    if (!factorized) return false;
+    if (!projected) ++result.projected_iterations;
+    projected = true;
+    ++counter;
+    return true;
+  };
   // False (with the reason in result.stop) when the system gives no direction: the solve ends.
-  bool projected = false;  // this iteration's exact Hessian was indefinite (counted once)
   auto assemble_and_factorize = [&]() {
     auto assemble_here = [&](HessianKind kind) {
       const auto start = Clock::now();
@@ -328,15 +341,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       for (size_t i = 0; i < handled.size(); ++i)
         if (handled[i] != 0) system.add(terms.friction[i].slip_hessian(poses));
       result.timings.assembly += seconds_since(curvature_start);
-      start = Clock::now();
-      const bool curved = solver.factorize(system.hessian_values());
-      result.timings.factorization += seconds_since(start);
-      if (curved) {
-        if (!projected) ++result.projected_iterations;
-        projected = true;
-        ++result.curved_iterations;
-        return true;
-      }
+      if (factorize_modified(system.hessian_values(), result.curved_iterations)) return true;
     }
     // Indefinite, but often barely: near a solution the terms' curvature is positive but for
     // the negative geometric stiffness of a few contacts (a barrier's force on the curvature of
@@ -352,15 +357,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       const SparsePattern& p = system.pattern();
       for (int c = 0; c < p.size; ++c)
         damped[static_cast<size_t>(p.column_starts[static_cast<size_t>(c)])] *= 1.0 + sigma;
-      start = Clock::now();
-      const bool damped_factorized = solver.factorize(damped);
-      result.timings.factorization += seconds_since(start);
-      if (damped_factorized) {
-        if (!projected) ++result.projected_iterations;
-        projected = true;
-        ++result.damped_iterations;
-        return true;
-      }
+      if (factorize_modified(damped, result.damped_iterations)) return true;
     }
     if (!projected) ++result.projected_iterations;
     projected = true;

@@ -37,6 +37,9 @@ class DiskMinimizer {
  public:
   explicit DiskMinimizer(const Eigen::Matrix2d& A) : A_(A), llt_(A) {}
 
+  // Whether the unconstrained minimiser A⁻¹ c lies in the disk (the contact sticks).
+  bool inside(const Eigen::Vector2d& c, double R) const { return llt_.solve(c).norm() <= R; }
+
   Eigen::Vector2d operator()(const Eigen::Vector2d& c, double R) {
     const Eigen::Vector2d free = llt_.solve(c);
     if (free.norm() <= R) return free;
@@ -69,6 +72,18 @@ class DiskMinimizer {
   std::optional<Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>> eigen_;
 };
 
+// A block's exact minimiser with the others fixed, at w = W x - b: a gap row's (W_ii > 0)
+// max(0, x_i - w_i / W_ii); a friction block's argmin over its disk of ½ yᵀ A y - cᵀ y with
+// A = W_kk and c (friction_target) = A x_k - w_k.
+double gap_row_minimizer(const Eigen::MatrixXd& W, const Eigen::VectorXd& w,
+                         const Eigen::VectorXd& x, Eigen::Index i) {
+  return std::max(0.0, x(i) - w(i) / W(i, i));
+}
+Eigen::Vector2d friction_target(const Eigen::MatrixXd& W, const Eigen::VectorXd& w,
+                                const Eigen::VectorXd& x, Eigen::Index i) {
+  return W.block<2, 2>(i, i) * x.segment<2>(i) - w.segment<2>(i);
+}
+
 // The change one sweep would make to each block at x, the largest (weighted): the sweeps' own
 // stopping test, taken without moving x (a Jacobi pass), so that a point found otherwise is
 // held to the same tolerance as the sweeps.
@@ -83,12 +98,10 @@ double largest_sweep_change(const Eigen::MatrixXd& W, const Eigen::VectorXd& b,
     const Eigen::Index i = block.row;
     if (block.bound < 0.0) {
       if (!(W(i, i) > 0.0)) continue;
-      largest =
-          std::max(largest, std::abs(std::max(0.0, x(i) - w(i) / W(i, i)) - x(i)) * block.weight);
+      largest = std::max(largest, std::abs(gap_row_minimizer(W, w, x, i) - x(i)) * block.weight);
       continue;
     }
-    const Eigen::Vector2d c = W.block<2, 2>(i, i) * x.segment<2>(i) - w.segment<2>(i);
-    const Eigen::Vector2d next = (*disks[k])(c, block.bound);
+    const Eigen::Vector2d next = (*disks[k])(friction_target(W, w, x, i), block.bound);
     largest = std::max(largest, (next - x.segment<2>(i)).norm() * block.weight);
   }
   return largest;
@@ -133,7 +146,7 @@ std::optional<Eigen::VectorXd> finish_on_active_set(
       const Eigen::Index i = block.row;
       if (block.bound < 0.0) {
         if (!(W(i, i) > 0.0)) continue;  // a row the system does not move stays as it is
-        if (x(i) - w(i) / W(i, i) > 0.0) {
+        if (gap_row_minimizer(W, w, x, i) > 0.0) {
           free_rows.push_back(i);
         } else {
           x(i) = 0.0;
@@ -143,14 +156,14 @@ std::optional<Eigen::VectorXd> finish_on_active_set(
       if (!(block.bound > 0.0)) continue;  // no friction to apply: x stays as it is
       free_rows.push_back(i);
       free_rows.push_back(i + 1);
-      const Eigen::Matrix2d A = W.block<2, 2>(i, i);
-      const Eigen::Vector2d c = A * x.segment<2>(i) - w.segment<2>(i);
-      if (A.llt().solve(c).norm() <= block.bound) continue;
+      const Eigen::Vector2d c = friction_target(W, w, x, i);
+      if (disks[k]->inside(c, block.bound)) continue;
       // On the rim, at the local minimiser f, where w_k = A f - c: ν from w_k + ν f = 0 in the
       // least-squares sense.
       const Eigen::Vector2d f = (*disks[k])(c, block.bound);
       x.segment<2>(i) = f;
-      rims.push_back({i, block.bound, std::max(0.0, (c - A * f).dot(f)) / f.squaredNorm()});
+      const Eigen::Vector2d pull = c - W.block<2, 2>(i, i) * f;  // -w_k at f
+      rims.push_back({i, block.bound, std::max(0.0, pull.dot(f)) / f.squaredNorm()});
       rim_rows.push_back(i);
     }
     if (set > 0 && free_rows == last_free_rows && rim_rows == last_rim_rows) return std::nullopt;
@@ -219,7 +232,7 @@ Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::Vector
       const Eigen::Index i = block.row;
       if (block.bound < 0.0) {
         if (!(W(i, i) > 0.0)) continue;  // a row the system does not move
-        const double next = std::max(0.0, x(i) - w(i) / W(i, i));
+        const double next = gap_row_minimizer(W, w, x, i);
         const double change = next - x(i);
         if (change == 0.0) continue;
         largest = std::max(largest, std::abs(change) * block.weight);
@@ -227,9 +240,7 @@ Eigen::VectorXd solve_contact_dual(const Eigen::MatrixXd& W, const Eigen::Vector
         w += change * W.col(i);
         continue;
       }
-      // argmin over the disk of ½ yᵀ A y - cᵀ y, A = W_kk, c = A x_k - w_k.
-      const Eigen::Vector2d c = W.block<2, 2>(i, i) * x.segment<2>(i) - w.segment<2>(i);
-      const Eigen::Vector2d next = (*disks[k])(c, block.bound);
+      const Eigen::Vector2d next = (*disks[k])(friction_target(W, w, x, i), block.bound);
       const Eigen::Vector2d delta = next - x.segment<2>(i);
       if (delta.isZero(0.0)) continue;
       largest = std::max(largest, delta.norm() * block.weight);

@@ -25,8 +25,11 @@ double ConstraintRow::dot(const Eigen::VectorXd& v) const {
 
 DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
                                const std::vector<ConstraintRow>& rows, size_t max_rows,
-                               OverBound over_bound)
+                               OverBound over_bound, CachedResponses cached)
     : rows_(rows) {
+  TUMBLE_ASSERT(
+      cached.cache == nullptr || (cached.keys != nullptr && cached.keys->size() == rows.size()),
+      "a key for every row of a cached DelassusGroups");
   const int blocks = system.blocks();
   // Union-find over the blocks: the couplings of the pattern, then the blocks each row joins.
   std::vector<int> parent(static_cast<size_t>(blocks));
@@ -76,16 +79,40 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
   }
   if (any_over && over_bound == OverBound::skip_all)
     for (Group& group : groups_) group.dense = false;
+  // Each dense group's rows whose responses are to be solved (positions in group.rows); the
+  // others are copied from the cache. A cached response was stored over the blocks of its group
+  // then; those of them outside this group are where it vanishes.
+  std::vector<std::vector<size_t>> pending(groups_.size());
   size_t widest = 0;
-  for (Group& group : groups_) {
+  for (size_t g = 0; g < groups_.size(); ++g) {
+    Group& group = groups_[g];
     if (!group.dense) continue;
     group.response.resize(6 * static_cast<Eigen::Index>(group.blocks.size()),
                           static_cast<Eigen::Index>(group.rows.size()));
-    widest = std::max(widest, group.rows.size());
+    for (size_t t = 0; t < group.rows.size(); ++t) {
+      const ResponseCache::Entry* entry =
+          cached.cache != nullptr
+              ? cached.cache->find((*cached.keys)[static_cast<size_t>(group.rows[t])])
+              : nullptr;
+      if (entry == nullptr) {
+        pending[g].push_back(t);
+        continue;
+      }
+      auto column = group.response.col(static_cast<Eigen::Index>(t));
+      column.setZero();
+      for (size_t k = 0; k < entry->blocks.size(); ++k) {
+        const int block = entry->blocks[k];
+        if (group_of_root[static_cast<size_t>(root(block))] != static_cast<int>(g)) continue;
+        column.segment<6>(local_offset[static_cast<size_t>(block)]) =
+            entry->values.segment<6>(6 * static_cast<Eigen::Index>(k));
+      }
+    }
+    widest = std::max(widest, pending[g].size());
+    solved_rows_ += pending[g].size();
   }
 
-  // Column t of a solve holds row t of every group that has one: the groups' DOFs are disjoint
-  // and H does not couple them, so each group's part of the solution is its own response.
+  // Column t of a solve holds pending row t of every group that has one: the groups' DOFs are
+  // disjoint and H does not couple them, so each group's part of the solution is its own response.
   const Eigen::Index n = 6 * static_cast<Eigen::Index>(blocks);
   // Reused: n x 64 doubles each, allocated afresh at every call had cost page faults worth a
   // tenth of a landing pile's step.
@@ -98,26 +125,30 @@ DelassusGroups::DelassusGroups(const NewtonSystem& system, CholmodSolver& solver
     const size_t count = std::min<size_t>(kColumnsPerSolve, widest - first);
     auto rhs = rhs_buffer.leftCols(static_cast<Eigen::Index>(count));
     rhs.setZero();
-    for (const Group& group : groups_) {
-      if (!group.dense) continue;
-      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t) {
-        const ConstraintRow& row = rows[static_cast<size_t>(group.rows[t])];
+    for (size_t g = 0; g < groups_.size(); ++g) {
+      for (size_t j = first; j < std::min(first + count, pending[g].size()); ++j) {
+        const ConstraintRow& row = rows[static_cast<size_t>(groups_[g].rows[pending[g][j]])];
         for (int side = 0; side < 2; ++side)
           if (row.blocks[static_cast<size_t>(side)] >= 0)
-            rhs.col(static_cast<Eigen::Index>(t - first))
+            rhs.col(static_cast<Eigen::Index>(j - first))
                 .segment<6>(6 * row.blocks[static_cast<size_t>(side)]) +=
                 row.values.segment<6>(6 * side);
       }
     }
     auto solution = solution_buffer.leftCols(static_cast<Eigen::Index>(count));
     solver.solve_columns(rhs, solution);
-    for (Group& group : groups_) {
-      if (!group.dense) continue;
-      for (size_t t = first; t < std::min(first + count, group.rows.size()); ++t)
+    for (size_t g = 0; g < groups_.size(); ++g) {
+      Group& group = groups_[g];
+      for (size_t j = first; j < std::min(first + count, pending[g].size()); ++j) {
+        const size_t t = pending[g][j];
+        auto column = group.response.col(static_cast<Eigen::Index>(t));
         for (size_t k = 0; k < group.blocks.size(); ++k)
-          group.response.col(static_cast<Eigen::Index>(t))
-              .segment<6>(6 * static_cast<Eigen::Index>(k)) =
-              solution.col(static_cast<Eigen::Index>(t - first)).segment<6>(6 * group.blocks[k]);
+          column.segment<6>(6 * static_cast<Eigen::Index>(k)) =
+              solution.col(static_cast<Eigen::Index>(j - first)).segment<6>(6 * group.blocks[k]);
+        if (cached.cache != nullptr)
+          cached.cache->store((*cached.keys)[static_cast<size_t>(group.rows[t])],
+                              {group.blocks, column});
+      }
     }
   }
 

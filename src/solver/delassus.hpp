@@ -15,6 +15,8 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstddef>
+#include <optional>
 #include <vector>
 
 #include "tumble/solver/cholmod_solver.hpp"
@@ -49,6 +51,35 @@ constexpr size_t kMaxDenseGroupRows = 256;
 // rows).
 constexpr size_t kMaxDenseResponseEntries = kMaxDenseGroupRows * 6 * 1000;
 
+// Responses H⁻¹ aᵢ kept from one DelassusGroups to the next over the same factor, by a key of the
+// caller's (rows that share a key must be equal). The gap-limited direction's correction rounds
+// (newton.cpp) add rows to those of the round before and keep the prox step's: each round had
+// solved all of them again, 24,914 responses for about 5,500 distinct rows in compare_engines'
+// pile of 100 (37 limited directions, 25 of them through all six rounds).
+class ResponseCache {
+ public:
+  struct Entry {
+    std::vector<int> blocks;  // ascending, where the response can be nonzero
+    Eigen::VectorXd values;   // 6 per block
+  };
+  const Entry* find(size_t key) const {
+    return key < entries_.size() && entries_[key] ? &*entries_[key] : nullptr;
+  }
+  void store(size_t key, Entry entry) {
+    if (key >= entries_.size()) entries_.resize(key + 1);
+    entries_[key] = std::move(entry);
+  }
+
+ private:
+  std::vector<std::optional<Entry>> entries_;
+};
+
+// A DelassusGroups' cache and its rows' keys (one per row); none by default.
+struct CachedResponses {
+  ResponseCache* cache = nullptr;
+  const std::vector<size_t>* keys = nullptr;
+};
+
 class DelassusGroups {
  public:
   struct Group {
@@ -68,13 +99,18 @@ class DelassusGroups {
   // `solver` holds the factor of the system's Hessian (its current pattern).
   // `rows` must outlive the groups (apply() reads them). A group of more than `max_rows` rows or
   // kMaxDenseResponseEntries response entries is found but not formed (Group::dense false).
+  // With a cache (CachedResponses), row i's response is looked up under keys[i] and solved (then
+  // stored) only when the cache lacks it; the factor must be the one its entries were solved with.
   DelassusGroups(const NewtonSystem& system, CholmodSolver& solver,
                  const std::vector<ConstraintRow>& rows, size_t max_rows = kMaxDenseGroupRows,
-                 OverBound over_bound = OverBound::skip_group);
+                 OverBound over_bound = OverBound::skip_group, CachedResponses cached = {});
   DelassusGroups(const NewtonSystem&, CholmodSolver&, std::vector<ConstraintRow>&&,
-                 size_t = kMaxDenseGroupRows, OverBound = OverBound::skip_group) = delete;
+                 size_t = kMaxDenseGroupRows, OverBound = OverBound::skip_group,
+                 CachedResponses = {}) = delete;
 
   const std::vector<Group>& groups() const { return groups_; }
+  // Responses this construction solved (not found in its cache).
+  size_t solved_rows() const { return solved_rows_; }
   // d += Σ_t x_t H⁻¹ a_{rows[t]} over the group's rows (x indexed like group.rows); dense groups.
   void add_response(const Group& group, const Eigen::VectorXd& x, Eigen::VectorXd& d) const;
   // a_{rows[t]} · v for every row of the group.
@@ -83,6 +119,7 @@ class DelassusGroups {
  private:
   const std::vector<ConstraintRow>& rows_;
   std::vector<Group> groups_;
+  size_t solved_rows_ = 0;
 };
 
 }  // namespace tumble

@@ -161,6 +161,10 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
   std::vector<char> left_to_bound(n, 0);
   Eigen::VectorXd limited = d;
   Eigen::VectorXd friction_forces = prox != nullptr ? prox->forces : Eigen::VectorXd();
+  // The rounds' responses, solved once each over the one factor: a gap row's key is its index
+  // in `active`, a prox row's n + its index.
+  ResponseCache responses;
+  std::vector<size_t> keys;
   bool changed = false;
   for (int round = 0; round < kCorrectionRounds; ++round) {
     if (round > 0) step_poses(poses, system, limited, 1.0, trial);
@@ -197,7 +201,10 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
         all.push_back(row);
         all.back().values = -row.values;
       }
-    const DelassusGroups delassus(system, solver, all);
+    keys.resize(all.size());
+    for (size_t k = 0; k < all.size(); ++k) keys[k] = k < gap_count ? k : n + (k - gap_count);
+    const DelassusGroups delassus(system, solver, all, kMaxDenseGroupRows,
+                                  DelassusGroups::OverBound::skip_group, {&responses, &keys});
     Eigen::VectorXd candidate = d;
     bool solved = false;
     for (const DelassusGroups::Group& group : delassus.groups()) {

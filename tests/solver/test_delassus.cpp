@@ -190,6 +190,50 @@ TEST(DelassusGroups, AGroupAboveTheBoundIsNotFormed) {
   }
 }
 
+// Responses kept in a cache are used again, also where a new row merges their groups, and only
+// the rows it lacks are solved: the result is the uncached one to rounding (the solves run in
+// other columns of other multi-column solves).
+TEST(DelassusGroups, ACacheServesItsRowsWhereNewRowsMergeTheirGroups) {
+  int merged = 0;  // seeds where row 2 joins two groups of the first construction
+  for (std::uint64_t seed : {1, 2, 3}) {
+    RandomSystem s;
+    make_system(s, 6, 5, 200, seed);
+    const DelassusGroups uncached(s.system, s.solver, s.rows);
+    // First every row but 2 (the one that can join two components), each keyed by its index.
+    std::vector<ConstraintRow> first;
+    std::vector<size_t> first_keys;
+    for (size_t i = 0; i < s.rows.size(); ++i) {
+      if (i == 2) continue;
+      first.push_back(s.rows[i]);
+      first_keys.push_back(i);
+    }
+    ResponseCache cache;
+    const DelassusGroups before(s.system, s.solver, first, kMaxDenseGroupRows,
+                                DelassusGroups::OverBound::skip_group, {&cache, &first_keys});
+    EXPECT_EQ(before.solved_rows(), first.size());
+    if (before.groups().size() == uncached.groups().size() + 1) ++merged;
+    std::vector<size_t> keys(s.rows.size());
+    for (size_t i = 0; i < keys.size(); ++i) keys[i] = i;
+    const DelassusGroups after(s.system, s.solver, s.rows, kMaxDenseGroupRows,
+                               DelassusGroups::OverBound::skip_group, {&cache, &keys});
+    EXPECT_EQ(after.solved_rows(), 1u) << "seed " << seed;
+    ASSERT_EQ(after.groups().size(), uncached.groups().size());
+    for (size_t g = 0; g < after.groups().size(); ++g) {
+      const DelassusGroups::Group& a = uncached.groups()[g];
+      const DelassusGroups::Group& b = after.groups()[g];
+      ASSERT_EQ(a.rows, b.rows);
+      ASSERT_EQ(a.blocks, b.blocks);
+      EXPECT_LE((a.response - b.response).cwiseAbs().maxCoeff(),
+                1e-12 * a.response.cwiseAbs().maxCoeff())
+          << "seed " << seed << ", group " << g;
+      EXPECT_LE((a.delassus - b.delassus).cwiseAbs().maxCoeff(),
+                1e-12 * a.delassus.cwiseAbs().maxCoeff())
+          << "seed " << seed << ", group " << g;
+    }
+  }
+  EXPECT_GE(merged, 1);
+}
+
 TEST(DelassusGroups, NoRowsNoGroups) {
   RandomSystem s;
   make_system(s, 2, 3, 0, 4);

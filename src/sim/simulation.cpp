@@ -104,6 +104,7 @@ void add_work(const NewtonResult& part, NewtonResult& total) {
   total.recenterings += part.recenterings;
   total.step_bound_cuts += part.step_bound_cuts;
   total.gap_limited_iterations += part.gap_limited_iterations;
+  total.estimated_stops += part.estimated_stops;
   total.prox_iterations += part.prox_iterations;
   total.prox_fallbacks += part.prox_fallbacks;
   total.motor_prox_iterations += part.motor_prox_iterations;
@@ -555,11 +556,12 @@ void Simulation::solve_stage(Poses& poses, StageState& stage, StepReport& report
 void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report) {
   NewtonResult& total = report.newton;
   const Poses first_iterate = poses;
-  bool moved = false;  // the last solve started at the re-lag's step, not at its lag's poses
+  bool moved = false;       // the last solve started at the re-lag's step, not at its lag's poses
+  double relag_step = 0.0;  // that step's scaled size (minimize's entry_step)
   for (int solves = 1;; ++solves) {
     ++report.solves;
-    const NewtonResult solve =
-        minimize(world_.terms, world_.settings.newton, poses, system_, solver_, contacts_.get());
+    const NewtonResult solve = minimize(world_.terms, world_.settings.newton, poses, system_,
+                                        solver_, contacts_.get(), moved ? relag_step : 0.0);
     add_work(solve, total);
     set_outcome(solve, total);
     if (!solve.converged) return;
@@ -600,6 +602,7 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       if (solve.iterations > 0) step = relag_estimate(poses, used);
     }
     moved = solve.iterations > 0 && take_relag_step(poses, step);
+    if (moved) relag_step = scaled_step_size(step, system_.blocks(), world_.settings.newton);
   }
 }
 

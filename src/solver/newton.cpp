@@ -266,9 +266,29 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
   return changed;
 }
 
+namespace {
+
+// Newton's stop on its error estimate (Deuflhard 2004, "Newton Methods for Nonlinear Problems",
+// Sec. 2.1: the a-posteriori estimate of his error-oriented Newton, NLEQ-ERR). Two full steps of
+// the exact Hessian in a row, d_{k-1} then d_k, contract by θ = |d_k| / |d_{k-1}|, and what is
+// left after d_k is then about θ/(1 - θ) |d_k| (the next steps shrink at least as fast in
+// Newton's quadratic phase). A solve stops after d_k when that is below kEstimatedErrorFraction
+// of solver.tolerance, instead of computing d_{k+1} (an assembly and a factorisation) only to
+// find it below the tolerance. The estimate is trusted only where the contraction is that of
+// the quadratic phase (θ <= kQuadraticContraction). A resting pyramid's steps had been
+// 4.4e-7, 2.5e-9, 3.3e-13 (θ = 5.7e-3 at the second, 1.4e-11 estimated and 3.3e-13 found);
+// compare_engines' pyramid at h = 4/15 takes 103 -> 74 Newton iterations (docs/performance.md,
+// "stop 51"). A tenth of the tolerance: at the tolerance itself, a trapezoidal box dropped on
+// the ground (Trapezoidal.DroppedBoxGainsNoEnergyOnImpact, whose rule does not damp what each
+// solve leaves) vibrated on at 1.1e-6 of its energy scale against 2e-7; at a tenth, within it.
+constexpr double kQuadraticContraction = 0.1;
+constexpr double kEstimatedErrorFraction = 0.1;
+
+}  // namespace
+
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
-                      ConfigurationTerms* configuration_terms) {
+                      ConfigurationTerms* configuration_terms, double entry_step) {
   NewtonResult result;
   for (const BodyPose& pose : poses)  // a step never carries an invalid state into Newton
     TUMBLE_ASSERT(pose.x.allFinite() && pose.omega.allFinite() && so3::is_rotation(pose.R0, 1e-6),
@@ -396,6 +416,9 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     return d;
   };
 
+  // The scaled size of the last iteration's step where it was a full step of the exact Hessian
+  // (else 0): the error estimate's d_{k-1}. The caller's entry_step stands for it at the first.
+  double last_full_step = entry_step;
   for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
     if (configuration_terms != nullptr) configuration_terms->update(poses, system);
     const auto analysis_start = Clock::now();
@@ -434,6 +457,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     // Motors outside their smooth zone take their prox step too (solver/motor_kinks.hpp); with
     // friction contacts at their kink the plain step is kept for them (the two duals are not
     // solved together).
+    bool motor_prox = false;
     if (!kinks.any_handled() && !terms.joint_motors.empty()) {
       Eigen::VectorXd prox = d;
       const auto start = Clock::now();
@@ -441,6 +465,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
           gradient.dot(prox) < 0.0) {
         d = std::move(prox);
         ++result.motor_prox_iterations;
+        motor_prox = true;
       }
       result.timings.solve += seconds_since(start);
     }
@@ -600,6 +625,21 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       result.stop = NewtonStop::converged;
       return result;
     }
+    // The error estimate (kQuadraticContraction above): only from full, uncut steps of the exact
+    // Hessian's Newton direction (no prox step, gap limit or modified Hessian).
+    const bool full_step = accepted && alpha == 1.0 && !cut() && !limited && !projected &&
+                           shift == 0.0 && !kinks.any_handled() && !motor_prox;
+    if (full_step && last_full_step > 0.0) {
+      const double theta = step_size / last_full_step;
+      if (theta <= kQuadraticContraction &&
+          theta / (1.0 - theta) * step_size <= kEstimatedErrorFraction * settings.tolerance) {
+        result.converged = true;
+        result.stop = NewtonStop::converged;
+        ++result.estimated_stops;
+        return result;
+      }
+    }
+    last_full_step = full_step ? step_size : 0.0;
     if (!accepted) {
       result.stop = NewtonStop::no_descent;  // along the Newton direction
       return result;

@@ -99,41 +99,44 @@ constexpr int kSplitSceneIterations = 4;
 // pendulum on a ball joint, with too few Newton iterations for a step of h but enough for h/2
 // (found by a scan of iteration caps, tolerances, spins and spring stiffness).
 nlohmann::json split_scene(double h, int steps, int max_step_splits) {
-  return {{"time_step", h},
-          {"steps", steps},
-          {"integrator", "implicit_euler"},
-          {"solver",
-           {{"max_iterations", kSplitSceneIterations},
-            {"tolerance", 1e-8},
-            {"max_step_splits", max_step_splits}}},
-          {"bodies",
-           {{{"name", "box"},
-             {"shape", {{"type", "box"}, {"size", {0.1, 0.2, 0.3}}}},
-             {"mass", 1},
-             {"angular_velocity", {0.5, 5, 0.5}}},
-            {{"name", "link"},
-             {"shape", {{"type", "capsule"}, {"radius", 0.02}, {"length", 0.3}}},
-             {"position", {2, 0, -0.2}},
-             {"velocity", {1, 0, 0}},
-             {"density", 1000}}}},
-          // A free box alone converges in two Newton iterations from its inertial prediction
-          // (Simulation::start_from_prediction: one step for gravity, one to confirm); on a stiff
-          // spring from its corner (ω h = 0.7 for 5000 N/m and 1 kg) each step's turn makes the
-          // problem nonlinear. A scan of stiffness found 4000 to 6000 N/m giving every case below;
-          // 5000 is the middle.
-          {"springs",
-           {{{"body_a", "box"},
-             {"point_a", {0.05, 0.1, 0.15}},
-             {"body_b", "world"},
-             {"point_b", {0.4, 0, 0}},
-             {"stiffness", 5000},
-             {"rest_length", 0.1}}}},
-          {"joints",
-           {{{"type", "ball"},
-             {"body_a", "link"},
-             {"body_b", "world"},
-             {"point_a", {0, 0, 0.2}},
-             {"point_b", {2, 0, 0}}}}}};
+  return {
+      {"time_step", h},
+      {"steps", steps},
+      {"integrator", "implicit_euler"},
+      {"solver",
+       {{"max_iterations", kSplitSceneIterations},
+        {"tolerance", 1e-8},
+        {"max_step_splits", max_step_splits}}},
+      {"bodies",
+       {{{"name", "box"},
+         {"shape", {{"type", "box"}, {"size", {0.1, 0.2, 0.3}}}},
+         {"mass", 1},
+         {"angular_velocity", {0.5, 5, 0.5}}},
+        {{"name", "link"},
+         {"shape", {{"type", "capsule"}, {"radius", 0.02}, {"length", 0.3}}},
+         {"position", {2, 0, -0.2}},
+         {"velocity", {1, 0, 0}},
+         {"density", 1000}}}},
+      // A free box alone converges in two Newton iterations from its inertial prediction
+      // (Simulation::start_from_prediction: one step for gravity, one to confirm); on a stiff
+      // spring from its corner (ω h = 0.9 for 8000 N/m and 1 kg) each step's turn makes the
+      // problem nonlinear. A scan of stiffness found 4000 to 6000 N/m giving every case below
+      // until Newton stopped on its error estimate (stop 51, newton.cpp), which converges the
+      // softer springs' steps at h within the 4 iterations; since then 7000 to at least
+      // 12,000 N/m do (6000 does not), and 8000 is used (also in tests/data/cli/split_steps.json).
+      {"springs",
+       {{{"body_a", "box"},
+         {"point_a", {0.05, 0.1, 0.15}},
+         {"body_b", "world"},
+         {"point_b", {0.4, 0, 0}},
+         {"stiffness", 8000},
+         {"rest_length", 0.1}}}},
+      {"joints",
+       {{{"type", "ball"},
+         {"body_a", "link"},
+         {"body_b", "world"},
+         {"point_a", {0, 0, 0.2}},
+         {"point_b", {2, 0, 0}}}}}};
 }
 
 // A step that does not converge at h is taken back and made as two steps of h/2, which end

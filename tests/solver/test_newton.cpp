@@ -304,5 +304,54 @@ TEST(LineSearch, ExpandsStepsOfAHessianThatOverstatesTheCurvature) {
   EXPECT_LE(result.iterations, 20);
 }
 
+// Newton stops on its error estimate (newton.cpp, kQuadraticContraction): a body between two
+// stiff springs, predicted 2 to 15 cm off their axis, whose exact Hessian stays positive definite,
+// so every step is a full Newton step and converges quadratically. Where a solve stops after a
+// step still above the tolerance (the step before it contracted by θ <= 0.1 and θ/(1 - θ) of it
+// is below a tenth of the tolerance: offsets 2, 10 and 15 cm, whose last steps were 2.9e-9,
+// 1.0e-9 and 1.5e-9; at 5 cm a step falls below the tolerance first), the iterate it returns is
+// within that tenth of the solution, found by solving on to a tolerance of 1e-15 (measured: at
+// most 1.2e-17).
+TEST(NewtonStop, TheErrorEstimateLeavesLessThanATenthOfTheTolerance) {
+  int estimated = 0;
+  for (const double offset : {0.02, 0.05, 0.1, 0.15}) {
+    constexpr double kStep = 0.01, kMass = 1.0, kAnchor = 0.1, kStiffness = 1e4;
+    EnergyTerms terms;
+    Poses poses(1);
+    InertiaTerm inertia;
+    inertia.body = 0;
+    inertia.mass = kMass;
+    inertia.second_moment = 1e-3 * Eigen::Matrix3d::Identity();
+    inertia.predicted_position = Eigen::Vector3d(0.01, offset, 0.0);
+    inertia.time_step = kStep;
+    terms.inertia.push_back(inertia);
+    poses[0].x = inertia.predicted_position;
+    add_spring_pair(terms, 0, Eigen::Vector3d::Zero(), kAnchor, kStiffness, 0.5 * kAnchor, kStep);
+    NewtonSystem system;
+    system.build({0}, {});
+    CholmodSolver solver;
+    NewtonSettings settings;
+    settings.tolerance = 1e-9;
+    const NewtonResult result = minimize(terms, settings, poses, system, solver);
+    ASSERT_TRUE(result.converged);
+    std::printf("offset %.2f: %d iterations, steps", offset, result.iterations);
+    for (double size : result.step_sizes) std::printf(" %.2g", size);
+    EXPECT_EQ(result.projected_iterations, 0);
+    if (result.estimated_stops == 1) {
+      ++estimated;
+      EXPECT_GT(result.step_sizes.back(), settings.tolerance) << "offset " << offset;
+    } else {
+      EXPECT_LE(result.step_sizes.back(), settings.tolerance) << "offset " << offset;
+    }
+    Poses solution = poses;
+    settings.tolerance = 1e-15;
+    ASSERT_TRUE(minimize(terms, settings, solution, system, solver).converged);
+    const double error = (poses[0].x - solution[0].x).norm() / settings.length_scale;
+    std::printf("; error left %.2g\n", error);
+    EXPECT_LT(error, 0.1 * 1e-9) << "offset " << offset;
+  }
+  EXPECT_GE(estimated, 2);
+}
+
 }  // namespace
 }  // namespace tumble

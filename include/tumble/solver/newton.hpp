@@ -73,6 +73,9 @@ struct NewtonResult {
   int recenterings = 0;            // fixed_reference: times the bound forced a re-centring
   int step_bound_cuts = 0;         // iterations whose step was cut by the time of impact
   int gap_limited_iterations = 0;  // iterations whose direction the pairs' gaps limited
+  // 1 when the solve stopped on its error estimate (newton.cpp, kQuadraticContraction), not on a
+  // step below the tolerance; summed over a step's solves by the caller.
+  int estimated_stops = 0;
   int prox_iterations = 0;         // iterations with friction contacts at their kink
                                    // (solver/friction_kinks.hpp)
   int prox_fallbacks = 0;          // of those, iterations whose prox step was not a descent
@@ -132,10 +135,14 @@ double scaled_step_size(const Eigen::VectorXd& d, int blocks, const NewtonSettin
 
 // Minimises terms.value (+ configuration_terms->value) over the DOFs of the bodies with
 // system.dof_block(b) >= 0, starting from and updating `poses`. The system's pattern must cover
-// every coupling of `terms` (configuration terms extend it themselves).
+// every coupling of `terms` (configuration terms extend it themselves). It converges when a step
+// is below settings.tolerance, or when the error left after a full step, estimated from the
+// contraction of the last two, is below a tenth of it (newton.cpp, kQuadraticContraction).
+// `entry_step` > 0: the scaled size of a Newton step of this objective that led to `poses` (the
+// friction re-lag's estimated step, Simulation::solve), the estimate's first d_{k-1}.
 NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, Poses& poses,
                       NewtonSystem& system, CholmodSolver& solver,
-                      ConfigurationTerms* configuration_terms = nullptr);
+                      ConfigurationTerms* configuration_terms = nullptr, double entry_step = 0.0);
 
 // The Newton direction d (H d = -g, H the factorised matrix in `solver`) limited by the gaps of the
 // primitive pairs it would close: the minimiser of the quadratic model subject to

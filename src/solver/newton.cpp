@@ -268,11 +268,13 @@ bool gap_limited_direction(ConfigurationTerms& configuration_terms, const Poses&
 
 namespace {
 
-// Newton's stop on its error estimate (Deuflhard 2004, "Newton Methods for Nonlinear Problems",
-// Sec. 2.1: the a-posteriori estimate of his error-oriented Newton, NLEQ-ERR). Two full steps of
-// the exact Hessian in a row, d_{k-1} then d_k, contract by θ = |d_k| / |d_{k-1}|, and what is
-// left after d_k is then about θ/(1 - θ) |d_k| (the next steps shrink at least as fast in
-// Newton's quadratic phase). A solve stops after d_k when that is below kEstimatedErrorFraction
+// Newton's stop on its error estimate, after the a-posteriori estimate |x_{k+1} - x*| <=
+// θ/(1 - θ) |d_k| of Deuflhard 2004 ("Newton Methods for Nonlinear Problems", Sec. 2.1, his
+// error-oriented Newton), there with θ from the simplified Newton correction at x_{k+1}, here
+// from the last two corrections: two full steps of the exact Hessian in a row, d_{k-1} then d_k,
+// contract by θ = |d_k| / |d_{k-1}|, and in Newton's quadratic phase the next contraction is
+// smaller still (θ_{k+1} ≈ θ_k |d_k| / |d_{k-1}|), so θ/(1 - θ) |d_k| over-estimates what is
+// left after d_k. A solve stops after d_k when that is below kEstimatedErrorFraction
 // of solver.tolerance, instead of computing d_{k+1} (an assembly and a factorisation) only to
 // find it below the tolerance. The estimate is trusted only where the contraction is that of
 // the quadratic phase (θ <= kQuadraticContraction). A resting pyramid's steps had been

@@ -561,7 +561,7 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
   for (int solves = 1;; ++solves) {
     ++report.solves;
     const NewtonResult solve = minimize(world_.terms, world_.settings.newton, poses, system_,
-                                        solver_, contacts_.get(), moved ? relag_step : 0.0);
+                                        solver_, contacts_.get(), relag_step);
     add_work(solve, total);
     set_outcome(solve, total);
     if (!solve.converged) return;
@@ -602,7 +602,11 @@ void Simulation::solve(Poses& poses, const StageState& stage, StepReport& report
       if (solve.iterations > 0) step = relag_estimate(poses, used);
     }
     moved = solve.iterations > 0 && take_relag_step(poses, step);
-    if (moved) relag_step = scaled_step_size(step, system_.blocks(), world_.settings.newton);
+    // The re-lag's step is a Newton step of the next solve's objective where the factor it was
+    // solved with is the exact Hessian's; then it is the first of the error estimate's two.
+    relag_step = moved && solve.exact_factor
+                     ? scaled_step_size(step, system_.blocks(), world_.settings.newton)
+                     : 0.0;
   }
 }
 

@@ -472,6 +472,7 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
       result.timings.solve += seconds_since(start);
     }
     result.gradient_norm = gradient.norm();
+    result.exact_factor = !projected && shift == 0.0 && !kinks.any_handled();
 
     const double step_size = scaled_step_size(d, system.blocks(), settings);
     result.step_sizes.push_back(step_size);

@@ -76,6 +76,10 @@ struct NewtonResult {
   // 1 when the solve stopped on its error estimate (newton.cpp, kQuadraticContraction), not on a
   // step below the tolerance; summed over a step's solves by the caller.
   int estimated_stops = 0;
+  // The last iteration factorised the exact Hessian of every term (no prox step, damping,
+  // projection or shift): a step solved with that factor is a Newton step (Simulation::solve's
+  // re-lag step, which then counts for the next solve's error estimate).
+  bool exact_factor = false;
   int prox_iterations = 0;         // iterations with friction contacts at their kink
                                    // (solver/friction_kinks.hpp)
   int prox_fallbacks = 0;          // of those, iterations whose prox step was not a descent

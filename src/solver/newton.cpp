@@ -630,8 +630,8 @@ NewtonResult minimize(const EnergyTerms& terms, const NewtonSettings& settings, 
     }
     // The error estimate (kQuadraticContraction above): only from full, uncut steps of the exact
     // Hessian's Newton direction (no prox step, gap limit or modified Hessian).
-    const bool full_step = accepted && alpha == 1.0 && !cut() && !limited && !projected &&
-                           shift == 0.0 && !kinks.any_handled() && !motor_prox;
+    const bool full_step =
+        accepted && alpha == 1.0 && !cut() && !limited && !motor_prox && result.exact_factor;
     if (full_step && last_full_step > 0.0) {
       const double theta = step_size / last_full_step;
       if (theta <= kQuadraticContraction &&
